@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.16)
+# C is enabled because CMake's FindHDF5 needs it (artifact io target).
+project(epc VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(EPC_BUILD_COMPILER "Build the offline compiler and the epc CLI" ON)
+option(EPC_BUILD_TESTS "Build the unit and integration tests" ON)
+option(EPC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, or 'address,undefined'")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Warnings and identical floating-point flags for runtime and compiler: a different
+# rounding can move a parameter across a region boundary. No fast-math anywhere.
+add_library(epc_warnings INTERFACE)
+target_compile_options(epc_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast -fno-fast-math>)
+
+if(EPC_SANITIZE)
+  add_compile_options(-fsanitize=${EPC_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${EPC_SANITIZE})
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_subdirectory(runtime)
+if(EPC_BUILD_COMPILER)
+  add_subdirectory(compiler)
+endif()
+if(EPC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# ---- install / exported package ------------------------------------------------
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(EXPORT epcTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
+configure_package_config_file(cmake/epcConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/epcConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/epcConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/epcConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/epcConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)

@@ -1,0 +1,26 @@
+# The offline side: configs, independent reference solvers, exploration, the epc CLI.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+file(GLOB_RECURSE EPC_COMPILER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(FILTER EPC_COMPILER_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
+add_library(epc_compiler ${EPC_COMPILER_SOURCES})
+add_library(epc::compiler ALIAS epc_compiler)
+target_include_directories(epc_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# yaml-cpp's config names its target yaml-cpp (0.7) or yaml-cpp::yaml-cpp (newer).
+if(TARGET yaml-cpp::yaml-cpp)
+  set(EPC_YAML_TARGET yaml-cpp::yaml-cpp)
+else()
+  set(EPC_YAML_TARGET yaml-cpp)
+endif()
+target_link_libraries(epc_compiler PUBLIC epc::runtime PkgConfig::IPOPT ${EPC_YAML_TARGET}
+  PRIVATE epc_warnings)
+
+file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
+add_executable(epc ${EPC_CLI_SOURCES})
+target_link_libraries(epc PRIVATE epc_compiler CLI11::CLI11 epc_warnings)
+target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}")
+install(TARGETS epc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,74 @@
+#pragma once
+// Vehicle and MPC problem configurations (YAML, datasets/) and the MpcProblem they
+// describe. Every error is a ConfigError naming file, line and key.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/config_error.hpp"
+#include "epc/dynamics/model.hpp"
+#include "epc/dynamics/vehicle.hpp"
+#include "epc/mpc/problem.hpp"
+
+namespace epc::compiler {
+
+struct VehicleConfig {
+  std::string name;
+  VehicleParams params;
+};
+
+struct StateBound {
+  int index = 0;
+  double lower = 0.0;
+  double upper = 0.0;
+};
+
+/// a' z <= b on the states (z = x_k, k = 1..N) or inputs (z = u_k, k = 0..N-1).
+struct PolytopicRow {
+  bool on_state = true;
+  Vec a;
+  double b = 0.0;
+  std::vector<int> steps;  ///< empty = every step
+};
+
+struct ProblemConfig {
+  std::string file;   ///< where it was read from (for messages)
+  std::string model;  ///< "outer_loop", "inner_loop" or "full_state"
+  double dt = 0.0;    ///< prediction step [s]
+  int horizon = 0;
+  Vec state_weight;              ///< diagonal of Q_k (nx)
+  Vec input_weight;              ///< diagonal of R_k (nu)
+  Vec terminal_state_weight;     ///< diagonal of Q_N (nx); empty = state_weight
+  Vec input_lower, input_upper;  ///< nu each; empty = no input box
+  std::vector<StateBound> state_bounds;
+  std::vector<PolytopicRow> polytopic;
+  int fallback_horizon = 0;
+  double fallback_slack_weight = 0.0;
+};
+
+/// The model named by a problem config. Throws ConfigError for an unknown name.
+std::unique_ptr<DynamicsModel> make_model(const std::string& name, const VehicleParams& vehicle);
+/// State names of a model, in state order ("px", ..., "vz" for the outer loop).
+std::vector<std::string> state_names(const std::string& model);
+
+/// A top-level config (datasets/configs/*.yaml): names the vehicle and the problem files,
+/// relative to its own folder.
+struct ProjectConfig {
+  std::string file;
+  std::string vehicle_file;
+  std::string problem_file;
+  VehicleConfig vehicle;
+  ProblemConfig problem;
+};
+
+VehicleConfig load_vehicle_config(const std::string& path);
+ProjectConfig load_project_config(const std::string& path);
+ProblemConfig load_problem_config(const std::string& path);
+
+/// The MPC problem: the model discretized (exact ZOH) about hover at the origin with the
+/// config's prediction step, weights and constraints. `horizon` overrides the config's
+/// horizon when positive. Throws ConfigError when the result does not validate.
+MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle,
+                         int horizon = 0);
+
+}  // namespace epc::compiler

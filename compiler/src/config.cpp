@@ -1,0 +1,224 @@
+#include "epc/compiler/config.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "epc/dynamics/discretize.hpp"
+#include "epc/dynamics/full_state.hpp"
+#include "epc/dynamics/inner_loop.hpp"
+#include "epc/dynamics/outer_loop.hpp"
+#include "yaml_reader.hpp"
+
+namespace epc::compiler {
+
+std::unique_ptr<DynamicsModel> make_model(const std::string& name, const VehicleParams& vehicle) {
+  if (name == "outer_loop") return std::make_unique<OuterLoopModel>(vehicle);
+  if (name == "inner_loop") return std::make_unique<InnerLoopModel>(vehicle);
+  if (name == "full_state") return std::make_unique<FullStateModel>(vehicle);
+  throw ConfigError("model '" + name + "': expected one of outer_loop, inner_loop, full_state");
+}
+
+std::vector<std::string> state_names(const std::string& model) {
+  if (model == "outer_loop") return {"px", "py", "pz", "vx", "vy", "vz"};
+  if (model == "inner_loop") return {"roll", "pitch", "yaw", "wx", "wy", "wz"};
+  if (model == "full_state")
+    return {"px", "py", "pz", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz"};
+  return {};
+}
+
+VehicleConfig load_vehicle_config(const std::string& path) {
+  const YamlReader root = YamlReader::load(path);
+  root.allow_only({"name", "mass", "inertia", "gravity"});
+  VehicleConfig v;
+  v.name = root.has("name") ? root.at("name").as_string() : std::string("vehicle");
+  const YamlReader mass = root.at("mass");
+  v.params.mass = mass.as_double();
+  if (!(v.params.mass > 0)) mass.fail("a positive mass in kg");
+  const YamlReader inertia = root.at("inertia");
+  v.params.inertia = inertia.as_matrix(3, 3);
+  if (root.has("gravity")) v.params.gravity = root.at("gravity").as_double();
+  const std::string err = v.params.validate();
+  if (!err.empty()) inertia.fail("a valid vehicle (" + err + ")");
+  return v;
+}
+
+namespace {
+
+int state_index(const YamlReader& node, const std::vector<std::string>& names) {
+  if (node.node().IsScalar()) {
+    const std::string s = node.as_string();
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == s) return static_cast<int>(i);
+    try {
+      const int i = node.as_int();
+      if (i >= 0 && i < static_cast<int>(names.size())) return i;
+    } catch (const ConfigError&) {
+    }
+  }
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  node.fail("a state name (" + list + ") or index");
+}
+
+std::vector<int> parse_steps(const YamlReader& node, int lo, int hi) {
+  if (node.node().IsScalar() && node.as_string() == "all") return {};
+  std::vector<int> steps;
+  for (std::size_t i = 0; i < node.size(); ++i) {
+    const YamlReader s = node.at(i);
+    const int k = s.as_int();
+    if (k < lo || k > hi)
+      s.fail("a step in " + std::to_string(lo) + ".." + std::to_string(hi) + " (or 'all')");
+    steps.push_back(k);
+  }
+  return steps;
+}
+
+}  // namespace
+
+ProblemConfig load_problem_config(const std::string& path) {
+  const YamlReader root = YamlReader::load(path);
+  root.allow_only({"model", "dt", "horizon", "weights", "constraints", "fallback"});
+  ProblemConfig c;
+  c.file = path;
+  const YamlReader model = root.at("model");
+  c.model = model.as_string();
+  const std::vector<std::string> names = state_names(c.model);
+  if (names.empty()) model.fail("one of outer_loop, inner_loop, full_state");
+  const int nx = static_cast<int>(names.size());
+  const int nu = c.model == "full_state" ? 4 : 3;
+
+  const YamlReader dt = root.at("dt");
+  c.dt = dt.as_double();
+  if (!(c.dt > 0.0)) dt.fail("a positive prediction step in seconds");
+  const YamlReader horizon = root.at("horizon");
+  c.horizon = horizon.as_int();
+  if (c.horizon < 1 || c.horizon > 200) horizon.fail("an integer horizon in 1..200");
+
+  const YamlReader w = root.at("weights");
+  w.allow_only({"state", "input", "terminal_state"});
+  const YamlReader ws = w.at("state");
+  c.state_weight = ws.as_vector(nx);
+  if ((c.state_weight.array() < 0).any()) ws.fail("non-negative state weights");
+  const YamlReader wi = w.at("input");
+  c.input_weight = wi.as_vector(nu);
+  if (!(c.input_weight.array() > 0).all()) wi.fail("positive input weights (R must be definite)");
+  if (w.has("terminal_state")) {
+    const YamlReader wt = w.at("terminal_state");
+    c.terminal_state_weight = wt.as_vector(nx);
+    if ((c.terminal_state_weight.array() < 0).any()) wt.fail("non-negative terminal weights");
+  }
+
+  if (root.has("constraints")) {
+    const YamlReader cons = root.at("constraints");
+    cons.allow_only({"input_box", "state_box", "polytopic"});
+    if (cons.has("input_box")) {
+      const YamlReader box = cons.at("input_box");
+      box.allow_only({"lower", "upper"});
+      c.input_lower = box.at("lower").as_vector(nu);
+      const YamlReader up = box.at("upper");
+      c.input_upper = up.as_vector(nu);
+      if (!(c.input_lower.array() < c.input_upper.array()).all())
+        up.fail("upper > lower on every input");
+    }
+    if (cons.has("state_box")) {
+      const YamlReader list = cons.at("state_box");
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        const YamlReader e = list.at(i);
+        e.allow_only({"state", "lower", "upper"});
+        StateBound b;
+        b.index = state_index(e.at("state"), names);
+        b.lower = e.get_double("lower", -INFINITY);
+        b.upper = e.get_double("upper", INFINITY);
+        if (!(b.lower < b.upper)) e.fail("lower < upper");
+        c.state_bounds.push_back(b);
+      }
+    }
+    if (cons.has("polytopic")) {
+      const YamlReader list = cons.at("polytopic");
+      for (std::size_t i = 0; i < list.size(); ++i) {
+        const YamlReader e = list.at(i);
+        e.allow_only({"on", "a", "b", "steps"});
+        PolytopicRow row;
+        const YamlReader on = e.at("on");
+        const std::string side = on.as_string();
+        if (side != "state" && side != "input") on.fail("'state' or 'input'");
+        row.on_state = side == "state";
+        row.a = e.at("a").as_vector(row.on_state ? nx : nu);
+        row.b = e.at("b").as_double();
+        if (e.has("steps"))
+          row.steps = parse_steps(e.at("steps"), row.on_state ? 1 : 0,
+                                  row.on_state ? c.horizon : c.horizon - 1);
+        c.polytopic.push_back(row);
+      }
+    }
+  }
+
+  if (root.has("fallback")) {
+    const YamlReader fb = root.at("fallback");
+    fb.allow_only({"horizon", "slack_weight"});
+    const YamlReader fh = fb.at("horizon");
+    c.fallback_horizon = fh.as_int();
+    if (c.fallback_horizon < 1 || c.fallback_horizon > c.horizon)
+      fh.fail("a fallback horizon in 1..horizon (" + std::to_string(c.horizon) + ")");
+    const YamlReader sw = fb.at("slack_weight");
+    c.fallback_slack_weight = sw.as_double();
+    if (!(c.fallback_slack_weight > 0)) sw.fail("a positive slack penalty");
+  } else {
+    c.fallback_horizon = std::max(1, c.horizon / 2);
+    c.fallback_slack_weight = 1e4;
+  }
+  return c;
+}
+
+ProjectConfig load_project_config(const std::string& path) {
+  const YamlReader root = YamlReader::load(path);
+  root.allow_only({"vehicle", "problem"});
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  auto resolve = [&](const std::string& f) {
+    const std::filesystem::path fp(f);
+    return fp.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / fp).string();
+  };
+  ProjectConfig c;
+  c.file = path;
+  c.vehicle_file = resolve(root.at("vehicle").as_string());
+  c.problem_file = resolve(root.at("problem").as_string());
+  c.vehicle = load_vehicle_config(c.vehicle_file);
+  c.problem = load_problem_config(c.problem_file);
+  return c;
+}
+
+MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle, int horizon) {
+  const std::unique_ptr<DynamicsModel> model = make_model(config.model, vehicle);
+  const int N = horizon > 0 ? horizon : config.horizon;
+  const Vec x0 = Vec::Zero(model->nx());
+  const Vec u0 = model->hover_input();
+  const DiscreteAffineModel d = discretize(*model, x0, u0, config.dt);
+  MpcProblem p = MpcProblem::create(d.A, d.B, N, config.dt);
+  p.set_weights(config.state_weight.asDiagonal().toDenseMatrix(),
+                config.input_weight.asDiagonal().toDenseMatrix());
+  if (config.terminal_state_weight.size() > 0)
+    p.Q[N - 1] = config.terminal_state_weight.asDiagonal().toDenseMatrix();
+  for (int i = 0; i < config.input_lower.size(); ++i)
+    p.add_input_box(i, config.input_lower(i), config.input_upper(i));
+  for (const StateBound& b : config.state_bounds) p.add_state_box(b.index, b.lower, b.upper);
+  for (const PolytopicRow& row : config.polytopic) {
+    std::vector<int> steps = row.steps;
+    if (steps.empty())
+      for (int k = 0; k < N; ++k) steps.push_back(row.on_state ? k + 1 : k);
+    for (int k : steps) {
+      if (row.on_state ? (k < 1 || k > N) : (k < 0 || k >= N))
+        throw ConfigError(config.file + ": polytopic row step " + std::to_string(k) +
+                          " lies outside the horizon " + std::to_string(N));
+      if (row.on_state)
+        p.add_state_row(k, row.a, row.b);
+      else
+        p.add_input_row(k, row.a, row.b);
+    }
+  }
+  const std::string err = p.validate();
+  if (!err.empty()) throw ConfigError(config.file + ": the problem does not validate: " + err);
+  return p;
+}
+
+}  // namespace epc::compiler

@@ -1,0 +1,28 @@
+#pragma once
+// Zero-order-hold discretization of a linearized dynamics model.
+#include "epc/dynamics/model.hpp"
+
+namespace epc {
+
+/// Discrete affine model in deviation coordinates about a nominal point:
+///   xbar(k+1) = A xbar(k) + B u(k) + c,   xbar = x - x_nom,  u absolute.
+/// A (nx x nx), B (nx x nu), c (nx), dt the sample time in s.
+struct DiscreteAffineModel {
+  Mat A;
+  Mat B;
+  Vec c;
+  double dt = 0.0;
+};
+
+/// Exact zero-order-hold discretization of the first-order linearization of `model` about
+/// (x_nom (nx), u_nom (nu)):  xbar' = Ac xbar + Bc u + d,  Ac, Bc the Jacobians at the nominal
+/// point, d = f(x_nom, u_nom) - Bc u_nom. Computed as the matrix exponential of the augmented
+/// (nx+nu+1) square matrix [[Ac Bc d];[0 0 0]] dt, whose first nx rows are [A B c]. For a linear
+/// model the result is the exact discrete model (to rounding).
+///
+/// Requires dt > 0 and finite, x_nom and u_nom of sizes nx and nu; otherwise returns a model with
+/// empty A, B, c and dt = 0. Allocates (offline / per-linearization use).
+DiscreteAffineModel discretize(const DynamicsModel& model, ConstVecRef x_nom, ConstVecRef u_nom,
+                               double dt);
+
+}  // namespace epc

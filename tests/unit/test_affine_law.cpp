@@ -1,0 +1,266 @@
+// The affine controller of an active set (eq. 2.31-2.35) against the QP solver, and
+// its two forms (compact, E matrices) against each other.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <random>
+#include <set>
+
+#include "epc/compiler/config.hpp"
+#include "epc/control/affine_law.hpp"
+#include "epc/qp/dual_active_set.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace epc {
+namespace {
+
+MpcProblem outer_loop_problem(int N) {
+  using namespace epc::compiler;
+  const VehicleConfig v = load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
+  const ProblemConfig c =
+      load_problem_config(EPC_SOURCE_DIR "/datasets/problems/benchmark_double_integrator.yaml");
+  return build_problem(c, v.params, N);
+}
+
+// Parameters of a plausible tick: the vehicle at some velocity, the reference moving
+// along a straight line at another velocity, some offset, feedforward acceleration.
+MpcParameters random_tick(const MpcProblem& p, std::mt19937& rng) {
+  // |vx|, |vy| of the vehicle stay within reach of the 1.65 m/s bound (the hard-constrained
+  // QP is infeasible beyond it: that case belongs to the soft fallback).
+  std::uniform_real_distribution<double> vel(-3.0, 3.0), vxy(-1.7, 1.7), off(-1.5, 1.5),
+      acc(-4.0, 4.0);
+  MpcParameters th = MpcParameters::nominal(p);
+  Vec3 v0(vxy(rng), vxy(rng), vel(rng)), vr(vel(rng), vel(rng), vel(rng));
+  Vec3 p_off(off(rng), off(rng), off(rng)), a_ff(acc(rng), acc(rng), acc(rng));
+  // Deviation coordinates about the current state x0 = [0, v0]: c = (A - I) x0.
+  Vec x0 = Vec::Zero(6);
+  x0.tail(3) = v0;
+  th.c = (p.A - Mat::Identity(6, 6)) * x0;
+  p.deviation_state_bounds(x0, th.gx);
+  for (int k = 0; k < p.N; ++k) {
+    const double t = (k + 1) * p.dt;
+    th.r.segment(k * 6, 3) = p_off + vr * t;
+    th.r.segment(k * 6 + 3, 3) = vr - v0;
+    th.uref.segment(k * 3, 3) = a_ff;
+  }
+  return th;
+}
+
+std::vector<int> to_vector(IndexSpan s) {
+  return std::vector<int>(s.begin(), s.end());
+}
+
+class AffineLaw : public ::testing::TestWithParam<int> {};
+
+TEST_P(AffineLaw, PassesAtTheSolversActiveSetAndReproducesTheOptimum) {
+  const MpcProblem p = outer_loop_problem(GetParam());
+  const ParametricQp qp{CondensedMpc(p)};
+  const CondensedMpc& mpc = qp.mpc();
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  LawWorkspace ws(qp);
+  const KktTolerances tol;
+  std::mt19937 rng(1000 + GetParam());
+  Vec h(mpc.n()), gamma(mpc.m());
+  int constrained = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const MpcParameters th = random_tick(p, rng);
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    const std::vector<int> a = to_vector(solver.active_set());
+    constrained += a.empty() ? 0 : 1;
+
+    CompactLaw law;
+    ASSERT_TRUE(law.build(qp, a));
+    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    const LawCheck ck = law.check(qp, tol, ws);
+    EXPECT_TRUE(ck.applies) << "trial " << trial << " worst " << ck.worst;
+    law.plan(qp, ws);
+    EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+    // The multipliers are the solver's on the active rows.
+    for (std::size_t i = 0; i < a.size(); ++i)
+      EXPECT_NEAR(ws.lambda(static_cast<Index>(i)), solver.multipliers()(a[i]), 1e-7);
+
+    EFormLaw elaw;
+    ASSERT_TRUE(elaw.build(qp, a));
+    EXPECT_TRUE(elaw.check(qp, th, tol, ws).applies);
+    EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8);
+  }
+  EXPECT_GT(constrained, 200) << "the sampled ticks should mostly hit constraints";
+}
+
+TEST_P(AffineLaw, WhereverTheCheckPassesTheCommandIsTheQpOptimum) {
+  const MpcProblem p = outer_loop_problem(GetParam());
+  const ParametricQp qp{CondensedMpc(p)};
+  const CondensedMpc& mpc = qp.mpc();
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  LawWorkspace ws(qp);
+  const KktTolerances tol;
+  std::mt19937 rng(2000 + GetParam());
+  Vec h(mpc.n()), gamma(mpc.m());
+
+  // A library of laws from distinct optimal active sets.
+  std::set<std::vector<int>> seen;
+  std::vector<CompactLaw> library;
+  std::vector<MpcParameters> witness;
+  for (int i = 0; i < 300 && library.size() < 60; ++i) {
+    const MpcParameters th = random_tick(p, rng);
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    const std::vector<int> a = to_vector(solver.active_set());
+    if (!seen.insert(a).second) continue;
+    library.emplace_back();
+    ASSERT_TRUE(library.back().build(qp, a));
+    witness.push_back(th);
+  }
+  ASSERT_GT(library.size(), 20u);
+
+  // Queries near the witnesses, at several distances, so that checks pass inside
+  // regions and on both sides of their boundaries.
+  std::uniform_int_distribution<std::size_t> pick(0, witness.size() - 1);
+  std::uniform_real_distribution<double> scale_pick(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  int passes = 0, queries_hit = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    MpcParameters th = witness[pick(rng)];
+    const double sc = 0.3 * scale_pick(rng) * scale_pick(rng);
+    for (Index i = 0; i < th.r.size(); ++i) th.r(i) += sc * noise(rng);
+    for (Index i = 0; i < th.uref.size(); ++i) th.uref(i) += sc * noise(rng);
+    for (Index i = 0; i < th.c.size(); ++i) th.c(i) += 0.02 * sc * noise(rng);
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    bool hit = false;
+    for (const CompactLaw& law : library) {
+      if (!law.check(qp, tol, ws).applies) continue;
+      ++passes;
+      hit = true;
+      law.plan(qp, ws);
+      EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+    }
+    queries_hit += hit ? 1 : 0;
+  }
+  EXPECT_GT(passes, 250) << "the property must be exercised, not vacuous";
+  RecordProperty("queries_hit", queries_hit);
+}
+
+TEST_P(AffineLaw, CompactAndEFormAgree) {
+  const MpcProblem p = outer_loop_problem(GetParam());
+  const ParametricQp qp{CondensedMpc(p)};
+  const CondensedMpc& mpc = qp.mpc();
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  LawWorkspace ws(qp);
+  // Accept everything, so both forms evaluate lambda and U in full for any theta.
+  KktTolerances open;
+  open.primal = open.dual = 1e300;
+  std::mt19937 rng(3000 + GetParam());
+  Vec h(mpc.n()), gamma(mpc.m()), lam_c(mpc.n()), U_c(mpc.n());
+  for (int trial = 0; trial < 200; ++trial) {
+    MpcParameters th = random_tick(p, rng);
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    const std::vector<int> a = to_vector(solver.active_set());
+    CompactLaw law;
+    EFormLaw elaw;
+    ASSERT_TRUE(law.build(qp, a));
+    ASSERT_TRUE(elaw.build(qp, a));
+    // Evaluate both at a different parameter, where the set need not be optimal.
+    th = random_tick(p, rng);
+    std::uniform_real_distribution<double> tighten(0.5, 1.0);
+    for (Index i = 0; i < th.gx.size(); ++i) th.gx(i) *= tighten(rng);
+    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    law.check(qp, open, ws);
+    law.plan(qp, ws);
+    const Index na = static_cast<Index>(a.size());
+    lam_c.head(na) = ws.lambda.head(na);
+    U_c = ws.U;
+    elaw.check(qp, th, open, ws);
+    const double scale = 1.0 + U_c.cwiseAbs().maxCoeff();
+    EXPECT_LT((ws.U - U_c).cwiseAbs().maxCoeff(), 1e-10 * scale) << "trial " << trial;
+    if (na > 0) {
+      const double lscale = 1.0 + lam_c.head(na).cwiseAbs().maxCoeff();
+      EXPECT_LT((ws.lambda.head(na) - lam_c.head(na)).cwiseAbs().maxCoeff(), 1e-10 * lscale);
+    }
+    Vec u0(p.nu);
+    law.check(qp, open, ws);
+    law.first_input(qp, ws, u0);
+    EXPECT_LT((u0 - U_c.head(p.nu)).cwiseAbs().maxCoeff(), 1e-12 * scale);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Horizon, AffineLaw, ::testing::Values(10, 20));
+
+TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
+  const MpcProblem p = outer_loop_problem(10);
+  const ParametricQp qp{CondensedMpc(p)};
+  const auto& rows = qp.mpc().rows();
+  // Upper and lower bound of the same input: rows e_i and -e_i are linearly dependent.
+  int up = -1, lo = -1;
+  for (int i = 0; i < static_cast<int>(rows.size()); ++i) {
+    if (rows[i].side != ConstraintSide::kInput || rows[i].step != 0 || rows[i].box_index != 0)
+      continue;
+    (rows[i].box_sign > 0 ? up : lo) = i;
+  }
+  ASSERT_GE(up, 0);
+  ASSERT_GE(lo, 0);
+  CompactLaw law;
+  EFormLaw elaw;
+  std::vector<int> dep{std::min(up, lo), std::max(up, lo)};
+  EXPECT_FALSE(law.build(qp, dep));
+  EXPECT_FALSE(elaw.build(qp, dep));
+  EXPECT_FALSE(law.build(qp, {5, 3}));    // not sorted
+  EXPECT_FALSE(law.build(qp, {-1}));      // out of range
+  EXPECT_FALSE(law.build(qp, {qp.m()}));  // out of range
+  EXPECT_TRUE(law.build(qp, {}));         // the unconstrained law
+}
+
+TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
+  EPC_REQUIRE_ALLOCATION_COUNTER();
+  const MpcProblem p = outer_loop_problem(10);
+  const ParametricQp qp{CondensedMpc(p)};
+  const CondensedMpc& mpc = qp.mpc();
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  std::mt19937 rng(5);
+  std::vector<MpcParameters> ticks;
+  std::vector<CompactLaw> laws;
+  std::vector<EFormLaw> elaws;
+  Vec h(mpc.n()), gamma(mpc.m());
+  for (int i = 0; i < 50; ++i) {
+    ticks.push_back(random_tick(p, rng));
+    mpc.linear_term(ticks.back(), h);
+    mpc.bounds(ticks.back(), gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    laws.emplace_back();
+    elaws.emplace_back();
+    ASSERT_TRUE(laws.back().build(qp, to_vector(solver.active_set())));
+    ASSERT_TRUE(elaws.back().build(qp, to_vector(solver.active_set())));
+  }
+  LawWorkspace ws(qp);
+  Vec u0(p.nu);
+  const KktTolerances tol;
+  int applied = 0;
+  test::AllocationCounter counter;
+  for (const MpcParameters& th : ticks) {
+    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    for (std::size_t j = 0; j < laws.size(); ++j) {
+      if (laws[j].check(qp, tol, ws).applies) {
+        laws[j].first_input(qp, ws, u0);
+        laws[j].plan(qp, ws);
+        ++applied;
+      }
+      elaws[j].check(qp, th, tol, ws);
+    }
+  }
+  EXPECT_EQ(counter.stop(), 0u);
+  EXPECT_GE(applied, 50);
+}
+
+}  // namespace
+}  // namespace epc
