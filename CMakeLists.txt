@@ -29,6 +29,8 @@ if(EPC_SANITIZE)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# Before the subdirectories: their install interfaces use CMAKE_INSTALL_INCLUDEDIR.
+include(GNUInstallDirs)
 
 add_subdirectory(runtime)
 if(EPC_BUILD_COMPILER)
@@ -40,7 +42,6 @@ if(EPC_BUILD_TESTS)
 endif()
 
 # ---- install / exported package ------------------------------------------------
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(EXPORT epcTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
 configure_package_config_file(cmake/epcConfig.cmake.in

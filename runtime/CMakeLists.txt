@@ -11,7 +11,6 @@ target_include_directories(epc_runtime PUBLIC
 target_link_libraries(epc_runtime PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:epc_warnings>)
 target_compile_features(epc_runtime PUBLIC cxx_std_17)
 
-include(GNUInstallDirs)
 install(TARGETS epc_runtime EXPORT epcTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -194,6 +194,87 @@ TEST_P(AffineLaw, CompactAndEFormAgree) {
   }
 }
 
+// On a region boundary a row is weakly active. Walking theta along a line until an active
+// row's multiplier reaches zero, both the set with the row and the set without it must
+// pass the check there and give the same plan (the QP solution is continuous); a little
+// further only the smaller set passes.
+TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
+  const MpcProblem p = outer_loop_problem(GetParam());
+  const ParametricQp qp{CondensedMpc(p)};
+  const CondensedMpc& mpc = qp.mpc();
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  LawWorkspace ws(qp);
+  const KktTolerances tol;
+  std::mt19937 rng(4000 + GetParam());
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Vec h(mpc.n()), gamma(mpc.m());
+  int boundaries = 0;
+  for (int trial = 0; trial < 300 && boundaries < 40; ++trial) {
+    const MpcParameters th0 = random_tick(p, rng);
+    mpc.linear_term(th0, h);
+    mpc.bounds(th0, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    const std::vector<int> a = to_vector(solver.active_set());
+    if (a.empty()) continue;
+    CompactLaw big;
+    ASSERT_TRUE(big.build(qp, a));
+    // Direction in the reference: lambda_a is affine in theta along it.
+    MpcParameters dir = th0;
+    for (Index i = 0; i < dir.r.size(); ++i) dir.r(i) = noise(rng);
+    dir.c.setZero();
+    dir.uref.setZero();
+    auto at = [&](double t) {
+      MpcParameters th = th0;
+      th.r += t * dir.r;
+      return th;
+    };
+    qp.unconstrained(th0, ws.U_unc, ws.gamma, ws.s);
+    big.check(qp, tol, ws);
+    const Vec lam0 = ws.lambda.head(static_cast<Index>(a.size()));
+    qp.unconstrained(at(1.0), ws.U_unc, ws.gamma, ws.s);
+    big.check(qp, KktTolerances{1e300, 1e300}, ws);
+    const Vec slope = ws.lambda.head(static_cast<Index>(a.size())) - lam0;
+    // The first multiplier to reach zero along +t.
+    double t_star = 1e300;
+    std::size_t leaving = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const Index ii = static_cast<Index>(i);
+      if (slope(ii) < -1e-9 && -lam0(ii) / slope(ii) < t_star) {
+        t_star = -lam0(ii) / slope(ii);
+        leaving = i;
+      }
+    }
+    if (t_star > 1e299) continue;
+    const MpcParameters th = at(t_star);
+    // Nothing else may change before t_star for the boundary to be the one between these two
+    // sets: both must be optimal there, which the solver confirms.
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
+    std::vector<int> small = a;
+    small.erase(small.begin() + static_cast<std::ptrdiff_t>(leaving));
+    CompactLaw small_law;
+    ASSERT_TRUE(small_law.build(qp, small));
+    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    const bool big_ok = big.check(qp, tol, ws).applies;
+    if (!big_ok) continue;  // another row became violated first: not this boundary
+    big.plan(qp, ws);
+    const Vec U_big = ws.U;
+    const LawCheck small_ck = small_law.check(qp, tol, ws);
+    EXPECT_TRUE(small_ck.applies) << "trial " << trial << " worst " << small_ck.worst;
+    small_law.plan(qp, ws);
+    EXPECT_LT((ws.U - U_big).cwiseAbs().maxCoeff(), 1e-8);
+    EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8);
+    // Past the boundary the multiplier of the leaving row is negative: the larger set fails.
+    const double beyond = t_star + 1e-3 * std::max(1.0, t_star);
+    qp.unconstrained(at(beyond), ws.U_unc, ws.gamma, ws.s);
+    EXPECT_FALSE(big.check(qp, tol, ws).applies);
+    ++boundaries;
+  }
+  EXPECT_GE(boundaries, 20) << "the boundary property must be exercised";
+}
+
 INSTANTIATE_TEST_SUITE_P(Horizon, AffineLaw, ::testing::Values(10, 20));
 
 TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
