@@ -7,6 +7,8 @@
 // Benchmark's mean, the per-call median, p99 and max in microseconds (counters).
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Cholesky>
+
 #include <chrono>
 #include <map>
 #include <memory>
@@ -24,6 +26,7 @@ using Clock = std::chrono::steady_clock;
 
 struct Loop {
   MpcProblem problem;
+  std::unique_ptr<CondensedMpc> mpc;
   std::unique_ptr<ParametricQp> qp;
   ClosedLoopResult run;
   std::vector<Vec> h, gamma;        // per tick
@@ -54,8 +57,9 @@ const Loop& loop(int N, bool circle) {
   ClosedLoopOptions opt;
   opt.steps = steps;
   l.run = run_outer_loop_mpc(l.problem, *traj, x0, opt);
-  l.qp = std::make_unique<ParametricQp>(CondensedMpc(l.problem));
-  const CondensedMpc& mpc = l.qp->mpc();
+  l.mpc = std::make_unique<CondensedMpc>(l.problem);
+  l.qp = std::make_unique<ParametricQp>(*l.mpc);
+  const CondensedMpc& mpc = *l.mpc;
   for (const MpcParameters& th : l.run.parameters) {
     l.h.emplace_back(mpc.n());
     l.gamma.emplace_back(mpc.m());
@@ -85,7 +89,7 @@ void BM_QpSolve(benchmark::State& state) {
   const bool circle = state.range(1) == 0;
   const bool warm = state.range(2) == 1;
   const Loop& l = loop(N, circle);
-  const CondensedMpc& mpc = l.qp->mpc();
+  const CondensedMpc& mpc = *l.mpc;
   DualActiveSetQp solver(mpc.n(), mpc.m());
   solver.setup(mpc.H(), mpc.Gamma());
   std::vector<double> us;
@@ -125,7 +129,7 @@ void BM_CompactPerQuery(benchmark::State& state) {
   LawWorkspace ws(*l.qp);
   std::size_t i = 0;
   for (auto _ : state) {
-    l.qp->unconstrained(l.run.parameters[i], ws.U_unc, ws.gamma, ws.s);
+    l.qp->prepare(l.run.parameters[i], ws);
     benchmark::DoNotOptimize(ws.s.data());
     i = (i + 1) % l.h.size();
   }
@@ -142,7 +146,7 @@ void BM_CompactCheckAndCommand(benchmark::State& state) {
   std::size_t i = 0;
   long applied = 0;
   for (auto _ : state) {
-    l.qp->unconstrained(l.run.parameters[i], ws.U_unc, ws.gamma, ws.s);
+    l.qp->prepare(l.run.parameters[i], ws);
     const LawCheck ck = l.compact[i].check(*l.qp, tol, ws);
     l.compact[i].first_input(*l.qp, ws, u0);
     benchmark::DoNotOptimize(u0.data());
@@ -163,7 +167,9 @@ void BM_EFormCheckAndCommand(benchmark::State& state) {
   std::size_t i = 0;
   long applied = 0;
   for (auto _ : state) {
-    const LawCheck ck = l.eform[i].check(*l.qp, l.run.parameters[i], tol, ws);
+    l.qp->layout().stack(l.run.parameters[i], ws.theta, ws.g);
+    l.qp->gather(ws.theta, ws.g, ws);
+    const LawCheck ck = l.eform[i].check(*l.qp, tol, ws);
     benchmark::DoNotOptimize(ws.U.data());
     applied += ck.applies;
     i = (i + 1) % l.h.size();
@@ -173,20 +179,44 @@ void BM_EFormCheckAndCommand(benchmark::State& state) {
 }
 BENCHMARK(BM_EFormCheckAndCommand)->ArgsProduct({{10, 20}, {0, 1}})->ArgNames({"N", "line"});
 
+// A one-candidate hit in the report's non-cached form: E1, E2 formed at the check.
+void BM_UncachedCheckAndCommand(benchmark::State& state) {
+  const Loop& l = loop(static_cast<int>(state.range(0)), state.range(1) == 0);
+  LawWorkspace ws(*l.qp);
+  const KktTolerances tol;
+  std::size_t i = 0;
+  long applied = 0;
+  for (auto _ : state) {
+    l.qp->layout().stack(l.run.parameters[i], ws.theta, ws.g);
+    l.qp->gather(ws.theta, ws.g, ws);
+    const auto& a = l.run.active_sets[i];
+    const LawCheck ck =
+        uncached_check(*l.qp, IndexSpan{a.data(), static_cast<int>(a.size())}, tol, ws);
+    benchmark::DoNotOptimize(ws.U.data());
+    applied += ck.applies;
+    i = (i + 1) % l.h.size();
+  }
+  state.counters["applied_fraction"] =
+      benchmark::Counter(static_cast<double>(applied), benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_UncachedCheckAndCommand)->ArgsProduct({{10, 20}, {0, 1}})->ArgNames({"N", "line"});
+
 // ---- The floor: the unconstrained MPC law as one dense mat-vec ---------------------------
 
 void BM_UnconstrainedLawMatVec(benchmark::State& state) {
   const Loop& l = loop(static_cast<int>(state.range(0)), true);
-  const ParametricQp& qp = *l.qp;
-  const Index pr = qp.Kr().cols(), pc = qp.Kc().cols(), pu = qp.Ku().cols();
-  Mat K(qp.n(), pr + pc + pu);
-  K << qp.Kr(), qp.Kc(), qp.Ku();
+  const CondensedMpc& mpc = *l.mpc;
+  // U = K theta with K = -H^-1 [h_r h_c h_u], dense over all of theta.
+  const Index pr = mpc.h_r().cols(), pc = mpc.h_c().cols(), pu = mpc.h_u().cols();
+  Mat Hth(mpc.n(), pr + pc + pu);
+  Hth << mpc.h_r(), mpc.h_c(), mpc.h_u();
+  const Mat K = -(mpc.H().llt().solve(Hth));
   std::vector<Vec> theta;
   for (const MpcParameters& th : l.run.parameters) {
     theta.emplace_back(pr + pc + pu);
     theta.back() << th.r, th.c, th.uref;
   }
-  Vec U(qp.n());
+  Vec U(mpc.n());
   std::size_t i = 0;
   for (auto _ : state) {
     U.noalias() = K * theta[i];

@@ -17,20 +17,21 @@ int main() {
   p.set_weights(q.asDiagonal().toDenseMatrix(), 0.1 * epc::Mat::Identity(3, 3));
   for (int i = 0; i < 3; ++i) p.add_input_box(i, -2.0, 2.0);
   if (!p.validate().empty()) return 1;
-  const epc::ParametricQp qp{epc::CondensedMpc(p)};
+  const epc::CondensedMpc mpc(p);
+  const epc::ParametricQp qp(mpc);
   epc::MpcParameters th = epc::MpcParameters::nominal(p);
   for (int k = 0; k < 10; ++k) th.r(6 * k) = 3.0;  // 3 m step in x: saturates the input
   epc::Vec h(qp.n()), gamma(qp.m());
-  qp.mpc().linear_term(th, h);
-  qp.mpc().bounds(th, gamma);
+  mpc.linear_term(th, h);
+  mpc.bounds(th, gamma);
   epc::DualActiveSetQp solver(qp.n(), qp.m());
-  if (!solver.setup(qp.mpc().H(), qp.mpc().Gamma())) return 2;
+  if (!solver.setup(mpc.H(), mpc.Gamma())) return 2;
   if (solver.solve(h, gamma) != epc::QpStatus::kOptimal) return 3;
   epc::CompactLaw law;
   const epc::IndexSpan a = solver.active_set();
   if (!law.build(qp, std::vector<int>(a.begin(), a.end()))) return 4;
   epc::LawWorkspace ws(qp);
-  qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+  qp.prepare(th, ws);
   if (!law.check(qp, epc::KktTolerances{}, ws).applies) return 5;
   epc::Vec u0(3);
   law.first_input(qp, ws, u0);

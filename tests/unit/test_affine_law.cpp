@@ -54,8 +54,8 @@ class AffineLaw : public ::testing::TestWithParam<int> {};
 
 TEST_P(AffineLaw, PassesAtTheSolversActiveSetAndReproducesTheOptimum) {
   const MpcProblem p = outer_loop_problem(GetParam());
-  const ParametricQp qp{CondensedMpc(p)};
-  const CondensedMpc& mpc = qp.mpc();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
   DualActiveSetQp solver(mpc.n(), mpc.m());
   ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
   LawWorkspace ws(qp);
@@ -73,7 +73,7 @@ TEST_P(AffineLaw, PassesAtTheSolversActiveSetAndReproducesTheOptimum) {
 
     CompactLaw law;
     ASSERT_TRUE(law.build(qp, a));
-    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th, ws);
     const LawCheck ck = law.check(qp, tol, ws);
     EXPECT_TRUE(ck.applies) << "trial " << trial << " worst " << ck.worst;
     law.plan(qp, ws);
@@ -84,7 +84,7 @@ TEST_P(AffineLaw, PassesAtTheSolversActiveSetAndReproducesTheOptimum) {
 
     EFormLaw elaw;
     ASSERT_TRUE(elaw.build(qp, a));
-    EXPECT_TRUE(elaw.check(qp, th, tol, ws).applies);
+    EXPECT_TRUE(elaw.check(qp, tol, ws).applies);
     EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8);
   }
   EXPECT_GT(constrained, 200) << "the sampled ticks should mostly hit constraints";
@@ -92,8 +92,8 @@ TEST_P(AffineLaw, PassesAtTheSolversActiveSetAndReproducesTheOptimum) {
 
 TEST_P(AffineLaw, WhereverTheCheckPassesTheCommandIsTheQpOptimum) {
   const MpcProblem p = outer_loop_problem(GetParam());
-  const ParametricQp qp{CondensedMpc(p)};
-  const CondensedMpc& mpc = qp.mpc();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
   DualActiveSetQp solver(mpc.n(), mpc.m());
   ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
   LawWorkspace ws(qp);
@@ -133,7 +133,7 @@ TEST_P(AffineLaw, WhereverTheCheckPassesTheCommandIsTheQpOptimum) {
     mpc.linear_term(th, h);
     mpc.bounds(th, gamma);
     ASSERT_EQ(solver.solve(h, gamma), QpStatus::kOptimal);
-    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th, ws);
     bool hit = false;
     for (const CompactLaw& law : library) {
       if (!law.check(qp, tol, ws).applies) continue;
@@ -150,8 +150,8 @@ TEST_P(AffineLaw, WhereverTheCheckPassesTheCommandIsTheQpOptimum) {
 
 TEST_P(AffineLaw, CompactAndEFormAgree) {
   const MpcProblem p = outer_loop_problem(GetParam());
-  const ParametricQp qp{CondensedMpc(p)};
-  const CondensedMpc& mpc = qp.mpc();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
   DualActiveSetQp solver(mpc.n(), mpc.m());
   ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
   LawWorkspace ws(qp);
@@ -174,15 +174,22 @@ TEST_P(AffineLaw, CompactAndEFormAgree) {
     th = random_tick(p, rng);
     std::uniform_real_distribution<double> tighten(0.5, 1.0);
     for (Index i = 0; i < th.gx.size(); ++i) th.gx(i) *= tighten(rng);
-    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th, ws);
     law.check(qp, open, ws);
     law.plan(qp, ws);
     const Index na = static_cast<Index>(a.size());
     lam_c.head(na) = ws.lambda.head(na);
     U_c = ws.U;
-    elaw.check(qp, th, open, ws);
+    elaw.check(qp, open, ws);
     const double scale = 1.0 + U_c.cwiseAbs().maxCoeff();
     EXPECT_LT((ws.U - U_c).cwiseAbs().maxCoeff(), 1e-10 * scale) << "trial " << trial;
+    if (na > 0) {
+      const double lscale = 1.0 + lam_c.head(na).cwiseAbs().maxCoeff();
+      EXPECT_LT((ws.lambda.head(na) - lam_c.head(na)).cwiseAbs().maxCoeff(), 1e-10 * lscale);
+    }
+    const IndexSpan as{a.data(), static_cast<int>(a.size())};
+    uncached_check(qp, as, open, ws);
+    EXPECT_LT((ws.U - U_c).cwiseAbs().maxCoeff(), 1e-10 * scale) << "uncached, trial " << trial;
     if (na > 0) {
       const double lscale = 1.0 + lam_c.head(na).cwiseAbs().maxCoeff();
       EXPECT_LT((ws.lambda.head(na) - lam_c.head(na)).cwiseAbs().maxCoeff(), 1e-10 * lscale);
@@ -200,8 +207,8 @@ TEST_P(AffineLaw, CompactAndEFormAgree) {
 // further only the smaller set passes.
 TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
   const MpcProblem p = outer_loop_problem(GetParam());
-  const ParametricQp qp{CondensedMpc(p)};
-  const CondensedMpc& mpc = qp.mpc();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
   DualActiveSetQp solver(mpc.n(), mpc.m());
   ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
   LawWorkspace ws(qp);
@@ -229,10 +236,10 @@ TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
       th.r += t * dir.r;
       return th;
     };
-    qp.unconstrained(th0, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th0, ws);
     big.check(qp, tol, ws);
     const Vec lam0 = ws.lambda.head(static_cast<Index>(a.size()));
-    qp.unconstrained(at(1.0), ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(at(1.0), ws);
     big.check(qp, KktTolerances{1e300, 1e300}, ws);
     const Vec slope = ws.lambda.head(static_cast<Index>(a.size())) - lam0;
     // The first multiplier to reach zero along +t.
@@ -256,7 +263,7 @@ TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
     small.erase(small.begin() + static_cast<std::ptrdiff_t>(leaving));
     CompactLaw small_law;
     ASSERT_TRUE(small_law.build(qp, small));
-    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th, ws);
     const bool big_ok = big.check(qp, tol, ws).applies;
     if (!big_ok) continue;  // another row became violated first: not this boundary
     big.plan(qp, ws);
@@ -268,7 +275,7 @@ TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
     EXPECT_LT((ws.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8);
     // Past the boundary the multiplier of the leaving row is negative: the larger set fails.
     const double beyond = t_star + 1e-3 * std::max(1.0, t_star);
-    qp.unconstrained(at(beyond), ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(at(beyond), ws);
     EXPECT_FALSE(big.check(qp, tol, ws).applies);
     ++boundaries;
   }
@@ -279,8 +286,9 @@ INSTANTIATE_TEST_SUITE_P(Horizon, AffineLaw, ::testing::Values(10, 20));
 
 TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
   const MpcProblem p = outer_loop_problem(10);
-  const ParametricQp qp{CondensedMpc(p)};
-  const auto& rows = qp.mpc().rows();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
+  const auto& rows = mpc.rows();
   // Upper and lower bound of the same input: rows e_i and -e_i are linearly dependent.
   int up = -1, lo = -1;
   for (int i = 0; i < static_cast<int>(rows.size()); ++i) {
@@ -295,7 +303,7 @@ TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
   std::vector<int> dep{std::min(up, lo), std::max(up, lo)};
   EXPECT_FALSE(law.build(qp, dep));
   EXPECT_FALSE(elaw.build(qp, dep));
-  EXPECT_FALSE(law.build(qp, {5, 3}));    // not sorted
+  EXPECT_FALSE(law.build(qp, {5, 5}));    // repeated
   EXPECT_FALSE(law.build(qp, {-1}));      // out of range
   EXPECT_FALSE(law.build(qp, {qp.m()}));  // out of range
   EXPECT_TRUE(law.build(qp, {}));         // the unconstrained law
@@ -304,8 +312,8 @@ TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
 TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
   EPC_REQUIRE_ALLOCATION_COUNTER();
   const MpcProblem p = outer_loop_problem(10);
-  const ParametricQp qp{CondensedMpc(p)};
-  const CondensedMpc& mpc = qp.mpc();
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
   DualActiveSetQp solver(mpc.n(), mpc.m());
   ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
   std::mt19937 rng(5);
@@ -329,14 +337,16 @@ TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
   int applied = 0;
   test::AllocationCounter counter;
   for (const MpcParameters& th : ticks) {
-    qp.unconstrained(th, ws.U_unc, ws.gamma, ws.s);
+    qp.prepare(th, ws);
     for (std::size_t j = 0; j < laws.size(); ++j) {
       if (laws[j].check(qp, tol, ws).applies) {
         laws[j].first_input(qp, ws, u0);
         laws[j].plan(qp, ws);
         ++applied;
       }
-      elaws[j].check(qp, th, tol, ws);
+      elaws[j].check(qp, tol, ws);
+      const auto& a = laws[j].active();
+      uncached_check(qp, IndexSpan{a.data(), static_cast<int>(a.size())}, tol, ws);
     }
   }
   EXPECT_EQ(counter.stop(), 0u);

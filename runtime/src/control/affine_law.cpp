@@ -6,55 +6,70 @@
 namespace epc {
 namespace {
 
-bool valid_set(const std::vector<int>& active, int m, int n) {
-  if (static_cast<int>(active.size()) > n) return false;
-  for (std::size_t i = 0; i < active.size(); ++i) {
-    if (active[i] < 0 || active[i] >= m) return false;
-    if (i > 0 && active[i] <= active[i - 1]) return false;
-  }
-  return true;
-}
-
 // (Gamma_a H^-1 Gamma_a')^-1 = G_aa^-1 through a Cholesky factor; fails when G_aa is not
 // numerically positive definite, i.e. the rows are (nearly) linearly dependent.
 bool invert_gaa(const ParametricQp& qp, const std::vector<int>& active, Mat& out) {
   const Index na = static_cast<Index>(active.size());
-  Mat Gaa(na, na);
-  for (Index i = 0; i < na; ++i)
-    for (Index j = 0; j < na; ++j) Gaa(i, j) = qp.G()(active[i], active[j]);
   if (na == 0) {
     out.resize(0, 0);
     return true;
   }
+  Mat Gaa(na, na);
+  for (Index i = 0; i < na; ++i)
+    for (Index j = 0; j < na; ++j) Gaa(i, j) = qp.G()(active[i], active[j]);
   const Eigen::LLT<Mat> llt(Gaa);
   if (llt.info() != Eigen::Success) return false;
   const double dmax = Gaa.diagonal().maxCoeff();
-  const double lmin = llt.matrixL().toDenseMatrix().diagonal().minCoeff();
+  const double lmin = Mat(llt.matrixL()).diagonal().minCoeff();
   if (!(lmin * lmin > 1e-13 * dmax)) return false;
   out = llt.solve(Mat::Identity(na, na));
   out = 0.5 * (out + out.transpose()).eval();
   return true;
 }
 
-// Primal check shared by both forms: v = Gamma U - gamma, evaluated on the inactive rows.
-template <typename RowValue>
-void primal_check(int m, const std::vector<char>& mask, const KktTolerances& tol, RowValue value,
-                  LawCheck& out) {
-  for (int i = 0; i < m; ++i) {
-    if (mask[static_cast<std::size_t>(i)]) continue;
-    const double vi = value(i);
-    out.worst = std::max(out.worst, vi);
-    if (!(vi <= tol.primal)) {
+// Dual check on ws.lambda.head(na); false at the first multiplier below -tol (or NaN).
+bool dual_ok(Index na, const KktTolerances& tol, const LawWorkspace& ws, LawCheck& out) {
+  for (Index i = 0; i < na; ++i) {
+    out.worst = std::max(out.worst, -ws.lambda(i));
+    if (!(ws.lambda(i) >= -tol.dual)) return false;
+  }
+  return true;
+}
+
+// Primal check of ws.v (= Gamma U - gamma) on the rows outside `active`.
+void primal_check(IndexSpan active, const KktTolerances& tol, LawWorkspace& ws, LawCheck& out) {
+  for (int r : active) ws.active_mask[static_cast<std::size_t>(r)] = 1;
+  out.applies = true;
+  const Index m = ws.v.size();
+  for (Index i = 0; i < m; ++i) {
+    if (ws.active_mask[static_cast<std::size_t>(i)]) continue;
+    out.worst = std::max(out.worst, ws.v(i));
+    if (!(ws.v(i) <= tol.primal)) {
       out.applies = false;
-      return;
+      break;
     }
   }
+  for (int r : active) ws.active_mask[static_cast<std::size_t>(r)] = 0;
+}
+
+IndexSpan span_of(const std::vector<int>& v) {
+  return IndexSpan{v.data(), static_cast<int>(v.size())};
 }
 
 }  // namespace
 
+bool valid_active_set(const ParametricQp& qp, IndexSpan active) {
+  if (active.size > qp.n() || active.size < 0) return false;
+  std::vector<char> seen(static_cast<std::size_t>(qp.m()), 0);
+  for (int r : active) {
+    if (r < 0 || r >= qp.m() || seen[static_cast<std::size_t>(r)]) return false;
+    seen[static_cast<std::size_t>(r)] = 1;
+  }
+  return true;
+}
+
 bool CompactLaw::build(const ParametricQp& qp, const std::vector<int>& active) {
-  if (!valid_set(active, qp.m(), qp.n())) return false;
+  if (!valid_active_set(qp, span_of(active))) return false;
   Mat M;
   if (!invert_gaa(qp, active, M)) return false;
   active_ = active;
@@ -62,95 +77,115 @@ bool CompactLaw::build(const ParametricQp& qp, const std::vector<int>& active) {
   return true;
 }
 
-LawCheck CompactLaw::check(const ParametricQp& qp, const KktTolerances& tol,
-                           LawWorkspace& ws) const {
+LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Ref<const Mat>& M,
+                       const KktTolerances& tol, LawWorkspace& ws) {
   LawCheck out;
   out.worst = -1e300;
-  const Index na = static_cast<Index>(active_.size());
-  for (Index i = 0; i < na; ++i) ws.s_a(i) = ws.s(active_[i]);
-  auto lam = ws.lambda.head(na);
-  lam.noalias() = M_ * ws.s_a.head(na);
-  for (Index i = 0; i < na; ++i) {
-    out.worst = std::max(out.worst, -lam(i));
-    if (!(lam(i) >= -tol.dual)) return out;  // also rejects NaN
-  }
-  // v = s - G_a lambda_a is Gamma U - gamma for U = U_unc - W_a lambda_a.
+  const Index na = active.size;
+  for (Index i = 0; i < na; ++i) ws.s_a(i) = ws.s(active[static_cast<int>(i)]);
+  ws.lambda.head(na).noalias() = M * ws.s_a.head(na);
+  if (!dual_ok(na, tol, ws, out)) return out;
+  // v = s - G_a lambda_a equals Gamma U - gamma for U = U_unc - W_a lambda_a.
   ws.v = ws.s;
-  for (Index i = 0; i < na; ++i) ws.v -= lam(i) * qp.G().col(active_[i]);
-  for (int r : active_) ws.active_mask[static_cast<std::size_t>(r)] = 1;
-  out.applies = true;
-  primal_check(
-      qp.m(), ws.active_mask, tol, [&](int i) { return ws.v(i); }, out);
-  for (int r : active_) ws.active_mask[static_cast<std::size_t>(r)] = 0;
+  for (Index i = 0; i < na; ++i) ws.v -= ws.lambda(i) * qp.G().col(active[static_cast<int>(i)]);
+  primal_check(active, tol, ws, out);
   return out;
 }
 
+void compact_first_input(const ParametricQp& qp, IndexSpan active, const LawWorkspace& ws,
+                         VecRef u0) {
+  const Index nf = qp.nu_first();
+  u0 = ws.U_unc.head(nf);
+  for (int i = 0; i < active.size; ++i) u0 -= ws.lambda(i) * qp.W().col(active[i]).head(nf);
+}
+
+void compact_plan(const ParametricQp& qp, IndexSpan active, LawWorkspace& ws) {
+  ws.U = ws.U_unc;
+  for (int i = 0; i < active.size; ++i) ws.U -= ws.lambda(i) * qp.W().col(active[i]);
+}
+
+LawCheck CompactLaw::check(const ParametricQp& qp, const KktTolerances& tol,
+                           LawWorkspace& ws) const {
+  return compact_check(qp, span_of(active_), M_, tol, ws);
+}
+
 void CompactLaw::first_input(const ParametricQp& qp, const LawWorkspace& ws, VecRef u0) const {
-  const int nu = qp.nu();
-  u0 = ws.U_unc.head(nu);
-  for (std::size_t i = 0; i < active_.size(); ++i)
-    u0 -= ws.lambda(static_cast<Index>(i)) * qp.W().col(active_[i]).head(nu);
+  compact_first_input(qp, span_of(active_), ws, u0);
 }
 
 void CompactLaw::plan(const ParametricQp& qp, LawWorkspace& ws) const {
-  ws.U = ws.U_unc;
-  for (std::size_t i = 0; i < active_.size(); ++i)
-    ws.U -= ws.lambda(static_cast<Index>(i)) * qp.W().col(active_[i]);
+  compact_plan(qp, span_of(active_), ws);
 }
 
 bool EFormLaw::build(const ParametricQp& qp, const std::vector<int>& active) {
-  if (!valid_set(active, qp.m(), qp.n())) return false;
-  const CondensedMpc& mpc = qp.mpc();
-  const Index na = static_cast<Index>(active.size());
-  Mat Ga(na, qp.n());
-  for (Index i = 0; i < na; ++i) Ga.row(i) = mpc.Gamma().row(active[i]);
+  if (!valid_active_set(qp, span_of(active))) return false;
   Mat Minv;
   if (!invert_gaa(qp, active, Minv)) return false;
+  const Index na = static_cast<Index>(active.size());
+  Mat Ga(na, qp.n());
+  for (Index i = 0; i < na; ++i) Ga.row(i) = qp.Gamma().row(active[i]);
   active_ = active;
   E1_ = Ga * qp.Hinv();
   E2_ = -Minv;  // -(E1 Gamma_a')^-1
   E3_ = E1_.transpose() * E2_;
   E4_ = qp.Hinv() + E3_ * E1_;
-  const Mat BtQ = mpc.Bbar().transpose() * mpc.Qbar();
-  E5_ = E4_ * BtQ;
-  E6_ = E3_.transpose() * BtQ;
-  E4R_ = E4_ * mpc.Rbar();
-  E3tR_ = E3_.transpose() * mpc.Rbar();
+  E4h_ = -(E4_ * qp.Htheta());
+  E3h_ = E3_.transpose() * qp.Htheta();
   return true;
 }
 
-LawCheck EFormLaw::check(const ParametricQp& qp, const MpcParameters& p, const KktTolerances& tol,
-                         LawWorkspace& ws) const {
-  const CondensedMpc& mpc = qp.mpc();
+LawCheck EFormLaw::check(const ParametricQp& qp, const KktTolerances& tol, LawWorkspace& ws) const {
   LawCheck out;
   out.worst = -1e300;
   const Index na = static_cast<Index>(active_.size());
-  ws.cbar.noalias() = mpc.Cbar() * p.c;
-  mpc.bounds(p, ws.gamma);  // gamma = [gx - Gxbar cbar; gu]
   for (Index i = 0; i < na; ++i) ws.s_a(i) = ws.gamma(active_[i]);
-  auto ga = ws.s_a.head(na);
-  // eq. 2.35 (corrected signs)
+  // eq. 2.35 (signs derived from eq. 2.32)
   auto lam = ws.lambda.head(na);
-  lam.noalias() = E6_ * ws.cbar;
-  lam.noalias() -= E6_ * p.r;
-  lam.noalias() -= E3tR_ * p.uref;
-  lam.noalias() += E2_ * ga;
-  for (Index i = 0; i < na; ++i) {
-    out.worst = std::max(out.worst, -lam(i));
-    if (!(lam(i) >= -tol.dual)) return out;
-  }
+  lam.noalias() = E3h_ * ws.theta_b;
+  lam.noalias() += E2_ * ws.s_a.head(na);
+  if (!dual_ok(na, tol, ws, out)) return out;
   // eq. 2.33
-  ws.U.noalias() = E5_ * p.r;
-  ws.U.noalias() -= E5_ * ws.cbar;
-  ws.U.noalias() += E4R_ * p.uref;
-  ws.U.noalias() -= E3_ * ga;
-  ws.v.noalias() = mpc.Gamma() * ws.U;
+  ws.U.noalias() = E4h_ * ws.theta_b;
+  ws.U.noalias() -= E3_ * ws.s_a.head(na);
+  ws.v.noalias() = qp.Gamma() * ws.U;
   ws.v -= ws.gamma;
-  for (int r : active_) ws.active_mask[static_cast<std::size_t>(r)] = 1;
-  out.applies = true;
-  primal_check(
-      qp.m(), ws.active_mask, tol, [&](int i) { return ws.v(i); }, out);
-  for (int r : active_) ws.active_mask[static_cast<std::size_t>(r)] = 0;
+  primal_check(span_of(active_), tol, ws, out);
+  return out;
+}
+
+LawCheck uncached_check(const ParametricQp& qp, IndexSpan active, const KktTolerances& tol,
+                        LawWorkspace& ws) {
+  LawCheck out;
+  out.worst = -1e300;
+  const Index n = qp.n(), na = active.size;
+  if (na > n) return out;
+  // Scratch columns: [0, na) E1' = H^-1 Gamma_a', [na, 2na) rows 0..na-1: Gamma_a H^-1 Gamma_a'
+  // (factored in place), column n+m: h, column n+m+1: temporaries.
+  auto E1t = ws.scratch.leftCols(na);
+  auto h = ws.scratch.col(qp.n() + qp.m());
+  auto tmp = ws.scratch.col(qp.n() + qp.m() + 1);
+  for (Index i = 0; i < na; ++i)
+    E1t.col(i).noalias() = qp.Hinv() * qp.Gamma().row(active[static_cast<int>(i)]).transpose();
+  auto Gaa = ws.scratch.block(0, na, na, na);
+  for (Index i = 0; i < na; ++i)
+    for (Index j = 0; j < na; ++j)
+      Gaa(i, j) = qp.Gamma().row(active[static_cast<int>(i)]).dot(E1t.col(j));
+  Eigen::LLT<Eigen::Ref<Mat>> llt(Gaa);
+  if (llt.info() != Eigen::Success) return out;
+  h.noalias() = qp.Htheta() * ws.theta_b;
+  // lambda = E2 (E1 h + gamma_a) = -(Gamma_a H^-1 Gamma_a')^-1 (E1 h + gamma_a)
+  auto lam = ws.lambda.head(na);
+  for (Index i = 0; i < na; ++i)
+    lam(i) = -(E1t.col(i).dot(h) + ws.gamma(active[static_cast<int>(i)]));
+  llt.solveInPlace(lam);
+  if (!dual_ok(na, tol, ws, out)) return out;
+  // U = -H^-1 h - E1' lambda
+  tmp.noalias() = qp.Hinv() * h;
+  ws.U = -tmp;
+  ws.U.noalias() -= E1t * lam;
+  ws.v.noalias() = qp.Gamma() * ws.U;
+  ws.v -= ws.gamma;
+  primal_check(active, tol, ws, out);
   return out;
 }
 

@@ -1,43 +1,114 @@
 #include "epc/control/parametric_qp.hpp"
 
 #include <Eigen/Cholesky>
-#include <utility>
+#include <numeric>
 
 namespace epc {
 
-ParametricQp::ParametricQp(CondensedMpc condensed) : mpc_(std::move(condensed)) {
-  const CondensedMpc& mpc = mpc_;
-  const Eigen::LLT<Mat> llt(mpc.H());
-  Hinv_ = llt.solve(Mat::Identity(mpc.n(), mpc.n()));
-  Hinv_ = 0.5 * (Hinv_ + Hinv_.transpose()).eval();
-  W_ = llt.solve(mpc.Gamma().transpose());
-  G_ = mpc.Gamma() * W_;
-  G_ = 0.5 * (G_ + G_.transpose()).eval();
-  Kr_ = -(Hinv_ * mpc.h_r());
-  Kc_ = -(Hinv_ * mpc.h_c());
-  Ku_ = -(Hinv_ * mpc.h_u());
+void ParameterLayout::stack(const MpcParameters& p, VecRef theta, VecRef g) const {
+  const int nr = N * nx, nuu = N * nu;
+  theta.head(nr) = p.r;
+  theta.segment(nr, nx) = p.c;
+  theta.segment(nr + nx, nuu) = p.uref;
+  g.head(mx) = p.gx;
+  g.segment(mx, mu) = p.gu;
 }
 
-void ParametricQp::unconstrained(const MpcParameters& p, VecRef U_unc, VecRef gamma,
-                                 VecRef s) const {
-  U_unc.noalias() = Kr_ * p.r;
-  U_unc.noalias() += Kc_ * p.c;
-  U_unc.noalias() += Ku_ * p.uref;
-  mpc_.bounds(p, gamma);
-  s.noalias() = mpc_.Gamma() * U_unc;
-  s -= gamma;
+ParametricQp::ParametricQp(const CondensedMpc& mpc) {
+  vars_.resize(static_cast<std::size_t>(mpc.n()));
+  rows_.resize(static_cast<std::size_t>(mpc.m()));
+  std::iota(vars_.begin(), vars_.end(), 0);
+  std::iota(rows_.begin(), rows_.end(), 0);
+  finish(mpc);
+}
+
+ParametricQp::ParametricQp(const CondensedMpc& mpc, const std::vector<int>& vars,
+                           const std::vector<int>& rows)
+    : vars_(vars), rows_(rows) {
+  finish(mpc);
+}
+
+void ParametricQp::finish(const CondensedMpc& mpc) {
+  layout_ = ParameterLayout{mpc.nx(), mpc.nu(), mpc.N(), mpc.mx(), mpc.mu()};
+  const Index n = static_cast<Index>(vars_.size()), m = static_cast<Index>(rows_.size());
+  nu_first_ = 0;
+  for (int v : vars_) nu_first_ += v < mpc.nu() ? 1 : 0;
+
+  H_.resize(n, n);
+  for (Index i = 0; i < n; ++i)
+    for (Index j = 0; j < n; ++j) H_(i, j) = mpc.H()(vars_[i], vars_[j]);
+  Gamma_.resize(m, n);
+  for (Index i = 0; i < m; ++i)
+    for (Index j = 0; j < n; ++j) Gamma_(i, j) = mpc.Gamma()(rows_[i], vars_[j]);
+
+  // Full parameter maps of the block, then the columns it actually reads.
+  const int p = layout_.theta_size();
+  const int nr = layout_.N * layout_.nx;
+  Mat hfull = Mat::Zero(n, p), gfull = Mat::Zero(m, p);
+  for (Index i = 0; i < n; ++i) {
+    hfull.block(i, 0, 1, nr) = mpc.h_r().row(vars_[i]);
+    hfull.block(i, nr, 1, layout_.nx) = mpc.h_c().row(vars_[i]);
+    hfull.block(i, nr + layout_.nx, 1, layout_.N * layout_.nu) = mpc.h_u().row(vars_[i]);
+  }
+  for (Index i = 0; i < m; ++i) gfull.block(i, nr, 1, layout_.nx) = mpc.gamma_c().row(rows_[i]);
+  cols_.clear();
+  for (int j = 0; j < p; ++j)
+    if (hfull.col(j).cwiseAbs().maxCoeff() > 0.0 ||
+        (m > 0 && gfull.col(j).cwiseAbs().maxCoeff() > 0.0))
+      cols_.push_back(j);
+  const Index nc = static_cast<Index>(cols_.size());
+  Htheta_.resize(n, nc);
+  Gtheta_.resize(m, nc);
+  for (Index j = 0; j < nc; ++j) {
+    Htheta_.col(j) = hfull.col(cols_[j]);
+    Gtheta_.col(j) = gfull.col(cols_[j]);
+  }
+
+  const Eigen::LLT<Mat> llt(H_);
+  Hinv_ = llt.solve(Mat::Identity(n, n));
+  Hinv_ = 0.5 * (Hinv_ + Hinv_.transpose()).eval();
+  W_ = llt.solve(Gamma_.transpose());
+  G_ = Gamma_ * W_;
+  G_ = 0.5 * (G_ + G_.transpose()).eval();
+  K_ = -(Hinv_ * Htheta_);
+}
+
+void ParametricQp::gather(ConstVecRef theta, ConstVecRef g, LawWorkspace& ws) const {
+  const Index nc = static_cast<Index>(cols_.size());
+  for (Index j = 0; j < nc; ++j) ws.theta_b(j) = theta(cols_[j]);
+  const Index m = static_cast<Index>(rows_.size());
+  for (Index i = 0; i < m; ++i) ws.gamma(i) = g(rows_[i]);
+  ws.gamma.noalias() += Gtheta_ * ws.theta_b;
+}
+
+void ParametricQp::unconstrained(LawWorkspace& ws) const {
+  ws.U_unc.noalias() = K_ * ws.theta_b;
+  ws.s.noalias() = Gamma_ * ws.U_unc;
+  ws.s -= ws.gamma;
+}
+
+void ParametricQp::prepare(const MpcParameters& p, LawWorkspace& ws) const {
+  layout_.stack(p, ws.theta, ws.g);
+  gather(ws.theta, ws.g, ws);
+  unconstrained(ws);
+}
+
+void ParametricQp::linear_term(const LawWorkspace& ws, VecRef h) const {
+  h.noalias() = Htheta_ * ws.theta_b;
 }
 
 LawWorkspace::LawWorkspace(const ParametricQp& qp)
-    : U_unc(qp.n()),
+    : theta(qp.layout().theta_size()),
+      g(qp.layout().bound_size()),
+      theta_b(static_cast<Index>(qp.theta_columns().size())),
+      U_unc(qp.n()),
       gamma(qp.m()),
       s(qp.m()),
       v(qp.m()),
       lambda(qp.n()),
       s_a(qp.n()),
       U(qp.n()),
-      tmp_n(qp.n()),
-      cbar(qp.mpc().N() * qp.mpc().nx()),
+      scratch(qp.n(), qp.n() + qp.m() + 2),
       active_mask(static_cast<std::size_t>(qp.m()), 0) {}
 
 }  // namespace epc

@@ -1,0 +1,113 @@
+#pragma once
+// The immutable controller database the runtime queries. Built once (from the
+// compiler's output or a loaded artifact), then shared read-only by any number of
+// control threads, each with its own QueryWorkspace (query.hpp).
+//
+// Built from DatabaseData: the condensed problem, its independent blocks, one
+// ParametricQp per block (the shared per-database caches of the compact form), the
+// tables of controllers, and the soft-constrained fallback problem of eq. 2.36-2.37.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "epc/control/affine_law.hpp"
+#include "epc/control/parametric_qp.hpp"
+#include "epc/db/blocks.hpp"
+#include "epc/db/database_data.hpp"
+#include "epc/mpc/condensed.hpp"
+
+namespace epc {
+
+struct DatabaseOptions {
+  /// Also form the report's cached E matrices of every oriented controller of every block
+  /// (needed only for LawForm::kEForm; costs O(n^2) doubles per controller and block).
+  bool eform_cache = false;
+};
+
+/// The fallback problem: the first N~ steps of the MPC with soft state rows, decomposed
+/// into its own blocks, and the index maps that cut its parameters out of the full ones.
+struct FallbackProblem {
+  MpcProblem problem;
+  std::unique_ptr<CondensedMpc> mpc;
+  BlockStructure blocks;
+  std::vector<ParametricQp> block_qps;
+  std::vector<std::vector<int>> soft_rows;  ///< per block: local rows that are state rows
+  std::vector<int> theta_index;             ///< theta_f(i) = theta(theta_index[i])
+  std::vector<int> bound_index;             ///< g_f(i) = g(bound_index[i])
+  /// For each input u_0[i] (0..nu-1), the fallback block that holds it.
+  std::vector<int> block_of_first_input;
+};
+
+/// An oriented controller as the query sees it: its table entry, whether it is the mirror
+/// image, and views of its rows (table-local) and M_a.
+struct ControllerView {
+  int entry = -1;
+  bool mirrored = false;
+  IndexSpan rows;             ///< as stored (apply `mirror` when mirrored)
+  const double* M = nullptr;  ///< na x na, column-major
+};
+
+class Database {
+ public:
+  /// Validates `data` (problem, block structure, every table array) and builds the caches.
+  /// Returns nullptr and a message naming the bad field when anything is inconsistent.
+  /// Allocates.
+  static std::unique_ptr<Database> create(DatabaseData data, std::string* error,
+                                          const DatabaseOptions& options = {});
+
+  const DatabaseData& data() const { return data_; }
+  const CondensedMpc& mpc() const { return *mpc_; }
+  const BlockStructure& blocks() const { return blocks_; }
+  const ParametricQp& block_qp(int b) const { return block_qps_[static_cast<std::size_t>(b)]; }
+  const ControllerTableData& table(int t) const {
+    return data_.tables[static_cast<std::size_t>(t)];
+  }
+  const FallbackProblem& fallback() const { return fallback_; }
+  const ParameterLayout& layout() const { return layout_; }
+  std::uint64_t hash() const { return hash_; }
+  bool has_eform_cache() const { return !eform_.empty(); }
+
+  /// Oriented controller o of table t (0 <= o < oriented()). Does not allocate.
+  ControllerView controller(int t, int o) const;
+  /// Cached E-form law of oriented controller o on block b (requires eform_cache).
+  const EFormLaw& eform(int b, int o) const;
+  /// Oriented controllers of table t by decreasing importance (the scan order of Alg. 1).
+  const std::vector<int>& importance_order(int t) const {
+    return importance_order_[static_cast<std::size_t>(t)];
+  }
+  /// First-step input (nu) held when nothing better is available: the model's hover input,
+  /// clipped to the input box of u_0.
+  const Vec& safe_input() const { return safe_input_; }
+  /// Box bounds of u_0 (nu each; +-inf where the problem has no box row).
+  const Vec& input_lower() const { return input_lower_; }
+  const Vec& input_upper() const { return input_upper_; }
+  /// Total number of oriented controllers over all tables.
+  long controllers() const;
+
+ private:
+  Database() = default;
+  std::string build(const DatabaseOptions& options);
+
+  DatabaseData data_;
+  std::unique_ptr<CondensedMpc> mpc_;
+  BlockStructure blocks_;
+  std::vector<ParametricQp> block_qps_;
+  ParameterLayout layout_;
+  std::uint64_t hash_ = 0;
+  FallbackProblem fallback_;
+  std::vector<std::vector<int>> importance_order_;
+  std::vector<std::vector<EFormLaw>> eform_;  // [block][oriented]
+  Vec safe_input_, input_lower_, input_upper_;
+};
+
+/// Empty if the tables of `data` are consistent with `blocks` (sizes, offsets, row ranges,
+/// mirrors, Phi/Omega ids, cold order a permutation, finite values); otherwise a message
+/// naming the table and field. Allocates.
+std::string validate_tables(const DatabaseData& data, const BlockStructure& blocks,
+                            const ParameterLayout& layout);
+
+/// The hover input of a model by name ("outer_loop" and "inner_loop": zero; "full_state":
+/// [m g, 0, 0, 0]); zero of size nu for an unknown name. Allocates.
+Vec hover_input_for(const std::string& model, const VehicleParams& vehicle, int nu);
+
+}  // namespace epc

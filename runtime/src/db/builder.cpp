@@ -1,0 +1,175 @@
+#include "epc/db/builder.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+namespace epc {
+
+DatabaseBuilder::DatabaseBuilder(DatabaseData base, bool keep_tables) : data_(std::move(base)) {
+  mpc_ = std::make_unique<CondensedMpc>(data_.problem);
+  blocks_ = decompose(*mpc_);
+  layout_ =
+      ParameterLayout{data_.problem.nx, data_.problem.nu, data_.problem.N, mpc_->mx(), mpc_->mu()};
+  for (const BlockStructure::Block& b : blocks_.blocks)
+    block_qps_.emplace_back(*mpc_, b.vars, b.rows);
+  const bool keep = keep_tables && validate_tables(data_, blocks_, layout_).empty();
+  if (!keep) {
+    data_.tables.assign(blocks_.tables.size(), ControllerTableData{});
+    for (std::size_t t = 0; t < blocks_.tables.size(); ++t) {
+      const auto& rep = blocks_.blocks[static_cast<std::size_t>(blocks_.tables[t].representative)];
+      data_.tables[t].table_rows = static_cast<int32_t>(rep.rows.size());
+      data_.tables[t].table_vars = static_cast<int32_t>(rep.vars.size());
+      data_.tables[t].mirror.assign(blocks_.tables[t].mirror.begin(),
+                                    blocks_.tables[t].mirror.end());
+    }
+  }
+  index_.resize(data_.tables.size());
+  phi_.resize(data_.tables.size());
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    ControllerTableData& tb = data_.tables[t];
+    for (int64_t e = 0; e < tb.entries(); ++e) {
+      std::vector<int> rows(
+          tb.active_rows.begin() + tb.active_offsets[static_cast<std::size_t>(e)],
+          tb.active_rows.begin() + tb.active_offsets[static_cast<std::size_t>(e) + 1]);
+      std::sort(rows.begin(), rows.end());
+      index_[t][rows] = static_cast<int>(e);
+    }
+    for (std::size_t i = 0; i < tb.phi_from.size(); ++i)
+      phi_[t][{tb.phi_from[i], tb.phi_to[i]}] += tb.phi_count[i];
+  }
+  previous_.assign(blocks_.blocks.size(), -1);
+  row_to_local_.assign(static_cast<std::size_t>(mpc_->m()), -1);
+  row_to_block_.assign(static_cast<std::size_t>(mpc_->m()), -1);
+  for (std::size_t b = 0; b < blocks_.blocks.size(); ++b)
+    for (std::size_t i = 0; i < blocks_.blocks[b].rows.size(); ++i) {
+      row_to_local_[static_cast<std::size_t>(blocks_.blocks[b].rows[i])] = static_cast<int>(i);
+      row_to_block_[static_cast<std::size_t>(blocks_.blocks[b].rows[i])] = static_cast<int>(b);
+    }
+}
+
+void DatabaseBuilder::break_chain() {
+  std::fill(previous_.begin(), previous_.end(), -1);
+}
+
+int DatabaseBuilder::controller_for(int b, const std::vector<int>& local_rows,
+                                    const MpcParameters& p, bool* added) {
+  if (added) *added = false;
+  const int t = blocks_.blocks[static_cast<std::size_t>(b)].table;
+  ControllerTableData& tb = data_.tables[static_cast<std::size_t>(t)];
+  std::vector<int> key = local_rows;
+  std::sort(key.begin(), key.end());
+  bool mirrored = false;
+  if (tb.symmetric()) {
+    std::vector<int> mk;
+    for (int r : key) mk.push_back(tb.mirror[static_cast<std::size_t>(r)]);
+    std::sort(mk.begin(), mk.end());
+    if (mk < key) {
+      key = mk;
+      mirrored = true;
+    }
+  }
+  auto& idx = index_[static_cast<std::size_t>(t)];
+  auto it = idx.find(key);
+  int entry;
+  if (it != idx.end()) {
+    entry = it->second;
+  } else {
+    CompactLaw law;
+    if (!law.build(block_qps_[static_cast<std::size_t>(b)], key)) return -1;
+    entry = static_cast<int>(tb.entries());
+    idx.emplace(key, entry);
+    tb.active_rows.insert(tb.active_rows.end(), key.begin(), key.end());
+    tb.active_offsets.push_back(static_cast<int64_t>(tb.active_rows.size()));
+    tb.matrices.insert(tb.matrices.end(), law.M().data(), law.M().data() + law.M().size());
+    tb.matrix_offsets.push_back(static_cast<int64_t>(tb.matrices.size()));
+    Vec theta(layout_.theta_size()), g(layout_.bound_size());
+    layout_.stack(p, theta, g);
+    tb.witness_theta.insert(tb.witness_theta.end(), theta.data(), theta.data() + theta.size());
+    tb.witness_bounds.insert(tb.witness_bounds.end(), g.data(), g.data() + g.size());
+    tb.witness_block.push_back(b);
+    tb.witness_mirrored.push_back(mirrored ? 1 : 0);
+    const int per = tb.symmetric() ? 2 : 1;
+    tb.visits.resize(tb.visits.size() + static_cast<std::size_t>(per), 0);
+    tb.importance.resize(tb.importance.size() + static_cast<std::size_t>(per), 0.0);
+    if (added) *added = true;
+  }
+  return tb.symmetric() ? 2 * entry + (mirrored ? 1 : 0) : entry;
+}
+
+int DatabaseBuilder::observe(const MpcParameters& p, IndexSpan active, std::vector<int>* oriented) {
+  const std::size_t nb = blocks_.blocks.size();
+  std::vector<std::vector<int>> local(nb);
+  for (int r : active) {
+    if (r < 0 || r >= mpc_->m()) continue;
+    const int b = row_to_block_[static_cast<std::size_t>(r)];
+    if (b >= 0)
+      local[static_cast<std::size_t>(b)].push_back(row_to_local_[static_cast<std::size_t>(r)]);
+  }
+  if (oriented) oriented->assign(nb, -1);
+  int added_count = 0;
+  for (std::size_t b = 0; b < nb; ++b) {
+    bool added = false;
+    const int o = controller_for(static_cast<int>(b), local[b], p, &added);
+    added_count += added ? 1 : 0;
+    if (oriented) (*oriented)[b] = o;
+    const int t = blocks_.blocks[b].table;
+    ControllerTableData& tb = data_.tables[static_cast<std::size_t>(t)];
+    if (o >= 0) {
+      ++tb.visits[static_cast<std::size_t>(o)];
+      if (previous_[b] >= 0) ++phi_[static_cast<std::size_t>(t)][{previous_[b], o}];
+    }
+    previous_[b] = o;
+  }
+  return added_count;
+}
+
+long DatabaseBuilder::entries() const {
+  long n = 0;
+  for (const auto& tb : data_.tables) n += static_cast<long>(tb.entries());
+  return n;
+}
+
+std::vector<long> DatabaseBuilder::entries_per_table() const {
+  std::vector<long> out;
+  for (const auto& tb : data_.tables) out.push_back(static_cast<long>(tb.oriented()));
+  return out;
+}
+
+DatabaseData DatabaseBuilder::finish() const {
+  DatabaseData out = data_;
+  for (std::size_t t = 0; t < out.tables.size(); ++t) {
+    ControllerTableData& tb = out.tables[t];
+    const int O = static_cast<int>(tb.oriented());
+    tb.phi_from.clear();
+    tb.phi_to.clear();
+    tb.phi_count.clear();
+    std::vector<std::vector<std::pair<int64_t, int>>> succ(static_cast<std::size_t>(O));
+    for (const auto& kv : phi_[t]) {  // std::map: sorted by (from, to)
+      tb.phi_from.push_back(kv.first.first);
+      tb.phi_to.push_back(kv.first.second);
+      tb.phi_count.push_back(kv.second);
+      succ[static_cast<std::size_t>(kv.first.first)].push_back({kv.second, kv.first.second});
+    }
+    tb.omega.clear();
+    tb.omega_offsets.assign(1, 0);
+    for (auto& s : succ) {
+      // Most frequent successor first; ties by id for determinism.
+      std::sort(s.begin(), s.end(), [](const auto& a, const auto& b) {
+        return a.first != b.first ? a.first > b.first : a.second < b.second;
+      });
+      for (const auto& e : s) tb.omega.push_back(e.second);
+      tb.omega_offsets.push_back(static_cast<int64_t>(tb.omega.size()));
+    }
+    for (int o = 0; o < O; ++o)
+      tb.importance[static_cast<std::size_t>(o)] =
+          static_cast<double>(tb.visits[static_cast<std::size_t>(o)]);
+    tb.cold_order.resize(static_cast<std::size_t>(O));
+    std::iota(tb.cold_order.begin(), tb.cold_order.end(), 0);
+    std::stable_sort(tb.cold_order.begin(), tb.cold_order.end(), [&](int a, int b) {
+      return tb.visits[static_cast<std::size_t>(a)] > tb.visits[static_cast<std::size_t>(b)];
+    });
+  }
+  return out;
+}
+
+}  // namespace epc

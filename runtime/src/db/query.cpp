@@ -1,0 +1,286 @@
+#include "epc/db/query.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+namespace epc {
+
+const char* to_string(QueryStatus s) {
+  switch (s) {
+    case QueryStatus::kDatabase:
+      return "database";
+    case QueryStatus::kFallback:
+      return "fallback";
+    case QueryStatus::kLastResort:
+      return "last_resort";
+    case QueryStatus::kRejectedInput:
+      return "rejected_input";
+  }
+  return "unknown";
+}
+
+namespace {
+QpSettings fallback_settings(const Database& db) {
+  QpSettings s;
+  s.max_iterations = db.data().fallback.max_iterations;
+  return s;
+}
+}  // namespace
+
+QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
+  const ParameterLayout& L = db.layout();
+  for (int b = 0; b < static_cast<int>(db.blocks().blocks.size()); ++b)
+    law_ws_.emplace_back(db.block_qp(b));
+  const FallbackProblem& f = db.fallback();
+  int max_n = 0;
+  for (std::size_t b = 0; b < f.block_qps.size(); ++b) {
+    const ParametricQp& q = f.block_qps[b];
+    fallback_ws_.emplace_back(q);
+    const int ns = static_cast<int>(f.soft_rows[b].size());
+    fallback_qp_.emplace_back(q.n(), q.m(), ns, fallback_settings(db));
+    const Vec S = Vec::Constant(ns, db.data().fallback.slack_weight);
+    const bool ok =
+        fallback_qp_.back().setup(q.H(), q.Gamma(), IndexSpan{f.soft_rows[b].data(), ns}, S);
+    (void)ok;  // H is positive definite by construction; a failure answers kNotSetUp later
+    fallback_warm_.emplace_back(static_cast<std::size_t>(q.n() + ns + 1), 0);
+    fallback_warm_size_.push_back(0);
+    max_n = std::max(max_n, q.n());
+  }
+  fallback_done_.assign(f.block_qps.size(), 0);
+  fallback_h_.resize(max_n);
+  theta_.resize(L.theta_size());
+  g_.resize(L.bound_size());
+  theta_f_.resize(static_cast<Index>(f.theta_index.size()));
+  g_f_.resize(static_cast<Index>(f.bound_index.size()));
+  plan_ = Vec::Zero(L.N * L.nu);
+  int max_rows = 0, max_vars = 0;
+  for (const auto& tb : db.data().tables) {
+    max_rows = std::max(max_rows, tb.table_rows);
+    max_vars = std::max(max_vars, tb.table_vars);
+  }
+  mirrored_rows_.resize(static_cast<std::size_t>(std::max(1, max_vars)));
+  u_block_.resize(std::max(1, L.nu));
+  previous_.assign(db.blocks().blocks.size(), -1);
+  for (const auto& tb : db.data().tables)
+    stamp_.emplace_back(static_cast<std::size_t>(tb.oriented()), 0u);
+  last_u0_ = db.safe_input();
+}
+
+void QueryWorkspace::reset() {
+  std::fill(previous_.begin(), previous_.end(), -1);
+  std::fill(fallback_warm_size_.begin(), fallback_warm_size_.end(), 0);
+  has_last_ = false;
+  last_u0_ = db_->safe_input();
+}
+
+bool QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) {
+  const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
+  const ControllerView cv = db_->controller(t, o);
+  const ParametricQp& qp = db_->block_qp(b);
+  LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+  IndexSpan rows = cv.rows;
+  if (cv.mirrored) {
+    const auto& mirror = db_->table(t).mirror;
+    for (int i = 0; i < rows.size; ++i)
+      mirrored_rows_[static_cast<std::size_t>(i)] = mirror[static_cast<std::size_t>(rows[i])];
+    rows = IndexSpan{mirrored_rows_.data(), rows.size};
+  }
+  switch (options.form) {
+    case LawForm::kCompact: {
+      const Eigen::Map<const Mat> M(cv.M, rows.size, rows.size);
+      return compact_check(qp, rows, M, options.tolerances, ws).applies;
+    }
+    case LawForm::kEForm:
+      return db_->eform(b, o).check(qp, options.tolerances, ws).applies;
+    case LawForm::kUncached:
+      return uncached_check(qp, rows, options.tolerances, ws).applies;
+  }
+  return false;
+}
+
+// After a passing check_candidate(b, o): write the block's first inputs (and plan).
+void QueryWorkspace::apply_hit(int b, int o, const QueryOptions& options, VecRef u0) {
+  const ParametricQp& qp = db_->block_qp(b);
+  LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+  const int nf = qp.nu_first();
+  if (options.form == LawForm::kCompact) {
+    // check_candidate left the (possibly mirrored) rows in place for this candidate.
+    const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
+    const ControllerView cv = db_->controller(t, o);
+    const IndexSpan rows = cv.mirrored ? IndexSpan{mirrored_rows_.data(), cv.rows.size} : cv.rows;
+    compact_first_input(qp, rows, ws, u_block_.head(nf));
+    if (options.want_plan) compact_plan(qp, rows, ws);
+  } else {
+    u_block_.head(nf) = ws.U.head(nf);
+  }
+  for (int i = 0; i < nf; ++i) u0(qp.vars()[static_cast<std::size_t>(i)]) = u_block_(i);
+  if (options.want_plan)
+    for (std::size_t i = 0; i < qp.vars().size(); ++i)
+      plan_(qp.vars()[i]) = ws.U(static_cast<Index>(i));
+}
+
+bool QueryWorkspace::solve_fallback_block(int fb, VecRef u0, QueryResult& result) {
+  const FallbackProblem& f = db_->fallback();
+  const ParametricQp& q = f.block_qps[static_cast<std::size_t>(fb)];
+  LawWorkspace& ws = fallback_ws_[static_cast<std::size_t>(fb)];
+  SoftConstrainedQp& qp = fallback_qp_[static_cast<std::size_t>(fb)];
+  q.gather(theta_f_, g_f_, ws);
+  auto h = fallback_h_.head(q.n());
+  q.linear_term(ws, h);
+  std::vector<int>& warm = fallback_warm_[static_cast<std::size_t>(fb)];
+  int& warm_n = fallback_warm_size_[static_cast<std::size_t>(fb)];
+  const QpStatus st = qp.solve(h, ws.gamma, IndexSpan{warm.data(), warm_n});
+  result.fallback_iterations += qp.iterations();
+  if (st != QpStatus::kOptimal || !qp.solution().allFinite()) {
+    warm_n = 0;
+    return false;
+  }
+  const IndexSpan a = qp.active_set();
+  warm_n = std::min(a.size, static_cast<int>(warm.size()));
+  std::copy(a.begin(), a.begin() + warm_n, warm.begin());
+  for (int i = 0; i < q.nu_first(); ++i)
+    u0(q.vars()[static_cast<std::size_t>(i)]) = qp.solution()(i);
+  return true;
+}
+
+// The clipped unconstrained law of block b (the compact form's U_unc), or the safe input.
+void QueryWorkspace::last_resort(int b, VecRef u0) {
+  const ParametricQp& qp = db_->block_qp(b);
+  LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+  qp.unconstrained(ws);
+  for (int i = 0; i < qp.nu_first(); ++i) {
+    const int v = qp.vars()[static_cast<std::size_t>(i)];
+    double u = ws.U_unc(i);
+    if (!std::isfinite(u)) u = db_->safe_input()(v);
+    u0(v) = std::min(std::max(u, db_->input_lower()(v)), db_->input_upper()(v));
+  }
+}
+
+QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& options, VecRef u0) {
+  QueryResult result;
+  const Database& db = *db_;
+  const int nblocks = static_cast<int>(db.blocks().blocks.size());
+  result.blocks = nblocks;
+  const int nu = db.layout().nu;
+  if (u0.size() != nu) {
+    result.rejected_field = "u0: expected nu entries";
+    return result;
+  }
+  if (const char* bad = db.mpc().check_parameters(p)) {
+    result.rejected_field = bad;
+    u0 = has_last_ ? last_u0_ : db.safe_input();
+    return result;
+  }
+  if (options.form == LawForm::kEForm && !db.has_eform_cache()) {
+    result.rejected_field = "options.form: the E form needs DatabaseOptions::eform_cache";
+    u0 = has_last_ ? last_u0_ : db.safe_input();
+    return result;
+  }
+  db.layout().stack(p, theta_, g_);
+
+  // A constant row (no decision variable) that is violated makes the hard QP infeasible:
+  // no stored controller can be optimal, every block goes to the fallback.
+  bool infeasible = false;
+  for (int r : db.blocks().constant_rows) {
+    const double gamma = g_(r) + db.mpc().gamma_c().row(r).dot(p.c);
+    if (gamma < -options.tolerances.primal) infeasible = true;
+  }
+
+  int budget = options.max_candidates > 0 ? options.max_candidates : -1;
+  bool any_fallback = false, any_last_resort = false;
+  std::fill(fallback_done_.begin(), fallback_done_.end(), 0);
+  bool fallback_params_ready = false;
+  for (int b = 0; b < nblocks; ++b) {
+    const ParametricQp& qp = db.block_qp(b);
+    LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+    qp.gather(theta_, g_, ws);
+    if (options.form == LawForm::kCompact) qp.unconstrained(ws);
+    const int t = db.blocks().blocks[static_cast<std::size_t>(b)].table;
+    const ControllerTableData& tb = db.table(t);
+    std::vector<std::uint32_t>& stamp = stamp_[static_cast<std::size_t>(t)];
+    if (++generation_ == 0) {  // wrapped: clear every stamp once
+      for (auto& s : stamp_) std::fill(s.begin(), s.end(), 0u);
+      generation_ = 1;
+    }
+    int found = -1;
+    auto try_candidate = [&](int o) {
+      if (stamp[static_cast<std::size_t>(o)] == generation_) return false;
+      stamp[static_cast<std::size_t>(o)] = generation_;
+      if (budget == 0) return false;
+      if (budget > 0) --budget;
+      ++result.candidates_checked;
+      if (check_candidate(b, o, options)) {
+        found = o;
+        return true;
+      }
+      return false;
+    };
+    if (!infeasible) {
+      if (options.order == QueryOrder::kMarkov) {
+        const int prev = previous_[static_cast<std::size_t>(b)];
+        if (prev >= 0) {
+          for (int64_t i = tb.omega_offsets[static_cast<std::size_t>(prev)];
+               i < tb.omega_offsets[static_cast<std::size_t>(prev) + 1] && found < 0 && budget != 0;
+               ++i)
+            try_candidate(tb.omega[static_cast<std::size_t>(i)]);
+        }
+        for (std::size_t i = 0; i < tb.cold_order.size() && found < 0 && budget != 0; ++i)
+          try_candidate(tb.cold_order[i]);
+      } else {
+        const std::vector<int>& ord = db.importance_order(t);
+        for (std::size_t i = 0; i < ord.size() && found < 0 && budget != 0; ++i)
+          try_candidate(ord[i]);
+      }
+    }
+    if (found >= 0) {
+      // `found` was the last candidate checked, so the workspace holds its multipliers.
+      apply_hit(b, found, options, u0);
+      previous_[static_cast<std::size_t>(b)] = found;
+      ++result.blocks_hit;
+      continue;
+    }
+    previous_[static_cast<std::size_t>(b)] = -1;
+    // Fallback for the first-step inputs of this block.
+    if (!fallback_params_ready) {
+      const FallbackProblem& f = db.fallback();
+      for (std::size_t i = 0; i < f.theta_index.size(); ++i)
+        theta_f_(static_cast<Index>(i)) = theta_(f.theta_index[i]);
+      for (std::size_t i = 0; i < f.bound_index.size(); ++i)
+        g_f_(static_cast<Index>(i)) = g_(f.bound_index[i]);
+      fallback_params_ready = true;
+    }
+    bool ok = true;
+    for (int i = 0; i < qp.nu_first(); ++i) {
+      const int v = qp.vars()[static_cast<std::size_t>(i)];
+      const int fb = db.fallback().block_of_first_input[static_cast<std::size_t>(v)];
+      if (fb < 0) {
+        ok = false;
+        continue;
+      }
+      if (fallback_done_[static_cast<std::size_t>(fb)]) continue;
+      fallback_done_[static_cast<std::size_t>(fb)] = 1;
+      ok = solve_fallback_block(fb, u0, result) && ok;
+    }
+    any_fallback = true;
+    if (!ok) {
+      last_resort(b, u0);
+      any_last_resort = true;
+    }
+  }
+  result.status = any_last_resort ? QueryStatus::kLastResort
+                  : any_fallback  ? QueryStatus::kFallback
+                                  : QueryStatus::kDatabase;
+  // The runtime never returns a non-finite command.
+  for (int i = 0; i < nu; ++i) {
+    if (!std::isfinite(u0(i))) {
+      u0(i) = db.safe_input()(i);
+      result.status = QueryStatus::kLastResort;
+    }
+  }
+  last_u0_ = u0;
+  has_last_ = true;
+  return result;
+}
+
+}  // namespace epc
