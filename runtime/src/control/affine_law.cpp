@@ -83,7 +83,9 @@ LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Re
   out.worst = -1e300;
   const Index na = active.size;
   for (Index i = 0; i < na; ++i) ws.s_a(i) = ws.s(active[static_cast<int>(i)]);
-  ws.lambda.head(na).noalias() = M * ws.s_a.head(na);
+  auto lam = ws.lambda.head(na);
+  lam.setZero();
+  for (Index j = 0; j < na; ++j) lam += ws.s_a(j) * M.col(j);  // small: no GEMV call
   if (!dual_ok(na, tol, ws, out)) return out;
   // v = s - G_a lambda_a equals Gamma U - gamma for U = U_unc - W_a lambda_a.
   ws.v = ws.s;

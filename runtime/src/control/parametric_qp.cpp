@@ -64,6 +64,25 @@ void ParametricQp::finish(const CondensedMpc& mpc) {
     Gtheta_.col(j) = gfull.col(cols_[j]);
   }
 
+  gamma_row_ptr_.assign(1, 0);
+  gamma_col_.clear();
+  gamma_val_.clear();
+  for (Index i = 0; i < m; ++i) {
+    for (Index j = 0; j < n; ++j)
+      if (Gamma_(i, j) != 0.0) {
+        gamma_col_.push_back(static_cast<int>(j));
+        gamma_val_.push_back(Gamma_(i, j));
+      }
+    gamma_row_ptr_.push_back(static_cast<int>(gamma_col_.size()));
+  }
+  gtheta_cols_.clear();
+  for (Index j = 0; j < nc; ++j)
+    if (m > 0 && Gtheta_.col(j).cwiseAbs().maxCoeff() > 0.0)
+      gtheta_cols_.push_back(static_cast<int>(j));
+  Gtheta_nz_.resize(m, static_cast<Index>(gtheta_cols_.size()));
+  for (std::size_t j = 0; j < gtheta_cols_.size(); ++j)
+    Gtheta_nz_.col(static_cast<Index>(j)) = Gtheta_.col(gtheta_cols_[j]);
+
   const Eigen::LLT<Mat> llt(H_);
   Hinv_ = llt.solve(Mat::Identity(n, n));
   Hinv_ = 0.5 * (Hinv_ + Hinv_.transpose()).eval();
@@ -78,13 +97,25 @@ void ParametricQp::gather(ConstVecRef theta, ConstVecRef g, LawWorkspace& ws) co
   for (Index j = 0; j < nc; ++j) ws.theta_b(j) = theta(cols_[j]);
   const Index m = static_cast<Index>(rows_.size());
   for (Index i = 0; i < m; ++i) ws.gamma(i) = g(rows_[i]);
-  ws.gamma.noalias() += Gtheta_ * ws.theta_b;
+  for (std::size_t j = 0; j < gtheta_cols_.size(); ++j)
+    ws.gamma += ws.theta_b(gtheta_cols_[j]) * Gtheta_nz_.col(static_cast<Index>(j));
 }
 
 void ParametricQp::unconstrained(LawWorkspace& ws) const {
-  ws.U_unc.noalias() = K_ * ws.theta_b;
-  ws.s.noalias() = Gamma_ * ws.U_unc;
-  ws.s -= ws.gamma;
+  // Column axpys instead of a general GEMV call: the blocks are small (tens of rows), where
+  // the call and blocking overhead of the general kernel dominates.
+  ws.U_unc.setZero();
+  const Index nc = K_.cols();
+  for (Index j = 0; j < nc; ++j) ws.U_unc += ws.theta_b(j) * K_.col(j);
+  const Index m = static_cast<Index>(rows_.size());
+  for (Index i = 0; i < m; ++i) {
+    double acc = -ws.gamma(i);
+    for (int k = gamma_row_ptr_[static_cast<std::size_t>(i)];
+         k < gamma_row_ptr_[static_cast<std::size_t>(i) + 1]; ++k)
+      acc += gamma_val_[static_cast<std::size_t>(k)] *
+             ws.U_unc(gamma_col_[static_cast<std::size_t>(k)]);
+    ws.s(i) = acc;
+  }
 }
 
 void ParametricQp::prepare(const MpcParameters& p, LawWorkspace& ws) const {

@@ -167,7 +167,27 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     result.rejected_field = "u0: expected nu entries";
     return result;
   }
-  if (const char* bad = db.mpc().check_parameters(p)) {
+  // Sizes first, then finiteness in one pass over the stacked copy.
+  const ParameterLayout& L = db.layout();
+  const char* bad = nullptr;
+  if (p.r.size() != L.N * L.nx)
+    bad = "reference: expected N*nx entries";
+  else if (p.c.size() != L.nx)
+    bad = "c: expected nx entries";
+  else if (p.uref.size() != L.N * L.nu)
+    bad = "uref: expected N*nu entries";
+  else if (p.gx.size() != L.mx)
+    bad = "gx: expected one bound per state-constraint row";
+  else if (p.gu.size() != L.mu)
+    bad = "gu: expected one bound per input-constraint row";
+  if (!bad) {
+    L.stack(p, theta_, g_);
+    if (!theta_.allFinite())
+      bad = db.mpc().check_parameters(p);
+    else if (!g_.allFinite())
+      bad = db.mpc().check_parameters(p);
+  }
+  if (bad) {
     result.rejected_field = bad;
     u0 = has_last_ ? last_u0_ : db.safe_input();
     return result;
@@ -177,8 +197,6 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     u0 = has_last_ ? last_u0_ : db.safe_input();
     return result;
   }
-  db.layout().stack(p, theta_, g_);
-
   // A constant row (no decision variable) that is violated makes the hard QP infeasible:
   // no stored controller can be optimal, every block goes to the fallback.
   bool infeasible = false;

@@ -77,6 +77,13 @@ class ParametricQp {
   int nu_first_ = 0;
   std::vector<int> vars_, rows_, cols_;
   Mat H_, Gamma_, Hinv_, W_, G_, Htheta_, K_, Gtheta_;
+  // The per-query products exploit structure: Gamma is mostly box rows (one entry) and
+  // prefix sums (state rows of a chain of integrators), so it is kept in compressed rows;
+  // gamma depends on only a few parameters (c), so Gtheta is kept on its non-zero columns.
+  std::vector<int> gamma_row_ptr_, gamma_col_;
+  std::vector<double> gamma_val_;
+  std::vector<int> gtheta_cols_;  // columns of theta_b that Gtheta reads
+  Mat Gtheta_nz_;                 // m x |gtheta_cols_|
 };
 
 /// Tolerances of the parametric KKT check. A row outside the active set is accepted
