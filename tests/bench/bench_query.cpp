@@ -142,6 +142,8 @@ BENCHMARK(BM_QueryDefault)
     ->MinTime(0.5);
 
 // ---- 2. Scaling: one coupled block, 10 .. 10 000 controllers ---------------------------
+// The controllers of a training flight, padded with the optimal sets of random ticks.
+// The controllers of a training flight, padded with the optimal sets of random ticks.
 
 const Case& scaling_case(int size) {
   static std::map<int, std::unique_ptr<Case>> cache;
@@ -183,16 +185,17 @@ const Case& scaling_case(int size) {
     mpc.linear_term(th, h);
     mpc.bounds(th, gamma);
     if (solver.solve(h, gamma) != QpStatus::kOptimal) continue;
-    b.observe(th, solver.active_set());
-    b.break_chain();
+    // Stored without a visit: padding must not outrank real experience in the cold order.
+    const IndexSpan set = solver.active_set();
+    b.controller_for(0, std::vector<int>(set.begin(), set.end()), th);
   }
   const DatabaseData built = b.finish();
   std::string err;
   slot->db = Database::create(built, &err);
-  const ClosedLoopResult held =
-      fly(p, CircleTrajectory(1.7, 2.2, 1.2, 30, 0.1, -0.2), at(1.8, -0.2, 1.2), 3000, 0.01);
-  slot->ticks = held.parameters;
-  slot->active = held.active_sets;
+  // Queries replay the training flight: the latency of a hit as the database grows around
+  // it (at the smallest sizes part of the flight is not stored and goes to the fallback).
+  slot->ticks = train.parameters;
+  slot->active = train.active_sets;
   return *slot;
 }
 
@@ -249,6 +252,9 @@ void BM_BenchmarkProblemQuery(benchmark::State& state) {
   run_queries(state, benchmark_case(), QueryOptions{});
 }
 BENCHMARK(BM_BenchmarkProblemQuery)->MinTime(0.5);
+// A fixed count of queries, for instruction counting (valgrind --tool=callgrind
+// --toggle-collect='epc::QueryWorkspace::query*'): deterministic, unlike wall time.
+BENCHMARK(BM_BenchmarkProblemQuery)->Name("BM_BenchmarkProblemQuery20000")->Iterations(20000);
 
 void BM_BenchmarkProblemQpWarm(benchmark::State& state) {
   const Case& c = benchmark_case();

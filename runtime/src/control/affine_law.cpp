@@ -81,16 +81,44 @@ LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Re
                        const KktTolerances& tol, LawWorkspace& ws) {
   LawCheck out;
   out.worst = -1e300;
-  const Index na = active.size;
-  for (Index i = 0; i < na; ++i) ws.s_a(i) = ws.s(active[static_cast<int>(i)]);
-  auto lam = ws.lambda.head(na);
-  lam.setZero();
-  for (Index j = 0; j < na; ++j) lam += ws.s_a(j) * M.col(j);  // small: no GEMV call
-  if (!dual_ok(na, tol, ws, out)) return out;
+  const int na = active.size;
+  const double* s = ws.s.data();
+  double* sa = ws.s_a.data();
+  double* lam = ws.lambda.data();
+  for (int i = 0; i < na; ++i) sa[i] = s[active[i]];
+  // lambda_a = M_a s_a, then dual feasibility (NaN fails the comparison).
+  const double* Mc = M.data();
+  const Index ldm = M.outerStride();
+  for (int i = 0; i < na; ++i) lam[i] = 0.0;
+  for (int j = 0; j < na; ++j) {
+    const double t = sa[j];
+    const double* col = Mc + j * ldm;
+    for (int i = 0; i < na; ++i) lam[i] += t * col[i];
+  }
+  for (int i = 0; i < na; ++i) {
+    out.worst = std::max(out.worst, -lam[i]);
+    if (!(lam[i] >= -tol.dual)) return out;
+  }
   // v = s - G_a lambda_a equals Gamma U - gamma for U = U_unc - W_a lambda_a.
-  ws.v = ws.s;
-  for (Index i = 0; i < na; ++i) ws.v -= ws.lambda(i) * qp.G().col(active[static_cast<int>(i)]);
-  primal_check(active, tol, ws, out);
+  const Index m = ws.s.size();
+  double* v = ws.v.data();
+  for (Index i = 0; i < m; ++i) v[i] = s[i];
+  const double* G = qp.G().data();
+  for (int j = 0; j < na; ++j) {
+    const double t = lam[j];
+    const double* col = G + static_cast<Index>(active[j]) * m;
+    for (Index i = 0; i < m; ++i) v[i] -= t * col[i];
+  }
+  // Active rows are ~0 by construction; mark them so they are not judged as inactive.
+  for (int j = 0; j < na; ++j) v[active[j]] = -1e300;
+  double worst = out.worst;
+  bool ok = true;
+  for (Index i = 0; i < m; ++i) {
+    worst = std::max(worst, v[i]);
+    ok = ok && v[i] <= tol.primal;
+  }
+  out.worst = worst;
+  out.applies = ok;
   return out;
 }
 

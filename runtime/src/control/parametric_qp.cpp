@@ -92,29 +92,45 @@ void ParametricQp::finish(const CondensedMpc& mpc) {
   K_ = -(Hinv_ * Htheta_);
 }
 
+// The per-query kernels below are plain loops over raw arrays: the blocks are small (tens
+// of rows and columns), where Eigen's general kernels spend more on dispatch than on the
+// arithmetic. GCC vectorizes the inner loops.
 void ParametricQp::gather(ConstVecRef theta, ConstVecRef g, LawWorkspace& ws) const {
-  const Index nc = static_cast<Index>(cols_.size());
-  for (Index j = 0; j < nc; ++j) ws.theta_b(j) = theta(cols_[j]);
-  const Index m = static_cast<Index>(rows_.size());
-  for (Index i = 0; i < m; ++i) ws.gamma(i) = g(rows_[i]);
-  for (std::size_t j = 0; j < gtheta_cols_.size(); ++j)
-    ws.gamma += ws.theta_b(gtheta_cols_[j]) * Gtheta_nz_.col(static_cast<Index>(j));
+  const double* th = theta.data();
+  double* tb = ws.theta_b.data();
+  const std::size_t nc = cols_.size();
+  for (std::size_t j = 0; j < nc; ++j) tb[j] = th[cols_[j]];
+  const double* gg = g.data();
+  double* gam = ws.gamma.data();
+  const std::size_t m = rows_.size();
+  for (std::size_t i = 0; i < m; ++i) gam[i] = gg[rows_[i]];
+  const double* col = Gtheta_nz_.data();
+  for (std::size_t j = 0; j < gtheta_cols_.size(); ++j, col += m) {
+    const double t = tb[gtheta_cols_[j]];
+    for (std::size_t i = 0; i < m; ++i) gam[i] += t * col[i];
+  }
 }
 
 void ParametricQp::unconstrained(LawWorkspace& ws) const {
-  // Column axpys instead of a general GEMV call: the blocks are small (tens of rows), where
-  // the call and blocking overhead of the general kernel dominates.
-  ws.U_unc.setZero();
-  const Index nc = K_.cols();
-  for (Index j = 0; j < nc; ++j) ws.U_unc += ws.theta_b(j) * K_.col(j);
-  const Index m = static_cast<Index>(rows_.size());
-  for (Index i = 0; i < m; ++i) {
-    double acc = -ws.gamma(i);
-    for (int k = gamma_row_ptr_[static_cast<std::size_t>(i)];
-         k < gamma_row_ptr_[static_cast<std::size_t>(i) + 1]; ++k)
-      acc += gamma_val_[static_cast<std::size_t>(k)] *
-             ws.U_unc(gamma_col_[static_cast<std::size_t>(k)]);
-    ws.s(i) = acc;
+  const Index n = K_.rows(), nc = K_.cols();
+  double* __restrict u = ws.U_unc.data();
+  const double* __restrict tb = ws.theta_b.data();
+  for (Index i = 0; i < n; ++i) u[i] = 0.0;
+  const double* __restrict col = K_.data();
+  for (Index j = 0; j < nc; ++j, col += n) {
+    const double t = tb[j];
+    for (Index i = 0; i < n; ++i) u[i] += t * col[i];
+  }
+  const std::size_t m = rows_.size();
+  const double* gam = ws.gamma.data();
+  double* s = ws.s.data();
+  const int* ptr = gamma_row_ptr_.data();
+  const int* ci = gamma_col_.data();
+  const double* val = gamma_val_.data();
+  for (std::size_t i = 0; i < m; ++i) {
+    double acc = -gam[i];
+    for (int k = ptr[i]; k < ptr[i + 1]; ++k) acc += val[k] * u[ci[k]];
+    s[i] = acc;
   }
 }
 

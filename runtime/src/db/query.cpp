@@ -21,6 +21,15 @@ const char* to_string(QueryStatus s) {
 }
 
 namespace {
+// True when every entry is finite: x * 0 is 0 for finite x and NaN for an infinity or a
+// NaN, and a NaN survives the sum. One vectorizable pass, no branches.
+bool all_finite(const Vec& x) {
+  double acc = 0.0;
+  const double* p = x.data();
+  for (Index i = 0; i < x.size(); ++i) acc += p[i] * 0.0;
+  return acc == 0.0;
+}
+
 QpSettings fallback_settings(const Database& db) {
   QpSettings s;
   s.max_iterations = db.data().fallback.max_iterations;
@@ -62,6 +71,7 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
   mirrored_rows_.resize(static_cast<std::size_t>(std::max(1, max_vars)));
   u_block_.resize(std::max(1, L.nu));
   previous_.assign(db.blocks().blocks.size(), -1);
+  used_.assign(db.blocks().blocks.size(), -1);
   for (const auto& tb : db.data().tables)
     stamp_.emplace_back(static_cast<std::size_t>(tb.oriented()), 0u);
   last_u0_ = db.safe_input();
@@ -69,6 +79,7 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
 
 void QueryWorkspace::reset() {
   std::fill(previous_.begin(), previous_.end(), -1);
+  std::fill(used_.begin(), used_.end(), -1);
   std::fill(fallback_warm_size_.begin(), fallback_warm_size_.end(), 0);
   has_last_ = false;
   last_u0_ = db_->safe_input();
@@ -182,10 +193,7 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     bad = "gu: expected one bound per input-constraint row";
   if (!bad) {
     L.stack(p, theta_, g_);
-    if (!theta_.allFinite())
-      bad = db.mpc().check_parameters(p);
-    else if (!g_.allFinite())
-      bad = db.mpc().check_parameters(p);
+    if (!all_finite(theta_) || !all_finite(g_)) bad = db.mpc().check_parameters(p);
   }
   if (bad) {
     result.rejected_field = bad;
@@ -255,10 +263,13 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
       // `found` was the last candidate checked, so the workspace holds its multipliers.
       apply_hit(b, found, options, u0);
       previous_[static_cast<std::size_t>(b)] = found;
+      used_[static_cast<std::size_t>(b)] = found;
       ++result.blocks_hit;
       continue;
     }
-    previous_[static_cast<std::size_t>(b)] = -1;
+    // The Markov state keeps the last controller that applied: after a miss the vehicle is
+    // usually still next to its region, so its successors remain the best first guesses.
+    used_[static_cast<std::size_t>(b)] = -1;
     // Fallback for the first-step inputs of this block.
     if (!fallback_params_ready) {
       const FallbackProblem& f = db.fallback();

@@ -107,7 +107,7 @@ struct LawWorkspace {
   Vec U_unc;    ///< n
   Vec gamma;    ///< m
   Vec s;        ///< m
-  Vec v;        ///< m, Gamma U - gamma of the last check
+  Vec v;        ///< m, Gamma U - gamma of the last check on its inactive rows
   Vec lambda;   ///< up to n active multipliers
   Vec s_a;      ///< up to n gathered slacks or bounds
   Vec U;        ///< n, plan of the last evaluated law

@@ -67,7 +67,7 @@ class QueryWorkspace {
 
   const Database& database() const { return *db_; }
   /// Oriented controller each block used on the last tick, -1 for a fallback.
-  const std::vector<int>& controllers() const { return previous_; }
+  const std::vector<int>& controllers() const { return used_; }
   /// Full plan (N nu) of the last database hit with want_plan; unspecified otherwise.
   const Vec& plan() const { return plan_; }
 
@@ -86,7 +86,8 @@ class QueryWorkspace {
   std::vector<char> fallback_done_;
   Vec fallback_h_;
   Vec theta_, g_, theta_f_, g_f_, plan_, u_block_;
-  std::vector<int> previous_;
+  std::vector<int> previous_;  // Markov state: last controller that applied, per block
+  std::vector<int> used_;      // controller of the last tick, -1 for a fallback
   std::vector<int> mirrored_rows_;
   std::vector<std::vector<std::uint32_t>> stamp_;  // per table: generation a candidate was checked
   std::uint32_t generation_ = 0;
