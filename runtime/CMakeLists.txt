@@ -15,3 +15,6 @@ install(TARGETS epc_runtime EXPORT epcTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/epc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+# Artifact writing and loading (HDF5), kept out of the core.
+add_subdirectory(io)

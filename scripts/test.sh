@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is needed, then builds and runs the whole suite twice,
-# in Release and under AddressSanitizer + UndefinedBehaviorSanitizer, through CTest.
+# in Release and under AddressSanitizer + UndefinedBehaviorSanitizer, through CTest; then
+# the tests of concurrent code (CTest label `threads`) once more under ThreadSanitizer.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -19,3 +20,13 @@ cmake -S . -B build/sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 cmake --build build/sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/sanitize --output-on-failure -j "$jobs"
+
+echo "== ThreadSanitizer build and the concurrency tests (label threads)"
+# Only the thread test targets are built, to keep this stage short on small machines.
+tsan_start=$SECONDS
+cmake -S . -B build/tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DEPC_SANITIZE=thread -DEPC_BUILD_BENCHMARKS=OFF
+cmake --build build/tsan -j "$jobs" --target test_threads test_learning
+TSAN_OPTIONS=halt_on_error=1 \
+  ctest --test-dir build/tsan -L threads --output-on-failure -j "$jobs"
+echo "== ThreadSanitizer stage: $((SECONDS - tsan_start)) s"

@@ -19,8 +19,25 @@ foreach(src ${EPC_UNIT_TESTS})
   if(TARGET epc_compiler)
     target_link_libraries(${name} PRIVATE epc_compiler)
   endif()
+  # Artifact io; the artifact tests also edit files with the HDF5 C API.
+  if(TARGET epc_io)
+    target_link_libraries(${name} PRIVATE epc_io)
+    if(name MATCHES "^test_artifact")
+      target_link_libraries(${name} PRIVATE epc_io_hdf5)
+    endif()
+  endif()
   target_compile_definitions(${name} PRIVATE EPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+  # Tests of concurrent code also carry the label `threads`: scripts/test.sh builds and runs
+  # only those under ThreadSanitizer. gtest_discover_tests flattens a list given in
+  # PROPERTIES, so the labels are set at CTest time, after the discovered tests (listed in
+  # ${name}_TESTS) are defined.
+  if(name MATCHES "^(test_threads|test_learning)$")
+    set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${labels_file} "if(DEFINED ${name}_TESTS)\n"
+      "  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"unit;threads\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
+  endif()
 endforeach()
 
 add_subdirectory(integration)

@@ -1,12 +1,19 @@
-# An out-of-tree project consumes the installed package with find_package(epc).
-# Skipped in sanitizer builds: the installed library would carry the sanitizer runtime.
-if(NOT EPC_SANITIZE)
+# An out-of-tree project consumes the installed package with find_package(epc): the
+# consumer check and the minimal onboard loop of runtime/examples, which loads an
+# artifact written by make_artifact. Skipped in sanitizer builds: the installed library
+# would carry the sanitizer runtime.
+if(NOT EPC_SANITIZE AND TARGET epc_io AND TARGET epc_compiler)
+  add_executable(make_artifact make_artifact.cpp)
+  target_link_libraries(make_artifact PRIVATE epc_compiler epc_io epc_warnings)
+  target_compile_definitions(make_artifact PRIVATE EPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME Integration.InstalledPackageConsumer
     COMMAND ${CMAKE_COMMAND}
       -DEPC_BUILD_DIR=${PROJECT_BINARY_DIR}
       -DEPC_CONSUMER_SOURCE=${PROJECT_SOURCE_DIR}/tests/consumer
+      -DEPC_EXAMPLES_DIR=${PROJECT_SOURCE_DIR}/runtime/examples
       -DEPC_WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
       -DEPC_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+      -DEPC_MAKE_ARTIFACT=$<TARGET_FILE:make_artifact>
       -P ${CMAKE_CURRENT_SOURCE_DIR}/run_consumer.cmake)
   set_tests_properties(Integration.InstalledPackageConsumer PROPERTIES LABELS integration
     TIMEOUT 600)

@@ -25,6 +25,7 @@ DatabaseBuilder::DatabaseBuilder(DatabaseData base, bool keep_tables) : data_(st
   }
   index_.resize(data_.tables.size());
   phi_.resize(data_.tables.size());
+  evict_mark_.assign(data_.tables.size(), 0);
   for (std::size_t t = 0; t < data_.tables.size(); ++t) {
     ControllerTableData& tb = data_.tables[t];
     for (int64_t e = 0; e < tb.entries(); ++e) {
@@ -36,6 +37,7 @@ DatabaseBuilder::DatabaseBuilder(DatabaseData base, bool keep_tables) : data_(st
     }
     for (std::size_t i = 0; i < tb.phi_from.size(); ++i)
       phi_[t][{tb.phi_from[i], tb.phi_to[i]}] += tb.phi_count[i];
+    evict_mark_[t] = tb.entries();
   }
   previous_.assign(blocks_.blocks.size(), -1);
   row_to_local_.assign(static_cast<std::size_t>(mpc_->m()), -1);
@@ -170,6 +172,123 @@ DatabaseData DatabaseBuilder::finish() const {
     });
   }
   return out;
+}
+
+bool DatabaseBuilder::add_visits(int t, int o, int64_t count) {
+  if (t < 0 || t >= static_cast<int>(data_.tables.size()) || count <= 0) return false;
+  ControllerTableData& tb = data_.tables[static_cast<std::size_t>(t)];
+  if (o < 0 || o >= tb.oriented()) return false;
+  tb.visits[static_cast<std::size_t>(o)] += count;
+  return true;
+}
+
+bool DatabaseBuilder::add_transition(int t, int from, int to, int64_t count) {
+  if (t < 0 || t >= static_cast<int>(data_.tables.size()) || count <= 0) return false;
+  const int64_t O = data_.tables[static_cast<std::size_t>(t)].oriented();
+  if (from < 0 || from >= O || to < 0 || to >= O) return false;
+  phi_[static_cast<std::size_t>(t)][{from, to}] += count;
+  return true;
+}
+
+std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table) {
+  std::size_t removed = 0;
+  eviction_map_.assign(data_.tables.size(), {});
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    ControllerTableData& tb = data_.tables[t];
+    const int64_t E = tb.entries();
+    const int64_t K = static_cast<int64_t>(
+        std::min<std::size_t>(max_entries_per_table, static_cast<std::size_t>(E)));
+    const int64_t mark = std::min(evict_mark_[t], E);
+    evict_mark_[t] = K;  // whatever survives is old for the next call
+    std::vector<int>& map = eviction_map_[t];
+    map.resize(static_cast<std::size_t>(tb.oriented()));
+    std::iota(map.begin(), map.end(), 0);
+    if (E <= K) continue;
+    const int per = tb.symmetric() ? 2 : 1;
+    auto entry_visits = [&](int64_t e) {
+      int64_t v = 0;
+      for (int k = 0; k < per; ++k) v += tb.visits[static_cast<std::size_t>(per * e + k)];
+      return v;
+    };
+    // The most visited entry added since the previous call (ties: the newest) is admitted
+    // whatever the others' visits; the rest go by fewest visits, ties the lowest id first.
+    int64_t admitted = -1;
+    for (int64_t e = mark; e < E; ++e)
+      if (admitted < 0 || entry_visits(e) >= entry_visits(admitted)) admitted = e;
+    std::vector<int64_t> order(static_cast<std::size_t>(E));
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+      if ((a == admitted) != (b == admitted)) return b == admitted;
+      const int64_t va = entry_visits(a), vb = entry_visits(b);
+      return va != vb ? va < vb : a < b;
+    });
+    std::vector<char> keep(static_cast<std::size_t>(E), 1);
+    for (int64_t i = 0; i < E - K; ++i)
+      keep[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])] = 0;
+
+    // New entry ids (survivors in their old relative order) and oriented ids.
+    std::vector<int> new_entry(static_cast<std::size_t>(E), -1);
+    int next = 0;
+    for (int64_t e = 0; e < E; ++e)
+      if (keep[static_cast<std::size_t>(e)]) new_entry[static_cast<std::size_t>(e)] = next++;
+    auto new_oriented = [&](int o) {
+      const int e = new_entry[static_cast<std::size_t>(o / per)];
+      return e < 0 ? -1 : per * e + o % per;
+    };
+    for (std::size_t o = 0; o < map.size(); ++o) map[o] = new_oriented(static_cast<int>(o));
+
+    const std::size_t ts = static_cast<std::size_t>(layout_.theta_size());
+    const std::size_t gs = static_cast<std::size_t>(layout_.bound_size());
+    ControllerTableData out;
+    out.table_rows = tb.table_rows;
+    out.table_vars = tb.table_vars;
+    out.mirror = tb.mirror;
+    for (int64_t e = 0; e < E; ++e) {
+      const auto es = static_cast<std::size_t>(e);
+      if (!keep[es]) continue;
+      out.active_rows.insert(out.active_rows.end(), tb.active_rows.begin() + tb.active_offsets[es],
+                             tb.active_rows.begin() + tb.active_offsets[es + 1]);
+      out.active_offsets.push_back(static_cast<int64_t>(out.active_rows.size()));
+      out.matrices.insert(out.matrices.end(), tb.matrices.begin() + tb.matrix_offsets[es],
+                          tb.matrices.begin() + tb.matrix_offsets[es + 1]);
+      out.matrix_offsets.push_back(static_cast<int64_t>(out.matrices.size()));
+      out.witness_theta.insert(
+          out.witness_theta.end(), tb.witness_theta.begin() + static_cast<std::ptrdiff_t>(es * ts),
+          tb.witness_theta.begin() + static_cast<std::ptrdiff_t>((es + 1) * ts));
+      out.witness_bounds.insert(
+          out.witness_bounds.end(),
+          tb.witness_bounds.begin() + static_cast<std::ptrdiff_t>(es * gs),
+          tb.witness_bounds.begin() + static_cast<std::ptrdiff_t>((es + 1) * gs));
+      out.witness_block.push_back(tb.witness_block[es]);
+      out.witness_mirrored.push_back(tb.witness_mirrored[es]);
+      for (int k = 0; k < per; ++k) {
+        out.visits.push_back(tb.visits[static_cast<std::size_t>(per * e + k)]);
+        out.importance.push_back(tb.importance[static_cast<std::size_t>(per * e + k)]);
+      }
+    }
+    // Phi, Omega and the cold order are derived by finish() from phi_ and the visits.
+    tb = std::move(out);
+
+    std::map<std::pair<int, int>, int64_t> phi;
+    for (const auto& kv : phi_[t]) {
+      const int from = new_oriented(kv.first.first), to = new_oriented(kv.first.second);
+      if (from >= 0 && to >= 0) phi[{from, to}] = kv.second;
+    }
+    phi_[t] = std::move(phi);
+
+    std::map<std::vector<int>, int> index;
+    for (const auto& kv : index_[t]) {
+      const int e = new_entry[static_cast<std::size_t>(kv.second)];
+      if (e >= 0) index.emplace(kv.first, e);
+    }
+    index_[t] = std::move(index);
+
+    for (std::size_t b = 0; b < blocks_.blocks.size(); ++b)
+      if (blocks_.blocks[b].table == static_cast<int>(t) && previous_[b] >= 0)
+        previous_[b] = new_oriented(previous_[b]);
+    removed += static_cast<std::size_t>(E - K);
+  }
+  return removed;
 }
 
 }  // namespace epc

@@ -4,6 +4,7 @@
 // folded onto its table's canonical orientation, added if new (with its witness), and
 // the transition from the block's previous controller is counted in Phi. finish()
 // computes the Markov ordering Omega and the cold-start order.
+#include <cstddef>
 #include <map>
 #include <utility>
 #include <vector>
@@ -44,6 +45,33 @@ class DatabaseBuilder {
   /// (ties by id). Allocates.
   DatabaseData finish() const;
 
+  /// Counts `count` (> 0) visits of oriented controller o of table t: ticks whose controller
+  /// was found by a database query rather than passed through observe(). Returns false, and
+  /// counts nothing, when t or o is out of range or count <= 0. Does not allocate.
+  bool add_visits(int t, int o, int64_t count = 1);
+  /// Counts `count` (> 0) transitions from -> to (oriented controllers of table t) in Phi
+  /// (Alg. 3 line 12). Returns false, and counts nothing, when an id is out of range or
+  /// count <= 0. Allocates (a new Phi entry).
+  bool add_transition(int t, int from, int to, int64_t count = 1);
+
+  /// Bounds every table to at most `max_entries_per_table` entries (stored active sets; an
+  /// entry of a symmetric table is two oriented controllers) by removing the least important:
+  /// fewest visits (summed over both orientations), ties the oldest (lowest id) first.
+  /// One entry is exempt: the most visited of those added since the previous evict_to() (or
+  /// construction; ties the newest) is removed last, so that a full table still admits new
+  /// experience (Alg. 1 lines 19-22: the least important element makes room for the new one)
+  /// instead of dropping each new controller before it could collect visits. Only one is
+  /// exempt, so that a burst of new sets cannot push out controllers in heavy use.
+  /// The surviving entries keep their relative order and are renumbered 0..K-1; visits,
+  /// importance, witnesses, Phi (transitions that touch a removed controller are dropped)
+  /// and the per-block previous controllers follow the new ids.
+  /// Returns the number of entries removed. Allocates.
+  std::size_t evict_to(std::size_t max_entries_per_table);
+  /// The renumbering of the last evict_to(): per table, for every oriented controller id before
+  /// it, the id after it or -1 where the controller was removed (the identity for a table that
+  /// was within its bound). Empty before the first evict_to().
+  const std::vector<std::vector<int>>& last_eviction_map() const { return eviction_map_; }
+
  private:
   DatabaseData data_;
   std::unique_ptr<CondensedMpc> mpc_;
@@ -55,6 +83,8 @@ class DatabaseBuilder {
   std::vector<int> previous_;                                // per block
   std::vector<int> row_to_local_;                            // global row -> local row
   std::vector<int> row_to_block_;                            // global row -> block (-1 constant)
+  std::vector<int64_t> evict_mark_;  // per table: entries below it predate the last evict_to()
+  std::vector<std::vector<int>> eviction_map_;  // per table: old oriented id -> new, or -1
 };
 
 }  // namespace epc
