@@ -7,6 +7,7 @@
 
 #include <Eigen/Cholesky>
 #include <chrono>
+#include <cstdio>
 #include <map>
 #include <memory>
 #include <random>
@@ -15,6 +16,7 @@
 #include "epc/compiler/config.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/db/query.hpp"
+#include "epc/io/artifact.hpp"
 #include "epc/qp/dual_active_set.hpp"
 
 namespace {
@@ -145,9 +147,9 @@ BENCHMARK(BM_QueryDefault)
 // The controllers of a training flight, padded with the optimal sets of random ticks.
 // The controllers of a training flight, padded with the optimal sets of random ticks.
 
-const Case& scaling_case(int size) {
-  static std::map<int, std::unique_ptr<Case>> cache;
-  auto& slot = cache[size];
+const Case& scaling_case(int size, bool eform = false) {
+  static std::map<std::pair<int, bool>, std::unique_ptr<Case>> cache;
+  auto& slot = cache[{size, eform}];
   if (slot) return *slot;
   slot = std::make_unique<Case>();
   DatabaseData d = base(EPC_SOURCE_DIR "/datasets/problems/outer_loop.yaml", 10);
@@ -191,7 +193,9 @@ const Case& scaling_case(int size) {
   }
   const DatabaseData built = b.finish();
   std::string err;
-  slot->db = Database::create(built, &err);
+  DatabaseOptions dopt;
+  dopt.eform_cache = eform;
+  slot->db = Database::create(built, &err, dopt);
   // Queries replay the training flight: the latency of a hit as the database grows around
   // it (at the smallest sizes part of the flight is not stored and goes to the fallback).
   slot->ticks = train.parameters;
@@ -199,12 +203,14 @@ const Case& scaling_case(int size) {
   return *slot;
 }
 
-// args: size, order (0 Markov, 1 scan), cap (0 none)
+// args: size, order (0 Markov, 1 scan), cap (0 none), form (0 compact, 1 E, 2 uncached)
 void BM_QueryScaling(benchmark::State& state) {
-  const Case& c = scaling_case(static_cast<int>(state.range(0)));
+  const LawForm form = static_cast<LawForm>(state.range(3));
+  const Case& c = scaling_case(static_cast<int>(state.range(0)), form == LawForm::kEForm);
   QueryOptions q;
   q.order = static_cast<QueryOrder>(state.range(1));
   q.max_candidates = static_cast<int>(state.range(2));
+  q.form = form;
   run_queries(state, c, q);
   // Bytes per stored controller: rows (int32) and M (double), plus witness and counters.
   const ControllerTableData& tb = c.db->data().tables[0];
@@ -215,13 +221,48 @@ void BM_QueryScaling(benchmark::State& state) {
       bytes / static_cast<double>(std::max<int64_t>(1, tb.entries()));
 }
 BENCHMARK(BM_QueryScaling)
-    ->ArgsProduct({{10, 100, 1000, 10000}, {0, 1}, {0}})
-    ->ArgNames({"size", "scan", "cap"})
+    ->ArgsProduct({{10, 100, 1000, 10000}, {0, 1}, {0}, {0, 2}})
+    ->ArgNames({"size", "scan", "cap", "form"})
+    ->MinTime(0.3);
+// The cached E form keeps O(n^2) doubles per controller: up to 1000 controllers.
+BENCHMARK(BM_QueryScaling)
+    ->ArgsProduct({{10, 100, 1000}, {0, 1}, {0}, {1}})
+    ->ArgNames({"size", "scan", "cap", "form"})
     ->MinTime(0.3);
 BENCHMARK(BM_QueryScaling)
-    ->ArgsProduct({{1000, 10000}, {0}, {16}})
-    ->ArgNames({"size", "scan", "cap"})
+    ->ArgsProduct({{1000, 10000}, {0}, {16}, {0}})
+    ->ArgNames({"size", "scan", "cap", "form"})
     ->MinTime(0.3);
+
+// Load time: read_artifact (header and dataset digests, every structural check) plus
+// Database::create (condensing, block caches, fallback problem), per database size.
+void BM_LoadArtifact(benchmark::State& state) {
+  const Case& c = scaling_case(static_cast<int>(state.range(0)));
+  const std::string path = "/tmp/epc_bench_load_" + std::to_string(state.range(0)) + ".h5";
+  std::string err;
+  if (!io::write_artifact(path, {c.db->data()}, &err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  for (auto _ : state) {
+    io::LoadResult r = io::read_artifact(path);
+    if (!r.ok) {
+      state.SkipWithError(r.error.c_str());
+      break;
+    }
+    auto db = Database::create(std::move(r.databases[0]), &err);
+    benchmark::DoNotOptimize(db.get());
+  }
+  std::remove(path.c_str());
+  state.counters["controllers"] = static_cast<double>(c.db->controllers());
+}
+BENCHMARK(BM_LoadArtifact)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->ArgName("size")
+    ->Unit(benchmark::kMillisecond);
 
 // ---- 3. Against the QP solver and the floor, on the fixed benchmark problem ---------------
 
