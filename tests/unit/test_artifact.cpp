@@ -555,6 +555,13 @@ TEST(Artifact, FailedWritesLeaveNothingBehind) {
     expect_refused(bad, "/databases/outer/tables: 1 tables");
   }
   expect_refused({}, "at least one database");
+  // A failure after the temporary file was written (the rename onto a directory): it is
+  // removed, the directory left as it was.
+  ASSERT_EQ(::mkdir(dir.file("adir").c_str(), 0700), 0);
+  EXPECT_FALSE(write_artifact(dir.file("adir"), dbs, &error));
+  EXPECT_TRUE(Contains(error, "cannot rename"));
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"adir", "keep.h5"}));
+  ASSERT_EQ(::rmdir(dir.file("adir").c_str()), 0);
   // A read-only directory: the temporary file cannot be created.
   if (::geteuid() != 0) {
     ASSERT_EQ(::chmod(dir.path().c_str(), 0500), 0);
@@ -921,6 +928,20 @@ TEST_F(DamagedArtifact, SchemaVersions) {
                    "reader reads major 1"});
   expect_rejected([](hid_t f) { set_string_attribute(f, "/", "epc_schema_version", "1"); },
                   {"\"1\" is not major.minor"});
+  expect_rejected(
+      [](hid_t f) {
+        // An empty list of databases (the groups removed with it).
+        H5Adelete(f, "databases");
+        const hsize_t zero = 0;
+        const hid_t type = H5Tcopy(H5T_C_S1);
+        const hid_t space = H5Screate_simple(1, &zero, nullptr);
+        H5Aclose(H5Acreate2(f, "databases", type, space, H5P_DEFAULT, H5P_DEFAULT));
+        H5Sclose(space);
+        H5Tclose(type);
+        H5Ldelete(f, "/databases/outer", H5P_DEFAULT);
+        H5Ldelete(f, "/databases/coupled_2", H5P_DEFAULT);
+      },
+      {"/ (attribute databases): empty; expected at least one database"});
   // An object the schema does not list: refused in a 1.0 file ...
   auto add_extra = [](hid_t f) {
     const double v = 1.0;

@@ -186,10 +186,11 @@ std::string check_for_write(const std::vector<DatabaseData>& dbs, const WriteOpt
     if (!(e = detail::encode(db, encoded[i])).empty()) return e;
     // The encoder against the schema: the same checks the loader applies.
     detail::DimValues dims;
-    e = detail::check_scope(Scope::kDatabase, encoded[i].datasets, db.name, 0, dims);
+    e = detail::check_scope(Scope::kDatabase, encoded[i].datasets, db.name, 0, sv::kMinor, dims);
     for (std::size_t t = 0; e.empty() && t < encoded[i].tables.size(); ++t) {
       detail::DimValues table_dims = dims;
-      e = detail::check_scope(Scope::kTable, encoded[i].tables[t], db.name, t, table_dims);
+      e = detail::check_scope(Scope::kTable, encoded[i].tables[t], db.name, t, sv::kMinor,
+                              table_dims);
     }
     if (!e.empty()) return e;
   }
@@ -226,7 +227,7 @@ bool write_artifact(const std::string& path, const std::vector<DatabaseData>& da
 
     TempFile temp(temp_name(path));
     {
-      detail::Hdf5Session session;
+      detail::Hdf5Guard guard;
       e = detail::write_hdf5(temp.path(), encoded, generator, created);
     }
     if (e.empty()) e = seal(temp.path());
@@ -257,6 +258,7 @@ LoadResult read_artifact(const std::string& path, const LoadOptions& options) {
   try {
     const LoadLimits& limits = options.limits;
     std::vector<EncodedDatabase> encoded;
+    int file_minor = 0;
     {
       std::vector<unsigned char> image;
       std::string e = read_file(path, limits.max_file_bytes, image);
@@ -265,9 +267,10 @@ LoadResult read_artifact(const std::string& path, const LoadOptions& options) {
       if (!(e = detail::check_header(image.data(), image.size())).empty()) return failed(e);
       detail::FileInfo info;
       {
-        detail::Hdf5Session session;
+        detail::Hdf5Guard guard;
         e = detail::read_hdf5(image, limits, info, encoded);
       }
+      file_minor = info.minor;
       result.schema_version = info.schema_version;
       result.generator = info.generator;
       result.created_utc = info.created_utc;
@@ -276,10 +279,11 @@ LoadResult read_artifact(const std::string& path, const LoadOptions& options) {
 
     for (EncodedDatabase& db : encoded) {
       detail::DimValues dims;
-      std::string e = detail::check_scope(Scope::kDatabase, db.datasets, db.name, 0, dims);
+      std::string e =
+          detail::check_scope(Scope::kDatabase, db.datasets, db.name, 0, file_minor, dims);
       for (std::size_t t = 0; e.empty() && t < db.tables.size(); ++t) {
         detail::DimValues table_dims = dims;
-        e = detail::check_scope(Scope::kTable, db.tables[t], db.name, t, table_dims);
+        e = detail::check_scope(Scope::kTable, db.tables[t], db.name, t, file_minor, table_dims);
       }
       if (!e.empty()) return failed(e);
       DatabaseData d;

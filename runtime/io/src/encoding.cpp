@@ -269,7 +269,7 @@ std::string format_shape(const DatasetSpec& s) {
 }
 
 std::string check_scope(Scope scope, const DatasetSet& set, const std::string& database,
-                        std::size_t table, DimValues& dims) {
+                        std::size_t table, int file_minor, DimValues& dims) {
   const ArtifactSchema& schema = artifact_schema();
   for (std::size_t i = 0; i < schema.datasets.size; ++i) {
     const DatasetSpec& s = schema.datasets[i];
@@ -277,7 +277,7 @@ std::string check_scope(Scope scope, const DatasetSet& set, const std::string& d
     const RawDataset& d = set[i];
     const auto id = static_cast<Ds>(i);
     if (!d.present) {
-      if (s.required)
+      if (s.required && s.since_minor <= file_minor)
         return full_path(id, database, table) + ": missing; expected a " + dtype_name(s.dtype) +
                " dataset of shape " + format_shape(s);
       continue;

@@ -63,12 +63,13 @@ std::uint64_t dataset_digest(const RawDataset& d);
 std::string format_extents(const std::vector<std::uint64_t>& extents);
 std::string format_shape(const DatasetSpec& s);
 
-/// Checks the datasets of `scope` in `set` against the schema: required ones present,
-/// dtype and rank, every f64 element finite, the scope's dimensions (resolved into `dims`
-/// from their source datasets, each >= its minimum) and every shape expression. Returns
-/// "<path>: <what was expected>" for the first problem, or empty. Allocates messages only.
+/// Checks the datasets of `scope` in `set` against the schema: required ones present
+/// (those introduced after `file_minor` may be absent), dtype and rank, every f64 element
+/// finite, the scope's dimensions (resolved into `dims` from their source datasets, each
+/// >= its minimum) and every shape expression. Returns "<path>: <what was expected>" for
+/// the first problem, or empty. Allocates messages only.
 std::string check_scope(Scope scope, const DatasetSet& set, const std::string& database,
-                        std::size_t table, DimValues& dims);
+                        std::size_t table, int file_minor, DimValues& dims);
 
 /// DatabaseData -> datasets. The content must have passed check_content (sizes agree).
 /// Returns an error for content the schema cannot hold. Allocates.

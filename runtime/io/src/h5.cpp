@@ -43,12 +43,12 @@ std::uint64_t fnv(const unsigned char* p, std::size_t n) {
 
 }  // namespace
 
-Hdf5Session::Hdf5Session() : lock_(hdf5_mutex()) {
+Hdf5Guard::Hdf5Guard() : lock_(hdf5_mutex()) {
   H5Eget_auto2(H5E_DEFAULT, &old_func_, &old_data_);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
 }
 
-Hdf5Session::~Hdf5Session() {
+Hdf5Guard::~Hdf5Guard() {
   H5Eclear2(H5E_DEFAULT);
   H5Eset_auto2(H5E_DEFAULT, old_func_, old_data_);
 }

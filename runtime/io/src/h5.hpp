@@ -49,12 +49,12 @@ class Hid {
 /// Held while libhdf5 is used: the serial library is not thread-safe, and its own error
 /// printing is silenced (every failure is reported through our results instead). The
 /// previous error handler is restored on destruction.
-class Hdf5Session {
+class Hdf5Guard {
  public:
-  Hdf5Session();
-  ~Hdf5Session();
-  Hdf5Session(const Hdf5Session&) = delete;
-  Hdf5Session& operator=(const Hdf5Session&) = delete;
+  Hdf5Guard();
+  ~Hdf5Guard();
+  Hdf5Guard(const Hdf5Guard&) = delete;
+  Hdf5Guard& operator=(const Hdf5Guard&) = delete;
 
  private:
   std::unique_lock<std::mutex> lock_;

@@ -104,6 +104,7 @@ class Reader {
 
   std::string error;
   bool strict = true;  ///< a file of our minor or older: nothing outside the schema
+  int minor = 0;       ///< the file's schema minor version
 
   bool fail(const std::string& path, const std::string& what) {
     if (error.empty()) error = (path.empty() ? "/" : path) + ": " + what;
@@ -238,7 +239,7 @@ class Reader {
     bool present = false;
     if (!link(group, spec.name, path, &present)) return false;
     if (!present) {
-      if (spec.required)
+      if (spec.required && spec.since_minor <= minor)  // newer datasets: absent in older files
         return fail(path, std::string("missing; expected a ") + dtype_name(spec.dtype) +
                               " dataset of shape " + format_shape(spec));
       return true;
@@ -426,6 +427,7 @@ std::string read_hdf5(const std::vector<unsigned char>& image, const LoadLimits&
   info.schema_version = version;
   info.minor = minor;
   r.strict = minor <= sv::kMinor;
+  r.minor = minor;
 
   std::vector<std::string> names;
   for (std::size_t i = 0; i < schema.attributes.size; ++i) {
@@ -440,6 +442,7 @@ std::string read_hdf5(const std::vector<unsigned char>& image, const LoadLimits&
     if (id == sv::Attr::kFile_created_utc && !v.empty()) info.created_utc = v.front();
     if (id == sv::Attr::kFile_databases) names = v;
   }
+  if (names.empty()) return "/ (attribute databases): empty; expected at least one database";
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string e = check_database_name(names[i]);
     if (!e.empty()) return "/ (attribute databases): entry " + std::to_string(i) + ": " + e;
