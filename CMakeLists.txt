@@ -10,7 +10,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(EPC_BUILD_COMPILER "Build the offline compiler and the epc CLI" ON)
 option(EPC_BUILD_TESTS "Build the unit and integration tests" ON)
 option(EPC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
-set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, or 'address,undefined'")
+set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address,undefined or thread")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
