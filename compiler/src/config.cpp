@@ -221,4 +221,16 @@ MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehic
   return p;
 }
 
+DatabaseData database_data(const VehicleConfig& vehicle, const ProblemConfig& problem,
+                           int horizon) {
+  DatabaseData d;
+  d.model = problem.model;
+  d.vehicle_name = vehicle.name;
+  d.vehicle = vehicle.params;
+  d.problem = build_problem(problem, vehicle.params, horizon);
+  d.fallback.horizon = problem.fallback_horizon;
+  d.fallback.slack_weight = problem.fallback_slack_weight;
+  return d;
+}
+
 }  // namespace epc::compiler

@@ -27,14 +27,7 @@ using Clock = std::chrono::steady_clock;
 
 DatabaseData base(const char* problem_file, int N) {
   const VehicleConfig v = load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
-  const ProblemConfig c = load_problem_config(problem_file);
-  DatabaseData d;
-  d.model = c.model;
-  d.vehicle = v.params;
-  d.problem = build_problem(c, v.params, N);
-  d.fallback.horizon = c.fallback_horizon;
-  d.fallback.slack_weight = c.fallback_slack_weight;
-  return d;
+  return database_data(v, load_problem_config(problem_file), N);
 }
 
 Vec at(double x, double y, double z) {

@@ -32,16 +32,8 @@ using std::chrono::milliseconds;
 constexpr milliseconds kFlushTimeout{60000};
 
 DatabaseData base_data(int N = 10) {
-  const auto v = compiler::load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
-  const auto c = compiler::load_problem_config(EPC_SOURCE_DIR "/datasets/problems/outer_loop.yaml");
-  DatabaseData d;
-  d.model = c.model;
-  d.vehicle_name = v.name;
-  d.vehicle = v.params;
-  d.problem = compiler::build_problem(c, v.params, N);
-  d.fallback.horizon = c.fallback_horizon;
-  d.fallback.slack_weight = c.fallback_slack_weight;
-  return d;
+  const auto cfg = compiler::load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
+  return compiler::database_data(cfg.vehicle, cfg.problem, N);
 }
 
 // The empty database of the outer-loop problem: tables that match its block structure.

@@ -22,14 +22,8 @@ using namespace epc::compiler;
 
 DatabaseData base_data() {
   const ProjectConfig cfg = load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
-  DatabaseData d;
+  DatabaseData d = database_data(cfg.vehicle, cfg.problem);
   d.name = "outer";
-  d.model = cfg.problem.model;
-  d.vehicle_name = cfg.vehicle.name;
-  d.vehicle = cfg.vehicle.params;
-  d.problem = build_problem(cfg.problem, cfg.vehicle.params);
-  d.fallback.horizon = cfg.problem.fallback_horizon;
-  d.fallback.slack_weight = cfg.problem.fallback_slack_weight;
   return d;
 }
 

@@ -89,4 +89,9 @@ void stamp_header(unsigned char* file, std::size_t size);
 /// Empty if the header of the file image is valid for its bytes, else what is wrong.
 std::string check_header(const unsigned char* file, std::size_t size);
 
+/// HDF5 file (little-endian, fixed) and in-memory (native) types of a schema dtype;
+/// H5I_INVALID_HID for strings, which are handled separately.
+hid_t file_type(DType t);
+hid_t memory_type(DType t);
+
 }  // namespace epc::io::detail

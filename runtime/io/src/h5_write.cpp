@@ -12,38 +12,6 @@ namespace epc::io::detail {
 namespace sv = schema_v1;
 namespace {
 
-hid_t file_type(DType t) {
-  switch (t) {
-    case DType::kInt8:
-      return H5T_STD_I8LE;
-    case DType::kInt32:
-      return H5T_STD_I32LE;
-    case DType::kInt64:
-      return H5T_STD_I64LE;
-    case DType::kFloat64:
-      return H5T_IEEE_F64LE;
-    case DType::kString:
-      break;
-  }
-  return H5I_INVALID_HID;
-}
-
-hid_t memory_type(DType t) {
-  switch (t) {
-    case DType::kInt8:
-      return H5T_NATIVE_INT8;
-    case DType::kInt32:
-      return H5T_NATIVE_INT32;
-    case DType::kInt64:
-      return H5T_NATIVE_INT64;
-    case DType::kFloat64:
-      return H5T_NATIVE_DOUBLE;
-    case DType::kString:
-      break;
-  }
-  return H5I_INVALID_HID;
-}
-
 class Writer {
  public:
   std::string error;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "epc/compiler/config_error.hpp"
+#include "epc/db/database_data.hpp"
 #include "epc/dynamics/model.hpp"
 #include "epc/dynamics/vehicle.hpp"
 #include "epc/mpc/problem.hpp"
@@ -70,5 +71,11 @@ ProblemConfig load_problem_config(const std::string& path);
 /// horizon when positive. Throws ConfigError when the result does not validate.
 MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle,
                          int horizon = 0);
+
+/// An empty database description for a vehicle and problem: model, vehicle, the MPC
+/// problem (build_problem, `horizon` as there) and the fallback of the problem config;
+/// tables are left for DatabaseBuilder. Throws ConfigError like build_problem. Allocates.
+DatabaseData database_data(const VehicleConfig& vehicle, const ProblemConfig& problem,
+                           int horizon = 0);
 
 }  // namespace epc::compiler
