@@ -13,6 +13,7 @@
 #include "epc/db/query.hpp"
 #include "epc/qp/dual_active_set.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/flights.hpp"
 
 namespace epc {
 namespace {
@@ -21,25 +22,9 @@ using compiler::BackAndForthLine;
 using compiler::CircleTrajectory;
 using compiler::ClosedLoopOptions;
 using compiler::ClosedLoopResult;
-
-DatabaseData base_data(int N = 10) {
-  const auto cfg = compiler::load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
-  return compiler::database_data(cfg.vehicle, cfg.problem, N);
-}
-
-ClosedLoopResult fly(const MpcProblem& p, const compiler::Trajectory& traj, const Vec& x0,
-                     int steps) {
-  ClosedLoopOptions opt;
-  opt.steps = steps;
-  opt.control_period = 0.01;
-  return compiler::run_outer_loop_mpc(p, traj, x0, opt);
-}
-
-Vec start(double x, double y, double z) {
-  Vec s = Vec::Zero(6);
-  s << x, y, z, 0, 0, 0;
-  return s;
-}
+using test::base_data;
+using test::fly;
+using test::start;
 
 // Training flights: a circle and a back-and-forth line along +x.
 DatabaseData trained(int N = 10) {

@@ -19,6 +19,7 @@
 #include "epc/db/query.hpp"
 #include "epc/qp/dual_active_set.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/flights.hpp"
 
 namespace epc {
 namespace {
@@ -28,31 +29,15 @@ using compiler::CircleTrajectory;
 using compiler::ClosedLoopOptions;
 using compiler::ClosedLoopResult;
 using std::chrono::milliseconds;
+using test::base_data;
+using test::fly;
+using test::start;
 
 constexpr milliseconds kFlushTimeout{60000};
-
-DatabaseData base_data(int N = 10) {
-  const auto cfg = compiler::load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
-  return compiler::database_data(cfg.vehicle, cfg.problem, N);
-}
 
 // The empty database of the outer-loop problem: tables that match its block structure.
 DatabaseData empty_database() {
   return DatabaseBuilder(base_data()).finish();
-}
-
-Vec start(double x, double y, double z) {
-  Vec s = Vec::Zero(6);
-  s << x, y, z, 0, 0, 0;
-  return s;
-}
-
-ClosedLoopResult fly(const MpcProblem& p, const compiler::Trajectory& traj, const Vec& x0,
-                     int steps) {
-  ClosedLoopOptions opt;
-  opt.steps = steps;
-  opt.control_period = 0.01;
-  return compiler::run_outer_loop_mpc(p, traj, x0, opt);
 }
 
 void append(ClosedLoopResult& to, const ClosedLoopResult& from) {

@@ -4,6 +4,8 @@
 // taking snapshots. Built and run under ThreadSanitizer by scripts/test.sh (label threads).
 #include <gtest/gtest.h>
 
+#include "support/flights.hpp"
+
 #include <atomic>
 #include <cstring>
 #include <memory>
@@ -26,25 +28,9 @@ using compiler::BackAndForthLine;
 using compiler::CircleTrajectory;
 using compiler::ClosedLoopOptions;
 using compiler::ClosedLoopResult;
-
-DatabaseData base_data(int N = 10) {
-  const auto cfg = compiler::load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
-  return compiler::database_data(cfg.vehicle, cfg.problem, N);
-}
-
-Vec start(double x, double y, double z) {
-  Vec s = Vec::Zero(6);
-  s << x, y, z, 0, 0, 0;
-  return s;
-}
-
-ClosedLoopResult fly(const MpcProblem& p, const compiler::Trajectory& traj, const Vec& x0,
-                     int steps) {
-  ClosedLoopOptions opt;
-  opt.steps = steps;
-  opt.control_period = 0.01;
-  return compiler::run_outer_loop_mpc(p, traj, x0, opt);
-}
+using test::base_data;
+using test::fly;
+using test::start;
 
 // Trained on a circle and a line along x (as the database tests do).
 std::unique_ptr<Database> trained_database() {
