@@ -3,6 +3,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(Boost REQUIRED COMPONENTS serialization)
+find_package(Threads REQUIRED)
 
 file(GLOB_RECURSE EPC_COMPILER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER EPC_COMPILER_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
@@ -17,7 +19,7 @@ else()
   set(EPC_YAML_TARGET yaml-cpp)
 endif()
 target_link_libraries(epc_compiler PUBLIC epc::runtime PkgConfig::IPOPT ${EPC_YAML_TARGET}
-  PRIVATE epc_warnings)
+  Threads::Threads PRIVATE Boost::serialization epc_warnings)
 
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(epc ${EPC_CLI_SOURCES})

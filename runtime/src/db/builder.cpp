@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <string>
 
 namespace epc {
 
@@ -190,7 +191,7 @@ bool DatabaseBuilder::add_transition(int t, int from, int to, int64_t count) {
   return true;
 }
 
-std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table) {
+std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool admit_newest) {
   std::size_t removed = 0;
   eviction_map_.assign(data_.tables.size(), {});
   for (std::size_t t = 0; t < data_.tables.size(); ++t) {
@@ -213,7 +214,7 @@ std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table) {
     // The most visited entry added since the previous call (ties: the newest) is admitted
     // whatever the others' visits; the rest go by fewest visits, ties the lowest id first.
     int64_t admitted = -1;
-    for (int64_t e = mark; e < E; ++e)
+    for (int64_t e = admit_newest ? mark : E; e < E; ++e)
       if (admitted < 0 || entry_visits(e) >= entry_visits(admitted)) admitted = e;
     std::vector<int64_t> order(static_cast<std::size_t>(E));
     std::iota(order.begin(), order.end(), 0);
@@ -289,6 +290,109 @@ std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table) {
     removed += static_cast<std::size_t>(E - K);
   }
   return removed;
+}
+
+std::string DatabaseBuilder::absorb(const DatabaseData& other,
+                                    std::vector<std::vector<int>>* oriented_map,
+                                    std::vector<std::vector<char>>* added) {
+  if (other.tables.size() != data_.tables.size())
+    return "tables: expected " + std::to_string(data_.tables.size()) + " tables, got " +
+           std::to_string(other.tables.size());
+  const std::string bad = validate_tables(other, blocks_, layout_);
+  if (!bad.empty()) return bad;
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    const ControllerTableData& a = data_.tables[t];
+    const ControllerTableData& b = other.tables[t];
+    if (a.table_rows != b.table_rows || a.table_vars != b.table_vars || a.mirror != b.mirror)
+      return "tables[" + std::to_string(t) + "]: another block structure";
+  }
+  const std::size_t ts = static_cast<std::size_t>(layout_.theta_size());
+  const std::size_t gs = static_cast<std::size_t>(layout_.bound_size());
+  // Work on copies and commit at the end, so that a failure changes nothing.
+  std::vector<ControllerTableData> tables = data_.tables;
+  std::vector<std::map<std::vector<int>, int>> index = index_;
+  std::vector<std::map<std::pair<int, int>, int64_t>> phi = phi_;
+  std::vector<std::vector<int>> maps(data_.tables.size());
+  std::vector<std::vector<char>> news(data_.tables.size());
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    const ControllerTableData& src = other.tables[t];
+    ControllerTableData& dst = tables[t];
+    const int per = src.symmetric() ? 2 : 1;
+    std::vector<int> map(static_cast<std::size_t>(src.oriented()), -1);
+    std::vector<char> is_new(static_cast<std::size_t>(src.entries()), 0);
+    for (int64_t e = 0; e < src.entries(); ++e) {
+      const auto es = static_cast<std::size_t>(e);
+      std::vector<int> rows(src.active_rows.begin() + src.active_offsets[es],
+                            src.active_rows.begin() + src.active_offsets[es + 1]);
+      std::vector<int> key = rows;
+      std::sort(key.begin(), key.end());
+      bool flipped = false;
+      if (src.symmetric()) {
+        std::vector<int> mk;
+        for (int r : key) mk.push_back(src.mirror[static_cast<std::size_t>(r)]);
+        std::sort(mk.begin(), mk.end());
+        if (mk < key) {
+          key = mk;
+          flipped = true;
+        }
+      }
+      auto& idx = index[t];
+      auto it = idx.find(key);
+      int entry;
+      if (it != idx.end()) {
+        entry = it->second;
+      } else {
+        const int blk = src.witness_block[es];
+        entry = static_cast<int>(dst.entries());
+        if (!flipped && key == rows) {
+          // Stored the way this builder stores it: copy M_a bitwise.
+          dst.matrices.insert(dst.matrices.end(), src.matrices.begin() + src.matrix_offsets[es],
+                              src.matrices.begin() + src.matrix_offsets[es + 1]);
+        } else {
+          CompactLaw law;
+          if (!law.build(block_qps_[static_cast<std::size_t>(blk)], key))
+            return "tables[" + std::to_string(t) + "] entry " + std::to_string(e) +
+                   ": linearly dependent active rows";
+          dst.matrices.insert(dst.matrices.end(), law.M().data(), law.M().data() + law.M().size());
+        }
+        idx.emplace(key, entry);
+        dst.active_rows.insert(dst.active_rows.end(), key.begin(), key.end());
+        dst.active_offsets.push_back(static_cast<int64_t>(dst.active_rows.size()));
+        dst.matrix_offsets.push_back(static_cast<int64_t>(dst.matrices.size()));
+        dst.witness_theta.insert(
+            dst.witness_theta.end(),
+            src.witness_theta.begin() + static_cast<std::ptrdiff_t>(es * ts),
+            src.witness_theta.begin() + static_cast<std::ptrdiff_t>((es + 1) * ts));
+        dst.witness_bounds.insert(
+            dst.witness_bounds.end(),
+            src.witness_bounds.begin() + static_cast<std::ptrdiff_t>(es * gs),
+            src.witness_bounds.begin() + static_cast<std::ptrdiff_t>((es + 1) * gs));
+        dst.witness_block.push_back(blk);
+        dst.witness_mirrored.push_back(
+            static_cast<int8_t>((src.witness_mirrored[es] != 0) != flipped ? 1 : 0));
+        dst.visits.resize(dst.visits.size() + static_cast<std::size_t>(per), 0);
+        dst.importance.resize(dst.importance.size() + static_cast<std::size_t>(per), 0.0);
+        is_new[es] = 1;
+      }
+      for (int k = 0; k < per; ++k) {
+        const int kk = flipped ? 1 - k : k;
+        map[static_cast<std::size_t>(per * e + k)] = per * entry + kk;
+      }
+    }
+    for (std::size_t o = 0; o < map.size(); ++o)
+      dst.visits[static_cast<std::size_t>(map[o])] += src.visits[o];
+    for (std::size_t i = 0; i < src.phi_from.size(); ++i)
+      phi[t][{map[static_cast<std::size_t>(src.phi_from[i])],
+              map[static_cast<std::size_t>(src.phi_to[i])]}] += src.phi_count[i];
+    maps[t] = std::move(map);
+    news[t] = std::move(is_new);
+  }
+  data_.tables = std::move(tables);
+  index_ = std::move(index);
+  phi_ = std::move(phi);
+  if (oriented_map) *oriented_map = std::move(maps);
+  if (added) *added = std::move(news);
+  return {};
 }
 
 }  // namespace epc

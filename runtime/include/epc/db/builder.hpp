@@ -17,12 +17,17 @@ class DatabaseBuilder {
  public:
   /// `base` carries the problem, vehicle, model and fallback; its tables are replaced by
   /// empty ones matching the problem's block structure (or kept, if `keep_tables` and they
-  /// match: growth of an existing database). Allocates.
+  /// match: growth of an existing database). DatabaseBuilder(b.finish(), true) continues
+  /// exactly where b stood after a break_chain() (entries, ids, visits, Phi), which is what
+  /// build checkpoints rely on; only the admission mark of evict_to() restarts. Allocates.
   explicit DatabaseBuilder(DatabaseData base, bool keep_tables = false);
 
   const BlockStructure& blocks() const { return blocks_; }
   const CondensedMpc& mpc() const { return *mpc_; }
   const ParameterLayout& layout() const { return layout_; }
+  /// The content so far; Phi, Omega, importance and the cold order are only current in
+  /// finish()'s result.
+  const DatabaseData& data() const { return data_; }
 
   /// Records one tick: `active` are the optimal active rows of the full condensed QP at p
   /// (e.g. DualActiveSetQp::active_set()). Writes per block the oriented controller used
@@ -66,7 +71,23 @@ class DatabaseBuilder {
   /// importance, witnesses, Phi (transitions that touch a removed controller are dropped)
   /// and the per-block previous controllers follow the new ids.
   /// Returns the number of entries removed. Allocates.
-  std::size_t evict_to(std::size_t max_entries_per_table);
+  /// With `admit_newest` false no entry is exempt: a plain least-importance pruning (the final
+  /// size bound of an offline build, whose result must not depend on when it was resumed).
+  std::size_t evict_to(std::size_t max_entries_per_table, bool admit_newest = true);
+
+  /// Merges the finished content of another database of the same problem (its tables, as
+  /// finish() returns them): entries are deduplicated by canonical active set, the other's
+  /// new entries are appended in its order (with their witnesses and M_a), visits and Phi
+  /// are summed. This is the deterministic reduction of a parallel or sharded build:
+  /// absorbing per-trajectory results in trajectory order gives the same content as
+  /// observing those trajectories in sequence. `oriented_map` (optional) receives per table
+  /// the global oriented id of each of the other's oriented controllers; `added` per table
+  /// the other's entries that were new here. Returns an empty string, or a message (and
+  /// changes nothing) when `other` has another table structure or inconsistent arrays.
+  /// Allocates.
+  std::string absorb(const DatabaseData& other,
+                     std::vector<std::vector<int>>* oriented_map = nullptr,
+                     std::vector<std::vector<char>>* added = nullptr);
   /// The renumbering of the last evict_to(): per table, for every oriented controller id before
   /// it, the id after it or -1 where the controller was removed (the identity for a table that
   /// was within its bound). Empty before the first evict_to().

@@ -1,0 +1,52 @@
+#pragma once
+// Closed-loop evaluation of a database: every trajectory of a set flown through a plant
+// under the runtime's query (the command the vehicle would get: a stored controller's
+// exact MPC command, or the fallback QP's), recording coverage (ticks answered from the
+// database), fallback calls, candidates checked and tracking. Flights run in parallel,
+// each with its own QueryWorkspace on the shared read-only Database, and are aggregated in
+// trajectory order, so the figures do not depend on the thread count.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/explore/exploration.hpp"
+#include "epc/db/query.hpp"
+
+namespace epc::compiler {
+
+struct TrajectoryEvaluation {
+  std::string name;
+  long queries = 0, hits = 0, fallbacks = 0, last_resort = 0, rejected = 0;
+  double tracking_rms = 0.0;  ///< m
+  Vec3 max_abs_velocity = Vec3::Zero();
+  double coverage() const {
+    return queries ? static_cast<double>(hits) / static_cast<double>(queries) : 0.0;
+  }
+};
+
+struct EvaluationResult {
+  std::vector<TrajectoryEvaluation> trajectories;
+  long queries = 0, hits = 0, fallbacks = 0, last_resort = 0, rejected = 0;
+  /// Candidates checked on each hit (Markov order by default), over all trajectories.
+  std::vector<int> candidates_per_hit;
+  double tracking_rms = 0.0;
+  Vec3 max_abs_velocity = Vec3::Zero();
+  double coverage() const {
+    return queries ? static_cast<double>(hits) / static_cast<double>(queries) : 0.0;
+  }
+  double mean_candidates() const;
+  double candidates_quantile(double q) const;
+};
+
+struct EvaluationOptions {
+  FlightOptions flight;
+  std::uint64_t seed = 0;  ///< flight streams (start offsets, estimate noise)
+  QueryOptions query;
+  int threads = 1;
+};
+
+/// Flies every trajectory of `source` under `db`. Allocates (not on the query path).
+EvaluationResult evaluate_database(const Database& db, const TrajectorySource& source,
+                                   const PlantFactory& plants, const EvaluationOptions& options);
+
+}  // namespace epc::compiler

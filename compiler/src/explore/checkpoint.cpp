@@ -1,0 +1,123 @@
+#include "epc/compiler/explore/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <boost/archive/text_iarchive.hpp>
+#include <boost/archive/text_oarchive.hpp>
+#include <boost/serialization/deque.hpp>
+#include <boost/serialization/string.hpp>
+#include <boost/serialization/vector.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace boost::serialization {
+
+template <class Archive>
+void serialize(Archive& ar, epc::ControllerTableData& t, const unsigned /*version*/) {
+  ar& t.table_rows& t.table_vars& t.mirror& t.active_offsets& t.active_rows& t.matrix_offsets& t
+      .matrices& t.witness_theta& t.witness_bounds& t.witness_block& t.witness_mirrored& t.visits& t
+      .importance& t.phi_from& t.phi_to& t.phi_count& t.omega_offsets& t.omega& t.cold_order;
+}
+
+template <class Archive>
+void serialize(Archive& ar, epc::compiler::ExplorationState& s, const unsigned /*version*/) {
+  ar& s.config_digest& s.next& s.stopped& s.stop_reason& s.ticks& s.misses& s.qp_failures& s
+      .qp_iterations& s.saturated_steps& s.tracking_sq_sum& s.max_abs_velocity& s.window& s
+      .window_misses& s.saturation& s.tables;
+}
+
+}  // namespace boost::serialization
+
+namespace epc::compiler {
+namespace {
+
+constexpr const char* kMagic = "epc-checkpoint";
+constexpr int kFormat = 1;
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+bool save_checkpoint(const std::string& path, const ExplorationState& state, std::string* error) {
+  std::ostringstream payload;
+  {
+    boost::archive::text_oarchive ar(payload);
+    ar << state;
+  }
+  const std::string body = payload.str();
+  char header[96];
+  std::snprintf(header, sizeof header, "%s %d %016llx %zu\n", kMagic, kFormat,
+                static_cast<unsigned long long>(fnv1a(body)), body.size());
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  auto fail = [&](const std::string& what) {
+    if (error) *error = path + ": " + what;
+    if (fd >= 0) ::close(fd);
+    std::remove(tmp.c_str());
+    return false;
+  };
+  if (fd < 0) return fail("cannot create the checkpoint's temporary file");
+  const std::string all = std::string(header) + body;
+  std::size_t off = 0;
+  while (off < all.size()) {
+    const ssize_t w = ::write(fd, all.data() + off, all.size() - off);
+    if (w <= 0) return fail("write failed");
+    off += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) return fail("fsync failed");
+  ::close(fd);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    if (error) *error = path + ": rename failed: " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+bool load_checkpoint(const std::string& path, ExplorationState* state, std::string* error) {
+  auto fail = [&](const std::string& what) {
+    if (error) *error = path + ": " + what;
+    return false;
+  };
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return fail("no checkpoint to resume from (file missing or unreadable)");
+  std::string magic;
+  int format = 0;
+  std::string digest_hex;
+  std::size_t size = 0;
+  in >> magic >> format >> digest_hex >> size;
+  if (!in || magic != kMagic) return fail("not an epc checkpoint");
+  if (format != kFormat)
+    return fail("checkpoint format " + std::to_string(format) + ", expected " +
+                std::to_string(kFormat));
+  in.get();  // the newline
+  if (size > (std::size_t{1} << 32)) return fail("absurd payload size in the header");
+  std::string body(size, '\0');
+  in.read(body.data(), static_cast<std::streamsize>(size));
+  if (static_cast<std::size_t>(in.gcount()) != size) return fail("truncated checkpoint");
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(body)));
+  if (digest_hex != hex) return fail("checkpoint digest mismatch (damaged file)");
+  try {
+    std::istringstream is(body);
+    boost::archive::text_iarchive ar(is);
+    ar >> *state;
+  } catch (const std::exception& e) {
+    return fail(std::string("cannot decode the checkpoint: ") + e.what());
+  }
+  return true;
+}
+
+}  // namespace epc::compiler

@@ -1,0 +1,125 @@
+#include "epc/compiler/explore/flight.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "epc/compiler/closed_loop.hpp"
+#include "epc/db/builder.hpp"
+
+namespace epc::compiler {
+
+std::uint64_t mix_stream(std::uint64_t seed, std::uint64_t i) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (i + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+double uniform01(std::uint64_t& state) {
+  state = mix_stream(state, 0);
+  return static_cast<double>(state >> 11) * 0x1.0p-53;
+}
+
+void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
+                   Vec3& p, Vec3& v) {
+  const ReferenceSample r = traj.sample(0.0);
+  p = r.p;
+  v = r.v;
+  std::uint64_t s = stream;
+  for (int i = 0; i < 3; ++i) p(i) += options.initial_position_offset * (2 * uniform01(s) - 1);
+  for (int i = 0; i < 3; ++i) v(i) += options.initial_velocity_offset * (2 * uniform01(s) - 1);
+}
+
+long flight_ticks(const Trajectory& traj, const FlightOptions& options, double period) {
+  double T = traj.duration() + options.settle_time;
+  if (options.max_duration > 0) T = std::min(T, options.max_duration);
+  return std::max(1L, static_cast<long>(std::floor(T / period + 1e-9)));
+}
+
+ExperienceFlier::ExperienceFlier(const DatabaseData& base)
+    : base_(base),
+      mpc_(std::make_unique<CondensedMpc>(base.problem)),
+      solver_(mpc_->n(), mpc_->m()) {
+  if (base_.model != "outer_loop")
+    throw std::invalid_argument("exploration flies the outer-loop model; problem model is '" +
+                                base_.model + "'");
+  base_.tables.clear();
+  if (!solver_.setup(mpc_->H(), mpc_->Gamma()))
+    throw std::invalid_argument("exploration: the condensed QP of the problem is not convex");
+  DatabaseData empty = base_;
+  std::string error;
+  {
+    DatabaseBuilder b(empty);
+    empty = b.finish();
+  }
+  empty_db_ = Database::create(std::move(empty), &error);
+  if (!empty_db_) throw std::invalid_argument("exploration: " + error);
+}
+
+FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
+                                      const FlightOptions& options, std::uint64_t stream) {
+  const MpcProblem& p = base_.problem;
+  DatabaseBuilder builder(base_);
+  FlightExperience out;
+  const BlockStructure& blocks = builder.blocks();
+  out.first_tick.assign(blocks.tables.size(), {});
+
+  QueryWorkspace fallback(*empty_db_);
+  QueryOptions qopt;
+  MpcParameters th = MpcParameters::nominal(p);
+  Vec h(mpc_->n()), gamma(mpc_->m()), x(6), u(3);
+  std::vector<int> warm, oriented;
+  Vec3 p0, v0;
+  initial_state(traj, options, stream, p0, v0);
+  plant.reset(p0, v0, traj.sample(0.0).yaw);
+  const double period = plant.period();
+  const long ticks = flight_ticks(traj, options, period);
+  bool chain = false;
+  for (long k = 0; k < ticks; ++k) {
+    const double t = static_cast<double>(k) * period;
+    plant.estimate(x);
+    outer_loop_parameters(p, x, traj, t, th);
+    mpc_->linear_term(th, h);
+    mpc_->bounds(th, gamma);
+    const QpStatus st =
+        solver_.solve(h, gamma, IndexSpan{warm.data(), static_cast<int>(warm.size())});
+    out.qp_iterations += solver_.iterations();
+    if (st == QpStatus::kOptimal) {
+      u = solver_.solution().head(3);
+      const IndexSpan a = solver_.active_set();
+      warm.assign(a.begin(), a.end());
+      if (!chain) builder.break_chain();
+      chain = true;
+      builder.observe(th, a, &oriented);
+      for (std::size_t b = 0; b < oriented.size(); ++b) {
+        const int o = oriented[b];
+        if (o < 0) continue;
+        const int tb = blocks.blocks[b].table;
+        const bool sym = !blocks.tables[static_cast<std::size_t>(tb)].mirror.empty();
+        const std::size_t e = static_cast<std::size_t>(sym ? o / 2 : o);
+        auto& ft = out.first_tick[static_cast<std::size_t>(tb)];
+        if (e >= ft.size()) ft.resize(e + 1, static_cast<int>(k));
+      }
+    } else {
+      // Not flyable by the exact MPC (e.g. a start outside the state bounds): the runtime's
+      // soft-constrained fallback flies this tick and the chain of controllers breaks.
+      ++out.qp_failures;
+      out.failure_ticks.push_back(static_cast<int>(k));
+      warm.clear();
+      chain = false;
+      fallback.query(th, qopt, u);
+    }
+    const ReferenceSample ref = traj.sample(t);
+    out.tracking_sq_sum += (x.head<3>() - ref.p).squaredNorm();
+    out.max_abs_velocity = out.max_abs_velocity.cwiseMax(x.tail<3>().cwiseAbs());
+    plant.apply(u, ref.yaw, ref.yaw_rate);
+  }
+  out.ticks = ticks;
+  out.saturated_steps = plant.saturated_steps();
+  out.content = builder.finish();
+  return out;
+}
+
+}  // namespace epc::compiler
