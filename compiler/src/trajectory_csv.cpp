@@ -1,0 +1,223 @@
+#include "epc/compiler/trajectory_csv.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
+#include "trajectory_smoothing.hpp"
+
+namespace epc::compiler {
+namespace {
+
+// Column layout: channel group (0 position, 1 yaw), derivative order, component.
+struct ColumnKind {
+  const char* name;
+  int group, order, component;
+};
+constexpr ColumnKind kColumns[] = {
+    {"t", -1, 0, 0}, {"px", 0, 0, 0},  {"py", 0, 0, 1},       {"pz", 0, 0, 2},      {"vx", 0, 1, 0},
+    {"vy", 0, 1, 1}, {"vz", 0, 1, 2},  {"ax", 0, 2, 0},       {"ay", 0, 2, 1},      {"az", 0, 2, 2},
+    {"jx", 0, 3, 0}, {"jy", 0, 3, 1},  {"jz", 0, 3, 2},       {"sx", 0, 4, 0},      {"sy", 0, 4, 1},
+    {"sz", 0, 4, 2}, {"yaw", 1, 0, 0}, {"yaw_rate", 1, 1, 0}, {"yaw_acc", 1, 2, 0},
+};
+constexpr int kKinds = static_cast<int>(sizeof(kColumns) / sizeof(kColumns[0]));
+constexpr int kMinRows = 4;
+
+int kind_of(const std::string& name) {
+  for (int k = 0; k < kKinds; ++k)
+    if (name == kColumns[k].name) return k;
+  return -1;
+}
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) cells.push_back(trim(cell));
+  if (!line.empty() && line.back() == ',') cells.emplace_back();  // a trailing empty cell
+  return cells;
+}
+
+[[noreturn]] void fail(const std::string& file, int line, const std::string& column,
+                       const std::string& what) {
+  std::ostringstream os;
+  os << file << ":" << line << ": ";
+  if (!column.empty()) os << "column '" << column << "': ";
+  os << what;
+  throw CsvError(os.str());
+}
+
+}  // namespace
+
+struct CsvTrajectory::Fit {
+  // spline[group][order]: present when the file had that channel.
+  std::optional<SmoothingSpline> position[5], yaw[3];
+  double t0 = 0;
+};
+
+CsvTrajectory::CsvTrajectory() = default;
+CsvTrajectory::CsvTrajectory(CsvTrajectory&&) noexcept = default;
+CsvTrajectory& CsvTrajectory::operator=(CsvTrajectory&&) noexcept = default;
+CsvTrajectory::~CsvTrajectory() = default;
+
+CsvTrajectory CsvTrajectory::load(const std::string& path, const CsvOptions& options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CsvError(path + ": cannot open the file (expected a readable CSV file)");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse(text.str(), path, options);
+}
+
+CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& name,
+                                   const CsvOptions& options) {
+  if (!(options.cutoff_hz >= 0) || !std::isfinite(options.cutoff_hz))
+    throw CsvError(name + ": cutoff_hz must be a non-negative number");
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0, header_line = 0;
+  std::vector<std::string> header;
+  std::vector<int> kind;  // kColumns index of each file column
+  std::vector<std::vector<double>> values(kKinds);
+  int last_line = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string stripped = trim(line);
+    if (stripped.empty() || stripped[0] == '#') continue;
+    const std::vector<std::string> cells = split(stripped);
+    if (header.empty()) {
+      header_line = line_no;
+      header = cells;
+      std::vector<int> column_of(kKinds, -1);
+      for (std::size_t c = 0; c < cells.size(); ++c) {
+        const int k = kind_of(cells[c]);
+        if (k < 0) {
+          std::string known;
+          for (const ColumnKind& ck : kColumns)
+            known += std::string(known.empty() ? "" : ", ") + ck.name;
+          fail(name, line_no, cells[c], "unknown column (expected one of: " + known + ")");
+        }
+        if (column_of[k] >= 0)
+          fail(name, line_no, cells[c],
+               "duplicate column (columns " + std::to_string(column_of[k] + 1) + " and " +
+                   std::to_string(c + 1) + ")");
+        column_of[k] = static_cast<int>(c);
+        kind.push_back(k);
+      }
+      for (const char* required : {"t", "px", "py", "pz"})
+        if (column_of[kind_of(required)] < 0)
+          fail(name, line_no, required, "missing required column");
+      // Derivatives come in complete triples; yaw rates need the yaw itself.
+      for (int k = 0; k < kKinds; ++k) {
+        if (column_of[k] < 0 || kColumns[k].group != 0) continue;
+        for (int other = 0; other < kKinds; ++other)
+          if (kColumns[other].group == 0 && kColumns[other].order == kColumns[k].order &&
+              column_of[other] < 0)
+            fail(name, line_no, kColumns[other].name,
+                 std::string("missing column (") + kColumns[k].name +
+                     " is given: derivative columns come as x, y, z triples)");
+      }
+      if (column_of[kind_of("yaw")] < 0)
+        for (const char* rate : {"yaw_rate", "yaw_acc"})
+          if (column_of[kind_of(rate)] >= 0)
+            fail(name, line_no, rate, "given without a 'yaw' column");
+      continue;
+    }
+    if (cells.size() != header.size())
+      fail(name, line_no, "",
+           "expected " + std::to_string(header.size()) + " cells (as in the header, line " +
+               std::to_string(header_line) + "), got " + std::to_string(cells.size()));
+    for (std::size_t c = 0; c < cells.size(); ++c) {
+      const std::string& cell = cells[c];
+      char* end = nullptr;
+      errno = 0;
+      const double v = cell.empty() ? 0.0 : std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size())
+        fail(name, line_no, header[c], "expected a number, got '" + cell + "'");
+      if (!std::isfinite(v))
+        fail(name, line_no, header[c], "expected a finite number, got '" + cell + "'");
+      const int k = kind[c];
+      if (kColumns[k].group < 0 && !values[k].empty() && !(v > values[k].back()))
+        fail(name, line_no, header[c],
+             "time must increase strictly (" + cell + " after " + std::to_string(values[k].back()) +
+                 ")");
+      values[k].push_back(v);
+    }
+    last_line = line_no;
+  }
+  if (header.empty())
+    fail(name, std::max(line_no, 1), "", "no header row (expected t,px,py,pz,...)");
+  const std::vector<double>& t = values[kind_of("t")];
+  const int n = static_cast<int>(t.size());
+  if (n < kMinRows)
+    fail(name, n > 0 ? last_line : header_line, "t",
+         "needs at least " + std::to_string(kMinRows) + " rows, got " + std::to_string(n));
+
+  CsvTrajectory traj;
+  traj.columns_ = header;
+  traj.rows_ = n;
+  traj.duration_ = t.back() - t.front();
+  traj.sample_rate_ = (n - 1) / traj.duration_;
+  traj.cutoff_hz_ =
+      options.cutoff_hz > 0 ? options.cutoff_hz : std::min(1.5, traj.sample_rate_ / 10);
+  traj.fit_ = std::make_unique<Fit>();
+  traj.fit_->t0 = t.front();
+  for (int group = 0; group < 2; ++group) {
+    for (int order = 0; order < (group == 0 ? 5 : 3); ++order) {
+      std::vector<int> comps;
+      for (int k = 0; k < kKinds; ++k)
+        if (kColumns[k].group == group && kColumns[k].order == order && !values[k].empty())
+          comps.push_back(k);
+      if (comps.empty()) continue;
+      Mat y(n, static_cast<Index>(comps.size()));
+      for (std::size_t c = 0; c < comps.size(); ++c)
+        for (int i = 0; i < n; ++i) y(i, static_cast<Index>(c)) = values[comps[c]][i];
+      if (group == 1 && order == 0) {
+        // Unwrap: a logged yaw jumps by 2 pi where it crosses +-pi.
+        for (int i = 1; i < n; ++i)
+          y(i, 0) = y(i - 1, 0) + std::remainder(y(i, 0) - y(i - 1, 0), 2 * M_PI);
+      }
+      auto& slot = group == 0 ? traj.fit_->position[order] : traj.fit_->yaw[order];
+      slot.emplace(t, y, traj.cutoff_hz_);
+    }
+  }
+  return traj;
+}
+
+ReferenceSample CsvTrajectory::sample(double t) const {
+  const bool hold = !(t >= 0 && t <= duration_);  // NaN holds the start
+  const double x = fit_->t0 + (t > duration_ ? duration_ : (t >= 0 ? t : 0.0));
+  ReferenceSample r;
+  Vec out(3);
+  // Derivative `order` of a group from the highest given channel at or below it.
+  auto eval = [&](const std::optional<SmoothingSpline>* splines, int order) {
+    int base = order;
+    while (!splines[base]) --base;
+    splines[base]->evaluate(x, order - base, out);
+  };
+  Vec3* pos[5] = {&r.p, &r.v, &r.a, &r.j, &r.s};
+  for (int d = 0; d <= (hold ? 0 : 4); ++d) {
+    eval(fit_->position, d);
+    *pos[d] = out.head<3>();
+  }
+  if (fit_->yaw[0]) {
+    double* yaw[3] = {&r.yaw, &r.yaw_rate, &r.yaw_acc};
+    for (int d = 0; d <= (hold ? 0 : 2); ++d) {
+      eval(fit_->yaw, d);
+      *yaw[d] = out(0);
+    }
+  }
+  return r;
+}
+
+}  // namespace epc::compiler

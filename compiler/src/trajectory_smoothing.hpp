@@ -1,0 +1,50 @@
+#pragma once
+// Penalized smoothing spline (P-spline) used to differentiate sampled references.
+//
+// The fit is a spline of degree 7 on uniform knots, spacing h, with coefficients c that
+// minimize  sum_i |y_i - f(t_i)|^2 + lambda |D4 c|^2,  D4 the fourth-difference matrix
+// (Eilers & Marx). The fourth difference of the coefficients is h^4 times the spline's
+// snap, so the penalty is a discrete integral of squared snap: the fit is a minimum-snap
+// smoother, like the waypoint polynomials. The normal equations are banded (bandwidth 7)
+// and are solved with a sparse LDL' factorization, O(rows) work and memory.
+//
+// The smoothing acts as a zero-phase low-pass filter. On uniform data the penalty's
+// frequency response is 1 / (1 + lambda' (2 sin(w h / 2))^8), lambda' = lambda dt / h the
+// penalty per data point, so lambda' = (2 sin(pi f_c h))^-8 puts the half-power point near
+// f_c. h = 1 / (8 f_c) keeps that operating point well conditioned (lambda' about 8.5) while
+// the degree-7 basis still represents every frequency up to several times f_c. Degree 7
+// leaves the snap (4th derivative) a C2 cubic spline: smooth, and exact derivatives of the
+// same function, so velocity is exactly d/dt of position and so on.
+#include <vector>
+
+#include "epc/types.hpp"
+
+namespace epc::compiler {
+
+class SmoothingSpline {
+ public:
+  static constexpr int kDegree = 7;
+  static constexpr int kMaxOrder = 4;  ///< highest derivative evaluate() serves
+
+  /// Fits each column of y (rows = t.size(), t strictly increasing, at least 4 rows) with
+  /// half-power frequency cutoff_hz (> 0). Allocates O(rows * channels).
+  SmoothingSpline(const std::vector<double>& t, const Mat& y, double cutoff_hz);
+
+  /// Derivative `order` (0..kMaxOrder) of every channel at t, clamped to [t.front(),
+  /// t.back()]. No allocation when `out` has the right size.
+  void evaluate(double t, int order, Vec& out) const;
+  int channels() const { return static_cast<int>(coefficients_[0].cols()); }
+  double knot_spacing() const { return h_; }
+
+ private:
+  double knot(int j) const { return t0_ + (j - kDegree) * h_; }
+  int interval(double x) const;
+
+  double t0_ = 0, t1_ = 0, h_ = 1;
+  int segments_ = 1;
+  /// coefficients_[d]: B-spline coefficients of the d-th derivative (degree 7 - d), rows
+  /// d .. basis-1 used (the derivative of a B-spline drops the first coefficient).
+  std::vector<Mat> coefficients_;
+};
+
+}  // namespace epc::compiler

@@ -1,0 +1,231 @@
+#include "trajectory_yaml.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace epc::compiler {
+namespace {
+
+enum class Sign { kAny, kPositive, kNonNegative };
+
+bool satisfies(double v, Sign sign) {
+  return sign == Sign::kAny || (sign == Sign::kPositive ? v > 0 : v >= 0);
+}
+
+const char* sign_words(Sign sign) {
+  return sign == Sign::kPositive ? "positive "
+                                 : (sign == Sign::kNonNegative ? "non-negative " : "");
+}
+
+// A number (fixed) or [lo, hi].
+Range read_range(const YamlReader& r, const char* key, Range fallback, Sign sign) {
+  if (!r.has(key)) return fallback;
+  const YamlReader v = r.at(key);
+  const std::string expected = std::string("a ") + sign_words(sign) +
+                               "number or a [lo, hi] range of " + sign_words(sign) +
+                               "numbers with lo <= hi";
+  Range out;
+  if (v.is_sequence()) {
+    if (v.size() != 2) v.fail(expected);
+    out = {v.at(std::size_t{0}).as_double(), v.at(std::size_t{1}).as_double()};
+  } else {
+    out = Range::fixed(v.as_double());
+  }
+  if (!(out.lo <= out.hi) || !satisfies(out.lo, sign) || !satisfies(out.hi, sign)) v.fail(expected);
+  return out;
+}
+
+IntRange read_int_range(const YamlReader& r, const char* key, IntRange fallback, int least) {
+  if (!r.has(key)) return fallback;
+  const YamlReader v = r.at(key);
+  const std::string expected =
+      "an integer >= " + std::to_string(least) + " or a [lo, hi] range of them with lo <= hi";
+  IntRange out;
+  if (v.is_sequence()) {
+    if (v.size() != 2) v.fail(expected);
+    out = {v.at(std::size_t{0}).as_int(), v.at(std::size_t{1}).as_int()};
+  } else {
+    out.lo = out.hi = v.as_int();
+  }
+  if (out.lo < least || out.hi < out.lo) v.fail(expected);
+  return out;
+}
+
+double read_number(const YamlReader& r, const char* key, double fallback, Sign sign) {
+  if (!r.has(key)) return fallback;
+  const YamlReader v = r.at(key);
+  const double x = v.as_double();
+  if (!satisfies(x, sign)) v.fail(std::string("a ") + sign_words(sign) + "number");
+  return x;
+}
+
+Box read_box(const YamlReader& r, const Box& fallback) {
+  if (!r.has("box")) return fallback;
+  const YamlReader b = r.at("box");
+  b.allow_only({"x", "y", "z"});
+  Box box;
+  box.x = read_range(b, "x", fallback.x, Sign::kAny);
+  box.y = read_range(b, "y", fallback.y, Sign::kAny);
+  box.z = read_range(b, "z", fallback.z, Sign::kAny);
+  return box;
+}
+
+YawMode read_yaw_mode(const YamlReader& r) {
+  if (!r.has("yaw_mode")) return YawMode::kConstant;
+  const YamlReader v = r.at("yaw_mode");
+  const std::string s = v.as_string();
+  if (s == "constant") return YawMode::kConstant;
+  if (s == "velocity") return YawMode::kVelocity;
+  v.fail("'constant' or 'velocity'");
+}
+
+std::string resolve(const std::string& base_dir, const std::string& file) {
+  const std::filesystem::path p(file);
+  if (p.is_absolute() || base_dir.empty()) return p.lexically_normal().string();
+  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+}
+
+TrajectoryKind read_kind(const YamlReader& f) {
+  const YamlReader v = f.at("family");
+  const std::string s = v.as_string();
+  for (TrajectoryKind k :
+       {TrajectoryKind::kCircle, TrajectoryKind::kLine, TrajectoryKind::kPolynomial,
+        TrajectoryKind::kRandomWaypoints, TrajectoryKind::kStep, TrajectoryKind::kLemniscate,
+        TrajectoryKind::kCsv})
+    if (s == to_string(k)) return k;
+  v.fail("one of circle, line, polynomial, random_waypoints, step, lemniscate, csv");
+}
+
+TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_dir) {
+  if (!f.is_map()) f.fail("a mapping with a 'family' key");
+  TrajectoryFamilySpec s;
+  s.kind = read_kind(f);
+  switch (s.kind) {
+    case TrajectoryKind::kCircle:
+      f.allow_only({"family", "count", "seed", "duration", "radius", "speed", "height", "center_x",
+                    "center_y", "yaw_mode", "yaw"});
+      break;
+    case TrajectoryKind::kLemniscate:
+      f.allow_only({"family", "count", "seed", "duration", "size", "period", "height", "center_x",
+                    "center_y", "yaw_mode", "yaw"});
+      break;
+    case TrajectoryKind::kLine:
+      f.allow_only({"family", "count", "seed", "duration", "length", "direction", "climb",
+                    "segment_time", "start_x", "start_y", "height", "yaw"});
+      break;
+    case TrajectoryKind::kRandomWaypoints:
+      f.allow_only({"family", "count", "seed", "duration", "waypoints", "box", "max_speed",
+                    "max_acceleration", "yaw"});
+      break;
+    case TrajectoryKind::kStep:
+      f.allow_only({"family", "count", "seed", "duration", "steps", "box", "hold", "yaw"});
+      break;
+    case TrajectoryKind::kPolynomial:
+      f.allow_only({"family", "count", "seed", "duration", "waypoints", "segment_times",
+                    "max_speed", "max_acceleration", "jitter"});
+      break;
+    case TrajectoryKind::kCsv:
+      f.allow_only({"family", "files", "cutoff_hz"});
+      break;
+  }
+
+  if (s.kind == TrajectoryKind::kCsv) {
+    const YamlReader files = f.at("files");
+    if (!files.is_sequence() || files.size() == 0) files.fail("a non-empty list of CSV files");
+    for (std::size_t k = 0; k < files.size(); ++k) {
+      const YamlReader name = files.at(k);
+      const std::string path = resolve(base_dir, name.as_string());
+      if (!std::ifstream(path)) name.fail("a readable CSV file (looked for '" + path + "')");
+      s.files.push_back(path);
+    }
+    s.count = static_cast<int>(s.files.size());
+    s.csv.cutoff_hz = read_number(f, "cutoff_hz", 0, Sign::kPositive);
+    return s;
+  }
+
+  if (f.has("count")) {
+    s.count = f.at("count").as_int();
+    if (s.count < 1) f.at("count").fail("a positive integer");
+  }
+  if (f.has("seed")) {
+    const YamlReader v = f.at("seed");
+    if (!v.node().IsScalar() || v.as_string().empty() || v.as_string()[0] == '-')
+      v.fail("a non-negative integer");
+    try {
+      s.seed = v.node().as<std::uint64_t>();
+    } catch (const YAML::Exception&) {
+      v.fail("a non-negative integer");
+    }
+  }
+  s.duration = read_number(f, "duration", s.duration, Sign::kPositive);
+  s.yaw_mode = read_yaw_mode(f);
+  s.yaw = read_range(f, "yaw", s.yaw, Sign::kAny);
+  s.height = read_range(f, "height", s.height, Sign::kAny);
+  s.center_x = read_range(f, s.kind == TrajectoryKind::kLine ? "start_x" : "center_x", s.center_x,
+                          Sign::kAny);
+  s.center_y = read_range(f, s.kind == TrajectoryKind::kLine ? "start_y" : "center_y", s.center_y,
+                          Sign::kAny);
+  s.radius = read_range(f, "radius", s.radius, Sign::kPositive);
+  s.speed = read_range(f, "speed", s.speed, Sign::kPositive);
+  s.size = read_range(f, "size", s.size, Sign::kPositive);
+  s.period = read_range(f, "period", s.period, Sign::kPositive);
+  s.length = read_range(f, "length", s.length, Sign::kPositive);
+  s.direction = read_range(f, "direction", s.direction, Sign::kAny);
+  s.climb = read_range(f, "climb", s.climb, Sign::kAny);
+  s.segment_time = read_range(f, "segment_time", s.segment_time, Sign::kPositive);
+  s.hold = read_range(f, "hold", s.hold, Sign::kPositive);
+  s.steps = read_int_range(f, "steps", s.steps, 1);
+  s.box = read_box(f, s.box);
+  s.max_speed = read_number(f, "max_speed", s.max_speed, Sign::kPositive);
+  s.max_acceleration = read_number(f, "max_acceleration", s.max_acceleration, Sign::kPositive);
+  s.jitter = read_number(f, "jitter", s.jitter, Sign::kNonNegative);
+
+  if (s.kind == TrajectoryKind::kRandomWaypoints) {
+    s.waypoints = read_int_range(f, "waypoints", s.waypoints, 2);
+  } else if (s.kind == TrajectoryKind::kPolynomial) {
+    const YamlReader w = f.at("waypoints");
+    if (!w.is_sequence() || w.size() < 2) w.fail("a list of at least 2 waypoints");
+    for (std::size_t k = 0; k < w.size(); ++k) {
+      const YamlReader wk = w.at(k);
+      if (!wk.is_sequence() || (wk.size() != 3 && wk.size() != 4))
+        wk.fail("a waypoint [x, y, z] or [x, y, z, yaw]");
+      const Vec v = wk.as_vector();
+      Waypoint wp;
+      wp.p = v.head<3>();
+      if (v.size() == 4) wp.yaw = v(3);
+      s.polynomial_waypoints.push_back(wp);
+    }
+    if (f.has("segment_times")) {
+      const YamlReader t = f.at("segment_times");
+      const Vec times = t.as_vector(static_cast<int>(w.size()) - 1);
+      for (Index k = 0; k < times.size(); ++k) {
+        if (!(times(k) > 0)) t.at(static_cast<std::size_t>(k)).fail("a positive time [s]");
+        s.segment_times.push_back(times(k));
+      }
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<TrajectoryFamily> load_trajectory_families(const YamlReader& seq,
+                                                       const std::string& base_dir) {
+  if (!seq.is_sequence()) seq.fail("a list of trajectory families");
+  std::vector<TrajectoryFamily> out;
+  for (std::size_t i = 0; i < seq.size(); ++i) {
+    const YamlReader f = seq.at(i);
+    try {
+      out.emplace_back(read_family(f, base_dir));
+    } catch (const std::invalid_argument& e) {
+      std::ostringstream os;
+      os << f.file() << ":" << f.line() << ": key '" << f.key() << "': " << e.what();
+      throw ConfigError(os.str());
+    }
+  }
+  return out;
+}
+
+}  // namespace epc::compiler
