@@ -23,6 +23,6 @@ target_link_libraries(epc_compiler PUBLIC epc::runtime PkgConfig::IPOPT ${EPC_YA
 
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(epc ${EPC_CLI_SOURCES})
-target_link_libraries(epc PRIVATE epc_compiler CLI11::CLI11 epc_warnings)
+target_link_libraries(epc PRIVATE epc_compiler epc::io CLI11::CLI11 epc_warnings)
 target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}")
 install(TARGETS epc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

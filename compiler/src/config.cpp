@@ -27,9 +27,84 @@ std::vector<std::string> state_names(const std::string& model) {
   return {};
 }
 
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double parse_spin(const YamlReader& node) {
+  if (node.node().IsScalar()) {
+    const std::string s = node.as_string();
+    if (s == "ccw") return 1.0;
+    if (s == "cw") return -1.0;
+    try {
+      const double v = node.as_double();
+      if (v == 1.0 || v == -1.0) return v;
+    } catch (const ConfigError&) {
+    }
+  }
+  node.fail("a spin of +1 / ccw (counter-clockwise seen from above) or -1 / cw");
+}
+
+// The `actuators` block (documented at load_vehicle_config).
+ActuatorConfig load_actuators(const YamlReader& node, const VehicleParams& vehicle) {
+  node.allow_only({"arms", "arm_length", "first_arm_angle", "first_spin", "rotors", "min_thrust",
+                   "max_thrust", "yaw_moment_coefficient"});
+  ActuatorConfig a;
+  const bool symmetric = node.has("arms") || node.has("arm_length");
+  if (symmetric && node.has("rotors"))
+    node.at("rotors").fail("either 'rotors' or 'arms' with 'arm_length', not both");
+  if (!symmetric && !node.has("rotors"))
+    node.fail("a rotor layout: 'rotors' (a list) or 'arms' with 'arm_length'");
+
+  // The node that a layout error is reported at.
+  const YamlReader layout = symmetric ? node.at("arms") : node.at("rotors");
+  if (symmetric) {
+    const int arms = layout.as_int();
+    if (arms < 4 || arms > 64) layout.fail("a number of arms in 4..64");
+    const YamlReader length = node.at("arm_length");
+    const double arm_length = length.as_double();
+    if (!(arm_length > 0)) length.fail("a positive arm length in m");
+    const double first_angle = node.get_double("first_arm_angle", kPi / arms);
+    const double first_spin = node.has("first_spin") ? parse_spin(node.at("first_spin")) : 1.0;
+    a.rotors = symmetric_rotor_layout(arms, arm_length, first_angle, first_spin);
+  } else {
+    for (std::size_t i = 0; i < layout.size(); ++i) {
+      const YamlReader r = layout.at(i);
+      r.allow_only({"position", "spin"});
+      Rotor rotor;
+      rotor.position = r.at("position").as_vector(3);
+      rotor.spin = parse_spin(r.at("spin"));
+      a.rotors.push_back(rotor);
+    }
+  }
+
+  const YamlReader max_thrust = node.at("max_thrust");
+  a.max_thrust = max_thrust.as_double();
+  if (!(a.max_thrust > 0)) max_thrust.fail("a positive maximum thrust per rotor in N");
+  if (node.has("min_thrust")) {
+    const YamlReader min_thrust = node.at("min_thrust");
+    a.min_thrust = min_thrust.as_double();
+    if (!(a.min_thrust >= 0 && a.min_thrust < a.max_thrust))
+      min_thrust.fail("a minimum thrust per rotor in [0, max_thrust) N");
+  }
+  const YamlReader yaw = node.at("yaw_moment_coefficient");
+  a.yaw_moment_coefficient = yaw.as_double();
+  if (!(a.yaw_moment_coefficient > 0))
+    yaw.fail("a positive yaw moment coefficient (N m per N of thrust)");
+
+  const std::string err = a.validate();
+  if (!err.empty()) layout.fail("a usable rotor layout (" + err + ")");
+  const std::string hover = a.validate_hover(vehicle);
+  if (!hover.empty())
+    max_thrust.fail("thrust limits that hold the vehicle in hover (" + hover + ")");
+  return a;
+}
+
+}  // namespace
+
 VehicleConfig load_vehicle_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
-  root.allow_only({"name", "mass", "inertia", "gravity"});
+  root.allow_only({"name", "mass", "inertia", "gravity", "actuators"});
   VehicleConfig v;
   v.name = root.has("name") ? root.at("name").as_string() : std::string("vehicle");
   const YamlReader mass = root.at("mass");
@@ -40,6 +115,8 @@ VehicleConfig load_vehicle_config(const std::string& path) {
   if (root.has("gravity")) v.params.gravity = root.at("gravity").as_double();
   const std::string err = v.params.validate();
   if (!err.empty()) inertia.fail("a valid vehicle (" + err + ")");
+  v.actuators = root.has("actuators") ? load_actuators(root.at("actuators"), v.params)
+                                      : default_actuators(v.params);
   return v;
 }
 
@@ -173,7 +250,7 @@ ProblemConfig load_problem_config(const std::string& path) {
 
 ProjectConfig load_project_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
-  root.allow_only({"vehicle", "problem"});
+  root.allow_only({"vehicle", "problem", "exploration", "evaluation"});
   const std::string dir = std::filesystem::path(path).parent_path().string();
   auto resolve = [&](const std::string& f) {
     const std::filesystem::path fp(f);

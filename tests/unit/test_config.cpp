@@ -1,6 +1,7 @@
 // Config errors name the file, the line and the key, and say what was expected.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -91,6 +92,108 @@ TEST(Config, VehicleErrors) {
   }
   const VehicleConfig v = load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
   EXPECT_DOUBLE_EQ(v.params.mass, 3.86);
+}
+
+const char* kVehicle = R"(name: test_hex
+mass: 3.86
+inertia: [[0.082, 0, 0], [0, 0.082, 0], [0, 0, 0.149]]
+actuators:
+  arms: 6
+  arm_length: 0.4
+  min_thrust: 0.4
+  max_thrust: 13.0
+  yaw_moment_coefficient: 0.016
+)";
+
+const char* kQuad = R"(mass: 1.5
+inertia: [[0.02, 0, 0], [0, 0.02, 0], [0, 0, 0.04]]
+actuators:
+  rotors:
+    - {position: [0.2, 0.2, 0.0], spin: ccw}
+    - {position: [-0.2, 0.2, 0.0], spin: -1}
+    - {position: [-0.2, -0.2, 0.0], spin: 1}
+    - {position: [0.2, -0.2, 0.0], spin: cw}
+  max_thrust: 8.0
+  yaw_moment_coefficient: 0.012
+)";
+
+// Expects load_vehicle_config to fail with a message naming the file and every fragment.
+void expect_vehicle_error(const std::string& text, std::initializer_list<const char*> fragments) {
+  const std::string path = write_temp("vehicle_under_test.yaml", text);
+  try {
+    load_vehicle_config(path);
+    ADD_FAILURE() << "no error for:\n" << text;
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    for (const char* f : fragments) EXPECT_NE(msg.find(f), std::string::npos) << msg << " / " << f;
+  }
+}
+
+TEST(Config, VehicleActuatorLayouts) {
+  const VehicleConfig hex = load_vehicle_config(write_temp("hex.yaml", kVehicle));
+  ASSERT_EQ(hex.actuators.rotors.size(), 6u);
+  EXPECT_DOUBLE_EQ(hex.actuators.max_thrust, 13.0);
+  EXPECT_DOUBLE_EQ(hex.actuators.min_thrust, 0.4);
+  // Default first arm at pi / arms, spins alternating from counter-clockwise.
+  EXPECT_NEAR(
+      std::atan2(hex.actuators.rotors[0].position.y(), hex.actuators.rotors[0].position.x()),
+      3.14159265358979323846 / 6, 1e-12);
+  EXPECT_EQ(hex.actuators.rotors[0].spin, 1.0);
+  EXPECT_EQ(hex.actuators.rotors[1].spin, -1.0);
+
+  const VehicleConfig quad = load_vehicle_config(write_temp("quad.yaml", kQuad));
+  ASSERT_EQ(quad.actuators.rotors.size(), 4u);
+  EXPECT_EQ(quad.actuators.rotors[0].spin, 1.0);
+  EXPECT_EQ(quad.actuators.rotors[3].spin, -1.0);
+  EXPECT_DOUBLE_EQ(quad.actuators.rotors[1].position.x(), -0.2);
+  EXPECT_DOUBLE_EQ(quad.actuators.min_thrust, 0.0);
+
+  // Without the block: the hexarotor layout, thrust limits scaled to the weight.
+  const VehicleConfig bare = load_vehicle_config(
+      write_temp("bare.yaml", "mass: 1.93\ninertia: [[0.04, 0, 0], [0, 0.04, 0], [0, 0, 0.07]]\n"));
+  ASSERT_EQ(bare.actuators.rotors.size(), 6u);
+  EXPECT_NEAR(bare.actuators.max_thrust, 6.5, 1e-12);
+  EXPECT_EQ(bare.actuators.validate_hover(bare.params), "");
+}
+
+TEST(Config, VehicleActuatorErrorsNameFileLineAndKey) {
+  expect_vehicle_error(replace(kVehicle, "max_thrust: 13.0", "max_thrst: 13.0"),
+                       {":8:", "unknown key 'actuators.max_thrst'"});
+  expect_vehicle_error(replace(kVehicle, "max_thrust: 13.0", "max_thrust: -13.0"),
+                       {":8:", "'actuators.max_thrust'", "positive", "'-13.0'"});
+  expect_vehicle_error(replace(kVehicle, "max_thrust: 13.0", "max_thrust: 5.0"),
+                       {":8:", "'actuators.max_thrust'", "hover"});
+  expect_vehicle_error(replace(kVehicle, "min_thrust: 0.4", "min_thrust: 14"),
+                       {":7:", "'actuators.min_thrust'", "max_thrust"});
+  expect_vehicle_error(replace(kVehicle, "arms: 6", "arms: 3"),
+                       {":5:", "'actuators.arms'", "4..64"});
+  expect_vehicle_error(replace(kVehicle, "arm_length: 0.4", "arm_length: 0"),
+                       {":6:", "'actuators.arm_length'", "positive"});
+  expect_vehicle_error(replace(kVehicle, "  yaw_moment_coefficient: 0.016\n", ""),
+                       {"missing key 'actuators.yaw_moment_coefficient'"});
+  expect_vehicle_error(replace(kVehicle, "actuators:\n", "actuators:\n  rotors: []\n"),
+                       {"'actuators.rotors'", "not both"});
+  expect_vehicle_error(replace(kVehicle, "mass: 3.86\n", "mass: 3.86\nactuator: {}\n"),
+                       {":3:", "unknown key 'actuator'"});
+  // Explicit layouts: all rotors on one line cannot roll.
+  std::string line = replace(kQuad, "[0.2, 0.2, 0.0]", "[0.2, 0.0, 0.0]");
+  line = replace(line, "[-0.2, 0.2, 0.0]", "[-0.2, 0.0, 0.0]");
+  line = replace(line, "[-0.2, -0.2, 0.0]", "[-0.1, 0.0, 0.0]");
+  line = replace(line, "[0.2, -0.2, 0.0]", "[0.1, 0.0, 0.0]");
+  expect_vehicle_error(line, {":5:", "'actuators.rotors'", "rank"});
+  expect_vehicle_error(replace(kQuad, "spin: -1", "spin: 2"),
+                       {":6:", "'actuators.rotors[1].spin'", "ccw"});
+  expect_vehicle_error(replace(kQuad, "[-0.2, 0.2, 0.0]", "[-0.2, 0.2]"),
+                       {":6:", "'actuators.rotors[1].position'", "3 numbers"});
+  expect_vehicle_error(replace(kQuad, "spin: cw}", "spin: cw, tilt: 0}"),
+                       {":8:", "unknown key 'actuators.rotors[3].tilt'"});
+  // The centre of mass outside the rotors: some rotor would have to push down.
+  std::string offset = replace(kQuad, "[-0.2, 0.2, 0.0]", "[0.3, 0.2, 0.0]");
+  offset = replace(offset, "[-0.2, -0.2, 0.0]", "[0.3, -0.2, 0.0]");
+  expect_vehicle_error(offset, {"'actuators.rotors'", "centre of mass"});
+  expect_vehicle_error(replace(kVehicle, "  arms: 6\n  arm_length: 0.4\n", ""),
+                       {":5:", "'actuators'", "rotor layout"});
 }
 
 TEST(Config, DefaultProjectConfigResolvesRelativePaths) {

@@ -1,10 +1,18 @@
 #pragma once
 #include <CLI/CLI.hpp>
+#include <functional>
 
 namespace epc::cli {
 
 /// `epc simulate CONFIG.yaml`: fly the exact outer-loop MPC along a reference.
 void register_simulate(CLI::App& app);
+/// `epc build CONFIG.yaml -o DB.h5`: explore and compile a database.
+void register_build(CLI::App& app);
+/// `epc merge A.h5 B.h5 ... -o OUT.h5`: merge databases of the same problem.
+void register_merge(CLI::App& app);
+
+/// Called by a subcommand's parse callback: the work to run once parsing succeeded.
+void set_command(std::function<int()> run);
 
 /// Runs whichever registered subcommand was parsed; returns the process exit code.
 int run_selected(CLI::App& app);

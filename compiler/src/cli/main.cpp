@@ -3,14 +3,30 @@
 
 #include <cstdio>
 #include <exception>
+#include <functional>
+#include <utility>
 
 #include "commands.hpp"
 #include "epc/compiler/config_error.hpp"
+
+namespace epc::cli {
+namespace {
+std::function<int()> g_run;
+}
+void set_command(std::function<int()> run) {
+  g_run = std::move(run);
+}
+int run_selected(CLI::App& /*app*/) {
+  return g_run ? g_run() : 2;
+}
+}  // namespace epc::cli
 
 int main(int argc, char** argv) {
   CLI::App app{"epc: compile and check Experience-driven Predictive Control databases"};
   app.require_subcommand(1);
   app.set_version_flag("--version", EPC_VERSION_STRING);
+  epc::cli::register_build(app);
+  epc::cli::register_merge(app);
   epc::cli::register_simulate(app);
   try {
     app.parse(argc, argv);

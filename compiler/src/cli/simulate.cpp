@@ -22,7 +22,6 @@ struct SimulateOptions {
 };
 
 SimulateOptions g_sim;
-std::function<int()> g_run;
 
 int run_simulate(const SimulateOptions& o) {
   using namespace epc::compiler;
@@ -83,11 +82,7 @@ void register_simulate(CLI::App& app) {
       ->check(CLI::Range(1, 200));
   sub->add_option("--period", g_sim.period, "Control period [s]")->check(CLI::Range(1e-4, 1.0));
   sub->add_flag("--cold", g_sim.cold, "Solve every tick from a cold start");
-  sub->callback([] { g_run = [] { return run_simulate(g_sim); }; });
-}
-
-int run_selected(CLI::App& /*app*/) {
-  return g_run ? g_run() : 2;
+  sub->callback([] { set_command([] { return run_simulate(g_sim); }); });
 }
 
 }  // namespace epc::cli

@@ -20,6 +20,7 @@ class DoubleIntegratorPlant final : public OuterPlant {
     x_.tail<3>() = v;
   }
   void estimate(VecRef x) const override { x = x_; }
+  void truth(VecRef x) const override { x = x_; }
   void apply(const Vec3& a, double /*yaw*/, double /*yaw_rate*/) override {
     next_.noalias() = A_ * x_;
     next_.noalias() += B_ * a;

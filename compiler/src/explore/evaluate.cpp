@@ -23,7 +23,7 @@ FlightRecord fly_under_database(const Database& db, const Trajectory& traj, Oute
   QueryWorkspace ws(db);
   const MpcProblem& p = db.data().problem;
   MpcParameters th = MpcParameters::nominal(p);
-  Vec x(6), u(db.data().problem.nu);
+  Vec x(6), truth(6), u(db.data().problem.nu);
   Vec3 p0, v0;
   initial_state(traj, o.flight, stream, p0, v0);
   plant.reset(p0, v0, traj.sample(0.0).yaw);
@@ -51,8 +51,9 @@ FlightRecord fly_under_database(const Database& db, const Trajectory& traj, Oute
         break;
     }
     const ReferenceSample ref = traj.sample(t);
-    rec.sq_sum += (x.head<3>() - ref.p).squaredNorm();
-    rec.eval.max_abs_velocity = rec.eval.max_abs_velocity.cwiseMax(x.tail<3>().cwiseAbs());
+    plant.truth(truth);
+    rec.sq_sum += (truth.head<3>() - ref.p).squaredNorm();
+    rec.eval.max_abs_velocity = rec.eval.max_abs_velocity.cwiseMax(truth.tail<3>().cwiseAbs());
     plant.apply(u.head<3>(), ref.yaw, ref.yaw_rate);
   }
   rec.eval.tracking_rms = std::sqrt(rec.sq_sum / static_cast<double>(std::max(1L, ticks)));

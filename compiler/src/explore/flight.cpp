@@ -26,7 +26,7 @@ void initial_state(const Trajectory& traj, const FlightOptions& options, std::ui
                    Vec3& p, Vec3& v) {
   const ReferenceSample r = traj.sample(0.0);
   p = r.p;
-  v = r.v;
+  v.setZero();
   std::uint64_t s = stream;
   for (int i = 0; i < 3; ++i) p(i) += options.initial_position_offset * (2 * uniform01(s) - 1);
   for (int i = 0; i < 3; ++i) v(i) += options.initial_velocity_offset * (2 * uniform01(s) - 1);
@@ -69,7 +69,7 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
   QueryWorkspace fallback(*empty_db_);
   QueryOptions qopt;
   MpcParameters th = MpcParameters::nominal(p);
-  Vec h(mpc_->n()), gamma(mpc_->m()), x(6), u(3);
+  Vec h(mpc_->n()), gamma(mpc_->m()), x(6), truth(6), u(3);
   std::vector<int> warm, oriented;
   Vec3 p0, v0;
   initial_state(traj, options, stream, p0, v0);
@@ -112,8 +112,9 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
       fallback.query(th, qopt, u);
     }
     const ReferenceSample ref = traj.sample(t);
-    out.tracking_sq_sum += (x.head<3>() - ref.p).squaredNorm();
-    out.max_abs_velocity = out.max_abs_velocity.cwiseMax(x.tail<3>().cwiseAbs());
+    plant.truth(truth);
+    out.tracking_sq_sum += (truth.head<3>() - ref.p).squaredNorm();
+    out.max_abs_velocity = out.max_abs_velocity.cwiseMax(truth.tail<3>().cwiseAbs());
     plant.apply(u, ref.yaw, ref.yaw_rate);
   }
   out.ticks = ticks;

@@ -306,57 +306,74 @@ std::string DatabaseBuilder::absorb(const DatabaseData& other,
     if (a.table_rows != b.table_rows || a.table_vars != b.table_vars || a.mirror != b.mirror)
       return "tables[" + std::to_string(t) + "]: another block structure";
   }
-  const std::size_t ts = static_cast<std::size_t>(layout_.theta_size());
-  const std::size_t gs = static_cast<std::size_t>(layout_.bound_size());
-  // Work on copies and commit at the end, so that a failure changes nothing.
-  std::vector<ControllerTableData> tables = data_.tables;
-  std::vector<std::map<std::vector<int>, int>> index = index_;
-  std::vector<std::map<std::pair<int, int>, int64_t>> phi = phi_;
-  std::vector<std::vector<int>> maps(data_.tables.size());
-  std::vector<std::vector<char>> news(data_.tables.size());
+  // Pass 1 decides everything that can fail (the laws of entries stored in the other
+  // orientation are rebuilt), so that a failure changes nothing; pass 2 commits.
+  struct Plan {
+    std::vector<int> key;
+    bool flipped = false;
+    int existing = -1;
+    std::vector<double> law;  // rebuilt M_a for a new entry that is not stored canonically
+  };
+  std::vector<std::vector<Plan>> plans(data_.tables.size());
   for (std::size_t t = 0; t < data_.tables.size(); ++t) {
     const ControllerTableData& src = other.tables[t];
-    ControllerTableData& dst = tables[t];
+    std::map<std::vector<int>, int> fresh;  // new keys met earlier in `other`
+    for (int64_t e = 0; e < src.entries(); ++e) {
+      const auto es = static_cast<std::size_t>(e);
+      Plan pl;
+      const std::vector<int> rows(src.active_rows.begin() + src.active_offsets[es],
+                                  src.active_rows.begin() + src.active_offsets[es + 1]);
+      pl.key = rows;
+      std::sort(pl.key.begin(), pl.key.end());
+      if (src.symmetric()) {
+        std::vector<int> mk;
+        for (int r : pl.key) mk.push_back(src.mirror[static_cast<std::size_t>(r)]);
+        std::sort(mk.begin(), mk.end());
+        if (mk < pl.key) {
+          pl.key = mk;
+          pl.flipped = true;
+        }
+      }
+      const auto it = index_[t].find(pl.key);
+      if (it != index_[t].end()) pl.existing = it->second;
+      if (pl.existing < 0 && fresh.count(pl.key))
+        return "tables[" + std::to_string(t) + "] entry " + std::to_string(e) +
+               ": the same active set is stored twice";
+      if (pl.existing < 0) {
+        fresh.emplace(pl.key, static_cast<int>(e));
+        if (pl.flipped || pl.key != rows) {
+          CompactLaw law;
+          if (!law.build(block_qps_[static_cast<std::size_t>(src.witness_block[es])], pl.key))
+            return "tables[" + std::to_string(t) + "] entry " + std::to_string(e) +
+                   ": linearly dependent active rows";
+          pl.law.assign(law.M().data(), law.M().data() + law.M().size());
+        }
+      }
+      plans[t].push_back(std::move(pl));
+    }
+  }
+  if (oriented_map) oriented_map->assign(data_.tables.size(), {});
+  if (added) added->assign(data_.tables.size(), {});
+  const std::size_t ts = static_cast<std::size_t>(layout_.theta_size());
+  const std::size_t gs = static_cast<std::size_t>(layout_.bound_size());
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    const ControllerTableData& src = other.tables[t];
+    ControllerTableData& dst = data_.tables[t];
     const int per = src.symmetric() ? 2 : 1;
     std::vector<int> map(static_cast<std::size_t>(src.oriented()), -1);
     std::vector<char> is_new(static_cast<std::size_t>(src.entries()), 0);
     for (int64_t e = 0; e < src.entries(); ++e) {
       const auto es = static_cast<std::size_t>(e);
-      std::vector<int> rows(src.active_rows.begin() + src.active_offsets[es],
-                            src.active_rows.begin() + src.active_offsets[es + 1]);
-      std::vector<int> key = rows;
-      std::sort(key.begin(), key.end());
-      bool flipped = false;
-      if (src.symmetric()) {
-        std::vector<int> mk;
-        for (int r : key) mk.push_back(src.mirror[static_cast<std::size_t>(r)]);
-        std::sort(mk.begin(), mk.end());
-        if (mk < key) {
-          key = mk;
-          flipped = true;
-        }
-      }
-      auto& idx = index[t];
-      auto it = idx.find(key);
-      int entry;
-      if (it != idx.end()) {
-        entry = it->second;
-      } else {
-        const int blk = src.witness_block[es];
+      Plan& pl = plans[t][es];
+      int entry = pl.existing;
+      if (entry < 0) {
         entry = static_cast<int>(dst.entries());
-        if (!flipped && key == rows) {
-          // Stored the way this builder stores it: copy M_a bitwise.
+        if (pl.law.empty())  // stored the way this builder stores it: copy M_a bitwise
           dst.matrices.insert(dst.matrices.end(), src.matrices.begin() + src.matrix_offsets[es],
                               src.matrices.begin() + src.matrix_offsets[es + 1]);
-        } else {
-          CompactLaw law;
-          if (!law.build(block_qps_[static_cast<std::size_t>(blk)], key))
-            return "tables[" + std::to_string(t) + "] entry " + std::to_string(e) +
-                   ": linearly dependent active rows";
-          dst.matrices.insert(dst.matrices.end(), law.M().data(), law.M().data() + law.M().size());
-        }
-        idx.emplace(key, entry);
-        dst.active_rows.insert(dst.active_rows.end(), key.begin(), key.end());
+        else
+          dst.matrices.insert(dst.matrices.end(), pl.law.begin(), pl.law.end());
+        dst.active_rows.insert(dst.active_rows.end(), pl.key.begin(), pl.key.end());
         dst.active_offsets.push_back(static_cast<int64_t>(dst.active_rows.size()));
         dst.matrix_offsets.push_back(static_cast<int64_t>(dst.matrices.size()));
         dst.witness_theta.insert(
@@ -367,31 +384,25 @@ std::string DatabaseBuilder::absorb(const DatabaseData& other,
             dst.witness_bounds.end(),
             src.witness_bounds.begin() + static_cast<std::ptrdiff_t>(es * gs),
             src.witness_bounds.begin() + static_cast<std::ptrdiff_t>((es + 1) * gs));
-        dst.witness_block.push_back(blk);
+        dst.witness_block.push_back(src.witness_block[es]);
         dst.witness_mirrored.push_back(
-            static_cast<int8_t>((src.witness_mirrored[es] != 0) != flipped ? 1 : 0));
+            static_cast<int8_t>((src.witness_mirrored[es] != 0) != pl.flipped ? 1 : 0));
         dst.visits.resize(dst.visits.size() + static_cast<std::size_t>(per), 0);
         dst.importance.resize(dst.importance.size() + static_cast<std::size_t>(per), 0.0);
+        index_[t].emplace(std::move(pl.key), entry);
         is_new[es] = 1;
       }
-      for (int k = 0; k < per; ++k) {
-        const int kk = flipped ? 1 - k : k;
-        map[static_cast<std::size_t>(per * e + k)] = per * entry + kk;
-      }
+      for (int k = 0; k < per; ++k)
+        map[static_cast<std::size_t>(per * e + k)] = per * entry + (pl.flipped ? 1 - k : k);
     }
     for (std::size_t o = 0; o < map.size(); ++o)
       dst.visits[static_cast<std::size_t>(map[o])] += src.visits[o];
     for (std::size_t i = 0; i < src.phi_from.size(); ++i)
-      phi[t][{map[static_cast<std::size_t>(src.phi_from[i])],
-              map[static_cast<std::size_t>(src.phi_to[i])]}] += src.phi_count[i];
-    maps[t] = std::move(map);
-    news[t] = std::move(is_new);
+      phi_[t][{map[static_cast<std::size_t>(src.phi_from[i])],
+               map[static_cast<std::size_t>(src.phi_to[i])]}] += src.phi_count[i];
+    if (oriented_map) (*oriented_map)[t] = std::move(map);
+    if (added) (*added)[t] = std::move(is_new);
   }
-  data_.tables = std::move(tables);
-  index_ = std::move(index);
-  phi_ = std::move(phi);
-  if (oriented_map) *oriented_map = std::move(maps);
-  if (added) *added = std::move(news);
   return {};
 }
 

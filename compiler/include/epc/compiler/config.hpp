@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "epc/compiler/config_error.hpp"
+#include "epc/compiler/sim/actuators.hpp"
 #include "epc/db/database_data.hpp"
 #include "epc/dynamics/model.hpp"
 #include "epc/dynamics/vehicle.hpp"
@@ -16,6 +17,10 @@ namespace epc::compiler {
 struct VehicleConfig {
   std::string name;
   VehicleParams params;
+  /// Rotors and thrust limits (the YAML `actuators` block). A file without the block gets
+  /// default_actuators(params): the report's hexarotor layout with its thrust limits scaled
+  /// to the vehicle's weight. A default-constructed VehicleConfig is the report's hexarotor.
+  ActuatorConfig actuators = default_actuators(VehicleParams{});
 };
 
 struct StateBound {
@@ -62,6 +67,19 @@ struct ProjectConfig {
   ProblemConfig problem;
 };
 
+/// Reads name, mass, inertia, gravity and the optional `actuators` block:
+///   actuators:
+///     arms: 6               # either a flat symmetric layout (symmetric_rotor_layout) ...
+///     arm_length: 0.4       # m
+///     first_arm_angle: 0.5236   # rad from x_B, optional, default pi / arms
+///     first_spin: 1         # +1 (ccw) or -1 (cw), optional, default +1; then alternating
+///     rotors:               # ... or explicit rotors (not both)
+///       - {position: [x, y, z], spin: 1}     # m, body frame; spin +1/-1 or ccw/cw
+///     min_thrust: 0.4       # N per rotor, default 0
+///     max_thrust: 13.0      # N per rotor
+///     yaw_moment_coefficient: 0.016   # N m per N of thrust
+/// The layout must pass ActuatorConfig::validate_hover for the vehicle. Throws ConfigError
+/// naming file, line and key.
 VehicleConfig load_vehicle_config(const std::string& path);
 ProjectConfig load_project_config(const std::string& path);
 ProblemConfig load_problem_config(const std::string& path);

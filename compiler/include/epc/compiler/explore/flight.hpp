@@ -45,8 +45,8 @@ struct FlightExperience {
   double tracking_sq_sum = 0.0;  ///< sum over ticks of |p - p_ref|^2 [m^2]
 };
 
-/// Starting state of a flight: the reference's first sample plus the offsets of `options`
-/// drawn from `stream`. Deterministic.
+/// Starting state of a flight: at rest at the reference's first position, plus the offsets
+/// of `options` drawn from `stream`. Deterministic.
 void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
                    Vec3& p, Vec3& v);
 

@@ -8,6 +8,8 @@
 #include <memory>
 #include <string>
 
+#include "epc/compiler/config.hpp"
+#include "epc/compiler/sim/simulator.hpp"
 #include "epc/types.hpp"
 
 namespace epc::compiler {
@@ -19,6 +21,8 @@ class OuterPlant {
   virtual void reset(const Vec3& p, const Vec3& v, double yaw) = 0;
   /// The outer loop's state estimate [p; v] (6). Does not allocate.
   virtual void estimate(VecRef x) const = 0;
+  /// The true [p; v] (6), for figures (tracking, velocity bounds), never for control.
+  virtual void truth(VecRef x) const = 0;
   /// Holds the commanded acceleration (world frame, gravity compensated) and yaw reference
   /// for one control period. Does not allocate.
   virtual void apply(const Vec3& a_cmd, double yaw, double yaw_rate) = 0;
@@ -40,5 +44,11 @@ class PlantFactory {
 
 /// The exact discretization of the 3-axis double integrator at `period`.
 std::unique_ptr<PlantFactory> double_integrator_plants(double period);
+
+/// The simulator's nonlinear rigid body with its attitude loop and actuator limits; the
+/// control period is 1 / options.outer_rate_hz. Each plant's estimate noise is seeded from
+/// its stream (options.seed is replaced). Throws std::invalid_argument for unusable options.
+std::unique_ptr<PlantFactory> rigid_body_plants(const VehicleConfig& vehicle,
+                                                const SimulatorOptions& options);
 
 }  // namespace epc::compiler

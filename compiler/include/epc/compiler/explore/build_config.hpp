@@ -1,0 +1,55 @@
+#pragma once
+// The configuration of a database build (datasets/configs/*.yaml): the vehicle, the MPC
+// problem, the exploration (simulator, flights, stop criteria, trajectory families) and the
+// held-out evaluation set, each in its own file named by the top-level config. Every error
+// is a ConfigError naming the file, the line and the key; nothing is built from a config
+// that does not load completely.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/config.hpp"
+#include "epc/compiler/explore/exploration.hpp"
+#include "epc/compiler/explore/plant.hpp"
+#include "epc/compiler/sim/simulator.hpp"
+#include "epc/compiler/trajectory_family.hpp"
+
+namespace epc::compiler {
+
+struct PlantConfig {
+  std::string kind = "rigid_body";  ///< "rigid_body" or "double_integrator"
+  SimulatorOptions simulator;       ///< rates (the outer rate is the control rate), noise
+};
+
+struct EvaluationConfig {
+  std::string file;
+  std::vector<TrajectoryFamily> trajectories;
+  FlightOptions flight;
+  std::uint64_t seed = 0;
+};
+
+struct BuildConfig {
+  std::string file;
+  ProjectConfig project;  ///< vehicle and problem
+  std::string exploration_file;
+  PlantConfig plant;
+  ExplorationSettings settings;  ///< seed and shard are set by the command line
+  std::vector<TrajectoryFamily> trajectories;
+  double checkpoint_interval_s = 30.0;
+  bool has_evaluation = false;
+  EvaluationConfig evaluation;
+  /// FNV-1a-64 of the bytes of every file the build reads (configs, CSV trajectories): a
+  /// checkpoint resumes only the build it was written for.
+  std::uint64_t digest = 0;
+};
+
+BuildConfig load_build_config(const std::string& path);
+
+/// Trajectory index i of the concatenated families (family order, member order).
+TrajectorySource concatenate(const std::vector<TrajectoryFamily>& families);
+
+/// The plants a build config flies.
+std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config);
+
+}  // namespace epc::compiler

@@ -1,0 +1,253 @@
+// `epc build CONFIG.yaml -o DB.h5`: explore the config's trajectories in the closed-loop
+// simulation (report Alg. 3), compile the controllers, Phi and Omega into an artifact, and
+// evaluate it on the config's held-out set. Long builds checkpoint; --resume continues.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include "commands.hpp"
+#include "epc/compiler/closed_loop.hpp"
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/explore/checkpoint.hpp"
+#include "epc/compiler/explore/evaluate.hpp"
+#include "epc/io/artifact.hpp"
+#include "progress.hpp"
+#include "summary.hpp"
+
+namespace epc::cli {
+namespace {
+
+struct BuildOptions {
+  std::string config;
+  std::string output;
+  int threads = 0;
+  std::uint64_t seed = 0;
+  std::string shard = "0/1";
+  bool resume = false;
+  bool quiet = false;
+  bool no_evaluation = false;
+  std::string checkpoint;
+  double checkpoint_interval = 0;
+  std::string name = "outer_loop";
+};
+
+BuildOptions g_build;
+std::atomic<bool> g_cancel{false};
+volatile std::sig_atomic_t g_signal = 0;
+
+extern "C" void on_signal(int sig) {
+  g_signal = sig;
+  g_cancel.store(true);
+}
+
+bool parse_shard(const std::string& s, int& index, int& count) {
+  const auto slash = s.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    std::size_t a = 0, b = 0;
+    index = std::stoi(s.substr(0, slash), &a);
+    count = std::stoi(s.substr(slash + 1), &b);
+    if (a != slash || b != s.size() - slash - 1) return false;
+  } catch (...) {
+    return false;
+  }
+  return count >= 1 && index >= 0 && index < count;
+}
+
+/// SOURCE_DATE_EPOCH (the reproducible-builds convention) fixes the artifact's timestamp.
+std::string fixed_timestamp() {
+  const char* e = std::getenv("SOURCE_DATE_EPOCH");
+  if (!e || !*e) return {};
+  char* end = nullptr;
+  const long long v = std::strtoll(e, &end, 10);
+  if (*end != '\0' || v < 0) return {};
+  const std::time_t t = static_cast<std::time_t>(v);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+int run_build(const BuildOptions& o) {
+  using namespace epc::compiler;
+  const auto t0 = std::chrono::steady_clock::now();
+  int shard_index = 0, shard_count = 1;
+  if (!parse_shard(o.shard, shard_index, shard_count)) {
+    std::fprintf(stderr, "epc build: --shard '%s': expected I/N with 0 <= I < N\n",
+                 o.shard.c_str());
+    return 2;
+  }
+  const BuildConfig cfg = load_build_config(o.config);
+  ExplorationSettings settings = cfg.settings;
+  settings.seed = o.seed;
+  settings.shard_index = shard_index;
+  settings.shard_count = shard_count;
+  const std::uint64_t digest =
+      cfg.digest ^ mix_stream(o.seed, static_cast<std::uint64_t>(shard_index) * 65599u +
+                                          static_cast<std::uint64_t>(shard_count));
+  DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
+  if (const std::string bad = io::check_database_name(o.name); !bad.empty()) {
+    std::fprintf(stderr, "epc build: --name: %s\n", bad.c_str());
+    return 2;
+  }
+  base.name = o.name;
+  const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
+  Exploration ex(base, concatenate(cfg.trajectories), plants, settings);
+
+  const std::string ckpt = o.checkpoint.empty() ? o.output + ".checkpoint" : o.checkpoint;
+  const double interval =
+      o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
+  if (o.resume) {
+    if (!std::filesystem::exists(ckpt)) {
+      if (!o.quiet)
+        std::fprintf(stderr, "epc build: no checkpoint at %s; starting from the beginning\n",
+                     ckpt.c_str());
+    } else {
+      ExplorationState st;
+      std::string error;
+      if (!load_checkpoint(ckpt, &st, &error)) {
+        std::fprintf(stderr, "epc build: --resume: %s\n", error.c_str());
+        return 2;
+      }
+      if (st.config_digest != digest) {
+        std::fprintf(stderr,
+                     "epc build: --resume: %s was written for another config, seed or shard; "
+                     "remove it or build with the same inputs\n",
+                     ckpt.c_str());
+        return 2;
+      }
+      if (const std::string e = ex.resume(st); !e.empty()) {
+        std::fprintf(stderr, "epc build: --resume: %s: %s\n", ckpt.c_str(), e.c_str());
+        return 2;
+      }
+      if (!o.quiet)
+        std::fprintf(stderr, "epc build: resuming at trajectory %d of %zu from %s\n", st.next,
+                     ex.items().size(), ckpt.c_str());
+    }
+  }
+
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  if (!o.quiet)
+    std::fprintf(stderr, "epc build: %s: %zu trajectories (shard %d/%d), %s, %d threads\n",
+                 o.config.c_str(), ex.items().size(), shard_index, shard_count,
+                 plants->describe().c_str(), threads);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  Progress progress(o.quiet, isatty(STDERR_FILENO) != 0);
+  progress.start(ex.progress().done);
+  auto last_ckpt = std::chrono::steady_clock::now();
+  auto save = [&]() {
+    ExplorationState st = ex.state();
+    st.config_digest = digest;
+    std::string error;
+    if (!save_checkpoint(ckpt, st, &error))
+      std::fprintf(stderr, "epc build: warning: checkpoint not written: %s\n", error.c_str());
+    last_ckpt = std::chrono::steady_clock::now();
+  };
+  const auto explore_start = std::chrono::steady_clock::now();
+  const int done_before = ex.progress().done;
+  const long ticks_before = ex.progress().ticks;
+  while (ex.step(threads, threads, &g_cancel)) {
+    progress.update(ex.progress());
+    if (g_cancel.load()) break;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() >=
+        interval)
+      save();
+  }
+  progress.update(ex.progress(), true);
+  progress.end();
+  if (g_cancel.load()) {
+    save();
+    std::fprintf(stderr,
+                 "epc build: interrupted (signal %d) after %d trajectories; checkpoint %s; "
+                 "continue with --resume\n",
+                 static_cast<int>(g_signal), ex.progress().done, ckpt.c_str());
+    return 128 + static_cast<int>(g_signal);
+  }
+  const double explore_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - explore_start).count();
+
+  const DatabaseData data = ex.finish();
+  io::WriteOptions wo;
+  wo.created_utc = fixed_timestamp();
+  std::string error;
+  if (!io::write_artifact(o.output, {data}, &error, wo)) {
+    std::fprintf(stderr, "epc build: %s\n", error.c_str());
+    return 1;
+  }
+  std::error_code ec;
+  std::filesystem::remove(ckpt, ec);
+  const double total_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (o.quiet) return 0;
+
+  BuildFigures fig;
+  fig.trajectories = ex.progress().done - done_before;
+  fig.ticks = ex.progress().ticks - ticks_before;
+  fig.explore_seconds = explore_s;
+  fig.total_seconds = total_s;
+  fig.threads = threads;
+  print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
+  if (cfg.has_evaluation && !o.no_evaluation) {
+    std::string e;
+    const auto db = Database::create(data, &e);
+    if (!db) {
+      std::fprintf(stderr, "epc build: the built database does not load: %s\n", e.c_str());
+      return 1;
+    }
+    EvaluationOptions eo;
+    eo.flight = cfg.evaluation.flight;
+    eo.seed = cfg.evaluation.seed;
+    eo.threads = threads;
+    const auto e0 = std::chrono::steady_clock::now();
+    const EvaluationResult r =
+        evaluate_database(*db, concatenate(cfg.evaluation.trajectories), *plants, eo);
+    const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
+    print_evaluation(stdout, cfg.evaluation.file, r, es);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void register_build(CLI::App& app) {
+  CLI::App* sub = app.add_subcommand(
+      "build", "Explore trajectories in closed-loop simulation and compile a controller database");
+  sub->add_option("config", g_build.config,
+                  "Build config naming vehicle, problem, exploration and evaluation")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", g_build.output, "Artifact to write (HDF5)")->required();
+  sub->add_option("--threads", g_build.threads, "Worker threads (default: all cores)")
+      ->check(CLI::Range(1, 1024));
+  sub->add_option("--seed", g_build.seed, "Seed of the flights' start offsets and estimate noise")
+      ->capture_default_str();
+  sub->add_option("--shard", g_build.shard,
+                  "Explore the deterministic slice I/N (trajectories i with i % N == I)")
+      ->capture_default_str();
+  sub->add_flag("--resume", g_build.resume,
+                "Continue from the checkpoint of an interrupted build of the same inputs");
+  sub->add_option("--checkpoint", g_build.checkpoint,
+                  "Checkpoint file (default: OUTPUT.checkpoint)");
+  sub->add_option("--checkpoint-interval", g_build.checkpoint_interval,
+                  "Seconds between checkpoints (default: the exploration config's)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--name", g_build.name, "Name of the database inside the artifact")
+      ->capture_default_str();
+  sub->add_flag("--no-evaluation", g_build.no_evaluation,
+                "Skip the held-out evaluation after the build");
+  sub->add_flag("-q,--quiet", g_build.quiet, "No progress and no summary");
+  sub->callback([] { set_command([] { return run_build(g_build); }); });
+}
+
+}  // namespace epc::cli

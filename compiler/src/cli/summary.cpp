@@ -1,0 +1,76 @@
+#include "summary.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+namespace epc::cli {
+
+double statistic(const DatabaseData& data, const std::string& name) {
+  for (const auto& s : data.statistics)
+    if (s.first == name) return s.second;
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+void print_build_summary(std::FILE* out, const std::string& artifact, const DatabaseData& d,
+                         const std::string& stop_reason, const BuildFigures& f) {
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(artifact, ec);
+  std::fprintf(out, "epc build: wrote %s (%.1f KiB), database '%s'\n", artifact.c_str(),
+               ec ? 0.0 : static_cast<double>(bytes) / 1024.0, d.name.c_str());
+  std::fprintf(out, "  stopped             %s\n", stop_reason.c_str());
+  std::fprintf(out, "  trajectories        %.0f of %.0f   ticks %.0f\n",
+               statistic(d, "exploration.trajectories"),
+               statistic(d, "exploration.trajectories_available"),
+               statistic(d, "exploration.ticks"));
+  const double ticks = statistic(d, "exploration.ticks");
+  const double misses = statistic(d, "exploration.misses");
+  std::fprintf(out, "  misses              %.0f (%.3f%% of ticks), QP failures %.0f\n", misses,
+               ticks > 0 ? 100.0 * misses / ticks : 0.0, statistic(d, "exploration.qp_failures"));
+  std::fprintf(out, "  window coverage     %.3f%% over the last %.0f ticks\n",
+               100.0 * statistic(d, "exploration.window_coverage"),
+               statistic(d, "exploration.window_ticks"));
+  std::fprintf(out, "  controllers         ");
+  long total = 0;
+  for (std::size_t t = 0; t < d.tables.size(); ++t) {
+    const auto& tb = d.tables[t];
+    total += static_cast<long>(tb.entries());
+    std::fprintf(out, "%stable %zu: %lld%s", t ? ", " : "", t, static_cast<long long>(tb.entries()),
+                 tb.symmetric() ? " (x2 mirrored)" : "");
+  }
+  std::fprintf(out, "   total %ld, pruned %.0f\n", total,
+               statistic(d, "exploration.pruned_entries"));
+  if (f.trajectories > 0 && f.explore_seconds > 0)
+    std::fprintf(out,
+                 "  throughput          %.0f simulated ticks/s (= exact QP solves/s), %.2f "
+                 "trajectories/s on %d threads\n",
+                 static_cast<double>(f.ticks) / f.explore_seconds,
+                 f.trajectories / f.explore_seconds, f.threads);
+  std::fprintf(out, "  time                exploration %.1f s, total %.1f s\n", f.explore_seconds,
+               f.total_seconds);
+}
+
+void print_evaluation(std::FILE* out, const std::string& set, const compiler::EvaluationResult& r,
+                      double seconds) {
+  std::fprintf(out, "epc evaluation: %s (%zu held-out trajectories, %.1f s)\n", set.c_str(),
+               r.trajectories.size(), seconds);
+  std::fprintf(out, "  coverage            %.3f%%  (%ld of %ld queries from the database)\n",
+               100.0 * r.coverage(), r.hits, r.queries);
+  std::fprintf(out, "  fallback calls      %ld   last resort %ld   rejected %ld\n", r.fallbacks,
+               r.last_resort, r.rejected);
+  std::fprintf(out, "  candidates per hit  mean %.2f  p99 %.0f  max %.0f\n", r.mean_candidates(),
+               r.candidates_quantile(0.99), r.candidates_quantile(1.0));
+  std::fprintf(out, "  tracking rms        %.4f m   max |v| x %.3f y %.3f z %.3f m/s\n",
+               r.tracking_rms, r.max_abs_velocity(0), r.max_abs_velocity(1), r.max_abs_velocity(2));
+  double worst = 1.0;
+  std::string worst_name;
+  for (const auto& t : r.trajectories)
+    if (t.coverage() < worst) {
+      worst = t.coverage();
+      worst_name = t.name;
+    }
+  if (!worst_name.empty())
+    std::fprintf(out, "  worst trajectory    %.3f%%  %s\n", 100.0 * worst, worst_name.c_str());
+}
+
+}  // namespace epc::cli

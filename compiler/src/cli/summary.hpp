@@ -1,0 +1,27 @@
+#pragma once
+// The human-readable end of `epc build` (and the evaluation part of other commands).
+#include <cstdio>
+#include <string>
+
+#include "epc/compiler/explore/evaluate.hpp"
+#include "epc/db/database_data.hpp"
+
+namespace epc::cli {
+
+struct BuildFigures {
+  int trajectories = 0;  ///< flown by this process (not counting a resumed part)
+  long ticks = 0;
+  double explore_seconds = 0, total_seconds = 0;
+  int threads = 1;
+};
+
+void print_build_summary(std::FILE* out, const std::string& artifact, const DatabaseData& data,
+                         const std::string& stop_reason, const BuildFigures& figures);
+
+void print_evaluation(std::FILE* out, const std::string& set, const compiler::EvaluationResult& r,
+                      double seconds);
+
+/// A statistic of `data` by name; NaN when absent.
+double statistic(const DatabaseData& data, const std::string& name);
+
+}  // namespace epc::cli

@@ -1,0 +1,195 @@
+#include "epc/compiler/explore/build_config.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include "../trajectory_yaml.hpp"
+#include "../yaml_reader.hpp"
+
+namespace epc::compiler {
+namespace {
+
+std::string resolve(const std::string& dir, const std::string& f) {
+  const std::filesystem::path fp(f);
+  return fp.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / fp).string();
+}
+
+std::string folder(const std::string& path) {
+  return std::filesystem::path(path).parent_path().string();
+}
+
+void digest_file(std::uint64_t& h, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ull;
+  }
+  h ^= 0xff;  // separator: moving bytes between files changes the digest
+  h *= 0x100000001b3ull;
+}
+
+double positive(const YamlReader& r, bool allow_zero = false) {
+  const double v = r.as_double();
+  if (!(allow_zero ? v >= 0 : v > 0)) r.fail(allow_zero ? "a number >= 0" : "a positive number");
+  return v;
+}
+
+FlightOptions load_flight(const YamlReader& r, FlightOptions f) {
+  r.allow_only(
+      {"settle_time", "max_duration", "initial_position_offset", "initial_velocity_offset"});
+  if (r.has("settle_time")) f.settle_time = positive(r.at("settle_time"), true);
+  if (r.has("max_duration")) f.max_duration = positive(r.at("max_duration"), true);
+  if (r.has("initial_position_offset"))
+    f.initial_position_offset = positive(r.at("initial_position_offset"), true);
+  if (r.has("initial_velocity_offset"))
+    f.initial_velocity_offset = positive(r.at("initial_velocity_offset"), true);
+  return f;
+}
+
+PlantConfig load_plant(const YamlReader& r) {
+  PlantConfig p;
+  r.allow_only({"plant", "physics_rate", "inner_rate", "outer_rate", "max_tilt", "attitude_kp",
+                "attitude_kd", "noise"});
+  if (r.has("plant")) {
+    p.kind = r.at("plant").as_string();
+    if (p.kind != "rigid_body" && p.kind != "double_integrator")
+      r.at("plant").fail("'rigid_body' or 'double_integrator'");
+  }
+  SimulatorOptions& s = p.simulator;
+  if (r.has("physics_rate")) s.physics_rate_hz = positive(r.at("physics_rate"));
+  if (r.has("inner_rate")) s.inner_rate_hz = positive(r.at("inner_rate"));
+  if (r.has("outer_rate")) s.outer_rate_hz = positive(r.at("outer_rate"));
+  if (r.has("max_tilt")) s.max_tilt = positive(r.at("max_tilt"));
+  if (r.has("attitude_kp")) s.gains.kp = r.at("attitude_kp").as_vector(3);
+  if (r.has("attitude_kd")) s.gains.kd = r.at("attitude_kd").as_vector(3);
+  if (r.has("noise")) {
+    const YamlReader n = r.at("noise");
+    n.allow_only({"position", "velocity", "attitude", "rate"});
+    if (n.has("position")) s.noise.position_std = positive(n.at("position"), true);
+    if (n.has("velocity")) s.noise.velocity_std = positive(n.at("velocity"), true);
+    if (n.has("attitude")) s.noise.attitude_std = positive(n.at("attitude"), true);
+    if (n.has("rate")) s.noise.rate_std = positive(n.at("rate"), true);
+  }
+  const std::string bad = s.validate();
+  if (!bad.empty()) r.fail("usable simulator options (" + bad + ")");
+  return p;
+}
+
+void digest_families(std::uint64_t& h, const std::vector<TrajectoryFamily>& fams) {
+  for (const TrajectoryFamily& f : fams)
+    for (const std::string& file : f.spec().files) digest_file(h, file);
+}
+
+}  // namespace
+
+BuildConfig load_build_config(const std::string& path) {
+  const YamlReader root = YamlReader::load(path);
+  root.allow_only({"vehicle", "problem", "exploration", "evaluation"});
+  const std::string dir = folder(path);
+  BuildConfig c;
+  c.file = path;
+  c.project.file = path;
+  c.project.vehicle_file = resolve(dir, root.at("vehicle").as_string());
+  c.project.problem_file = resolve(dir, root.at("problem").as_string());
+  c.project.vehicle = load_vehicle_config(c.project.vehicle_file);
+  c.project.problem = load_problem_config(c.project.problem_file);
+  if (c.project.problem.model != "outer_loop")
+    root.at("problem").fail("an outer_loop problem (exploration flies the position loop; " +
+                            c.project.problem_file + " has model '" + c.project.problem.model +
+                            "')");
+  c.exploration_file = resolve(dir, root.at("exploration").as_string());
+
+  const YamlReader ex = YamlReader::load(c.exploration_file);
+  ex.allow_only({"simulator", "flight", "stop", "max_controllers_per_table", "checkpoint_interval",
+                 "trajectories"});
+  if (ex.has("simulator")) c.plant = load_plant(ex.at("simulator"));
+  if (ex.has("flight")) c.settings.flight = load_flight(ex.at("flight"), c.settings.flight);
+  if (ex.has("stop")) {
+    const YamlReader s = ex.at("stop");
+    s.allow_only({"target_coverage", "coverage_window", "min_trajectories", "max_controllers"});
+    if (s.has("target_coverage")) {
+      c.settings.target_coverage = s.at("target_coverage").as_double();
+      if (!(c.settings.target_coverage > 0 && c.settings.target_coverage <= 1))
+        s.at("target_coverage").fail("a fraction in (0, 1]");
+    }
+    if (s.has("coverage_window")) {
+      c.settings.coverage_window = s.at("coverage_window").as_int();
+      if (c.settings.coverage_window < 1) s.at("coverage_window").fail("a positive tick count");
+    }
+    if (c.settings.target_coverage > 0 && c.settings.coverage_window <= 0)
+      s.fail("coverage_window (ticks) together with target_coverage");
+    if (s.has("min_trajectories")) {
+      c.settings.min_trajectories = s.at("min_trajectories").as_int();
+      if (c.settings.min_trajectories < 0) s.at("min_trajectories").fail("an integer >= 0");
+    }
+    if (s.has("max_controllers")) {
+      c.settings.max_controllers = s.at("max_controllers").as_int();
+      if (c.settings.max_controllers < 0) s.at("max_controllers").fail("an integer >= 0");
+    }
+  }
+  if (ex.has("max_controllers_per_table")) {
+    c.settings.max_per_table = ex.at("max_controllers_per_table").as_int();
+    if (c.settings.max_per_table < 0) ex.at("max_controllers_per_table").fail("an integer >= 0");
+  }
+  if (ex.has("checkpoint_interval"))
+    c.checkpoint_interval_s = positive(ex.at("checkpoint_interval"));
+  c.trajectories = load_trajectory_families(ex.at("trajectories"), folder(c.exploration_file));
+
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  digest_file(h, path);
+  digest_file(h, c.project.vehicle_file);
+  digest_file(h, c.project.problem_file);
+  digest_file(h, c.exploration_file);
+  digest_families(h, c.trajectories);
+
+  if (root.has("evaluation")) {
+    c.has_evaluation = true;
+    EvaluationConfig& e = c.evaluation;
+    e.file = resolve(dir, root.at("evaluation").as_string());
+    const YamlReader ev = YamlReader::load(e.file);
+    ev.allow_only({"seed", "flight", "trajectories"});
+    e.flight = c.settings.flight;
+    if (ev.has("flight")) e.flight = load_flight(ev.at("flight"), e.flight);
+    if (ev.has("seed")) {
+      const int s = ev.at("seed").as_int();
+      if (s < 0) ev.at("seed").fail("an integer >= 0");
+      e.seed = static_cast<std::uint64_t>(s);
+    }
+    e.trajectories = load_trajectory_families(ev.at("trajectories"), folder(e.file));
+    digest_file(h, e.file);
+    digest_families(h, e.trajectories);
+  }
+  c.digest = h;
+  return c;
+}
+
+TrajectorySource concatenate(const std::vector<TrajectoryFamily>& families) {
+  auto fams = std::make_shared<std::vector<TrajectoryFamily>>(families);
+  auto locate = [fams](int i) {
+    std::size_t f = 0;
+    while (f < fams->size() && i >= (*fams)[f].count()) i -= (*fams)[f++].count();
+    return std::pair<std::size_t, int>(f, i);
+  };
+  TrajectorySource s;
+  for (const TrajectoryFamily& f : families) s.count += f.count();
+  s.make = [fams, locate](int i) {
+    const auto [f, k] = locate(i);
+    return (*fams)[f].make(k);
+  };
+  s.describe = [fams, locate](int i) {
+    const auto [f, k] = locate(i);
+    return (*fams)[f].describe(k);
+  };
+  return s;
+}
+
+std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config) {
+  if (config.plant.kind == "double_integrator")
+    return double_integrator_plants(1.0 / config.plant.simulator.outer_rate_hz);
+  return rigid_body_plants(config.project.vehicle, config.plant.simulator);
+}
+
+}  // namespace epc::compiler

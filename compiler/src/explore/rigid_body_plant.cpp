@@ -1,0 +1,65 @@
+#include <cstdio>
+#include <stdexcept>
+
+#include "epc/compiler/explore/plant.hpp"
+
+namespace epc::compiler {
+namespace {
+
+class RigidBodyPlant final : public OuterPlant {
+ public:
+  RigidBodyPlant(const VehicleConfig& vehicle, const SimulatorOptions& options)
+      : sim_(vehicle, options), x12_(Vec::Zero(12)) {}
+  void reset(const Vec3& p, const Vec3& v, double yaw) override {
+    x12_.setZero();
+    x12_.head<3>() = p;
+    x12_.segment<3>(3) = v;
+    x12_(8) = yaw;
+    sim_.reset(x12_);
+  }
+  void estimate(VecRef x) const override { sim_.outer_estimate(x); }
+  void truth(VecRef x) const override { x = sim_.state().head<6>(); }
+  void apply(const Vec3& a, double yaw, double yaw_rate) override {
+    sim_.step_outer(a, yaw, yaw_rate);
+  }
+  double period() const override { return sim_.outer_period(); }
+  long saturated_steps() const override { return sim_.saturated_physics_steps(); }
+
+ private:
+  Simulator sim_;
+  Vec x12_;
+};
+
+class RigidBodyFactory final : public PlantFactory {
+ public:
+  RigidBodyFactory(const VehicleConfig& vehicle, const SimulatorOptions& options)
+      : vehicle_(vehicle), options_(options) {
+    Simulator probe(vehicle_, options_);  // throws for unusable options, before any flight
+  }
+  std::unique_ptr<OuterPlant> make(std::uint64_t stream) const override {
+    SimulatorOptions o = options_;
+    o.seed = stream;
+    return std::make_unique<RigidBodyPlant>(vehicle_, o);
+  }
+  double period() const override { return 1.0 / options_.outer_rate_hz; }
+  std::string describe() const override {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "rigid body (RK4 %.0f Hz, attitude PD %.0f Hz, outer loop %.0f Hz)",
+                  options_.physics_rate_hz, options_.inner_rate_hz, options_.outer_rate_hz);
+    return buf;
+  }
+
+ private:
+  VehicleConfig vehicle_;
+  SimulatorOptions options_;
+};
+
+}  // namespace
+
+std::unique_ptr<PlantFactory> rigid_body_plants(const VehicleConfig& vehicle,
+                                                const SimulatorOptions& options) {
+  return std::make_unique<RigidBodyFactory>(vehicle, options);
+}
+
+}  // namespace epc::compiler

@@ -1,0 +1,45 @@
+# Held-out evaluation set of the default build: seeds the exploration never used, a family
+# it never flew (lemniscate), the report's rest-to-rest examples, and recorded-style logs
+# (positions and yaw only, 20 Hz and 100 Hz, synthetic: see datasets/trajectories/).
+seed: 9001
+flight:
+  settle_time: 1.0
+  initial_position_offset: 0.2
+  initial_velocity_offset: 0.2
+trajectories:
+  - family: lemniscate
+    count: 6
+    seed: 9101
+    size: [1.0, 3.5]
+    period: [5.0, 14.0]
+    height: [0.8, 2.5]
+    duration: 16
+  - family: circle
+    count: 6
+    seed: 9102
+    radius: [0.5, 3.5]
+    speed: [0.5, 3.0]
+    height: [1.0, 2.0]
+    duration: 12
+  - family: random_waypoints
+    count: 8
+    seed: 9103
+    waypoints: [4, 7]
+    box: {x: [-5, 5], y: [-5, 5], z: [0.5, 3.5]}
+    max_speed: 2.0
+    max_acceleration: 5.0
+    duration: 15
+  - family: polynomial     # report: 4 m in 1.5 s, rest to rest
+    count: 1
+    seed: 9104
+    waypoints: [[0, 0, 1], [4, 0, 1]]
+    segment_times: [1.5]
+    duration: 5
+  - family: polynomial     # report: 2.5 m in 1.3 s, rest to rest
+    count: 1
+    seed: 9105
+    waypoints: [[0, 0, 1], [0, 2.5, 1]]
+    segment_times: [1.3]
+    duration: 5
+  - family: csv
+    files: [../trajectories/synthetic_flight_20hz.csv, ../trajectories/synthetic_flight_100hz.csv]
