@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The main job: installs what is needed, builds the release tree and flies the default
-# vehicle's outer-loop MPC along the reference circle and line, printing tracking and
-# solve-time figures.
+# The main job: installs what is needed, builds the release tree, builds the default
+# vehicle's outer-loop database (exploration in closed-loop simulation) and prints its
+# coverage on the held-out evaluation set (datasets/evaluation/heldout.yaml).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -9,5 +9,5 @@ bash scripts/setup.sh
 cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/release -j "${EPC_JOBS:-$(nproc)}" --target epc
 config="${1:-datasets/configs/default.yaml}"
-build/release/compiler/epc simulate "$config" --trajectory circle --steps 2000
-build/release/compiler/epc simulate "$config" --trajectory line --steps 2000
+mkdir -p out
+build/release/compiler/epc build "$config" -o out/default.h5

@@ -14,21 +14,21 @@ flight:
   initial_position_offset: 0.5   # m, uniform per axis
   initial_velocity_offset: 0.8   # m/s, uniform per axis
 stop:
-  target_coverage: 0.9995    # over the last coverage_window ticks
-  coverage_window: 100000
-  min_trajectories: 200
+  target_coverage: 0.99995   # over the last coverage_window ticks
+  coverage_window: 200000
+  min_trajectories: 400
 max_controllers_per_table: 100   # least visited pruned at the end
 checkpoint_interval: 30      # s
 trajectories:
   - family: circle
-    count: 60
+    count: 150
     seed: 101
     radius: [0.3, 4.0]
     speed: [0.2, 3.5]
     height: [0.5, 3.0]
     duration: 12
   - family: line
-    count: 60
+    count: 150
     seed: 102
     length: [0.5, 8.0]
     direction: [-3.1416, 3.1416]
@@ -36,7 +36,7 @@ trajectories:
     segment_time: [0.8, 4.0]
     duration: 12
   - family: random_waypoints   # gentle
-    count: 60
+    count: 150
     seed: 103
     waypoints: [3, 8]
     box: {x: [-3, 3], y: [-3, 3], z: [0.5, 3]}
@@ -44,22 +44,30 @@ trajectories:
     max_acceleration: 2.0
     duration: 15
   - family: random_waypoints   # aggressive: speed and acceleration bounds active
-    count: 60
+    count: 150
     seed: 106
     waypoints: [3, 8]
     box: {x: [-6, 6], y: [-6, 6], z: [0.5, 4]}
     max_speed: 3.0
     max_acceleration: 8.0
     duration: 15
+  - family: random_waypoints   # fast: beyond the velocity bound, acceleration saturating
+    count: 100
+    seed: 107
+    waypoints: [3, 6]
+    box: {x: [-10, 10], y: [-10, 10], z: [0.5, 6]}
+    max_speed: 5.0
+    max_acceleration: 12.0
+    duration: 15
   - family: step
-    count: 60
+    count: 150
     seed: 104
     steps: [2, 5]
     box: {x: [-4, 4], y: [-4, 4], z: [0.5, 3]}
     hold: [1.0, 4.0]
     duration: 10
   - family: polynomial
-    count: 40
+    count: 80
     seed: 105
     waypoints:
       - [0, 0, 1]

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
 
 #include "epc/compiler/explore/checkpoint.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
@@ -298,6 +299,50 @@ TEST(Exploration, AbsorbIsAUnionWithSummedCounts) {
   DatabaseBuilder w(a, true);
   EXPECT_NE(w.absorb(wrong).find("tables"), std::string::npos);
   EXPECT_EQ(w.entries(), DatabaseBuilder(a, true).entries());
+}
+
+TEST(Exploration, MergedShardsHoldTheFullBuildsSetsAndCounts) {
+  const ExplorationSettings st = small_settings();
+  const DatabaseData full = explore(st, 2, 4);
+  DatabaseBuilder merged(test::base_data());
+  for (int shard = 0; shard < 3; ++shard) {
+    ExplorationSettings s = st;
+    s.shard_index = shard;
+    s.shard_count = 3;
+    ASSERT_EQ(merged.absorb(explore(s, 2, 4)), "");
+  }
+  const DatabaseData m = merged.finish();
+  // Same active sets with the same visits per oriented controller, and the same Phi, up to
+  // the order in which entries were first met (the witnesses differ: first seen elsewhere).
+  for (std::size_t t = 0; t < full.tables.size(); ++t) {
+    const ControllerTableData &F = full.tables[t], &M = m.tables[t];
+    ASSERT_EQ(F.entries(), M.entries()) << "table " << t;
+    auto rows_of = [](const ControllerTableData& tb, int64_t e) {
+      return std::vector<int32_t>(
+          tb.active_rows.begin() + tb.active_offsets[static_cast<std::size_t>(e)],
+          tb.active_rows.begin() + tb.active_offsets[static_cast<std::size_t>(e) + 1]);
+    };
+    const int per = F.symmetric() ? 2 : 1;
+    std::map<std::vector<int32_t>, int64_t> in_m;
+    for (int64_t e = 0; e < M.entries(); ++e) in_m[rows_of(M, e)] = e;
+    std::vector<int> o_map(static_cast<std::size_t>(F.oriented()));
+    for (int64_t e = 0; e < F.entries(); ++e) {
+      const auto it = in_m.find(rows_of(F, e));
+      ASSERT_NE(it, in_m.end()) << "table " << t << " entry " << e;
+      for (int k = 0; k < per; ++k) {
+        o_map[static_cast<std::size_t>(per * e + k)] = static_cast<int>(per * it->second + k);
+        EXPECT_EQ(F.visits[static_cast<std::size_t>(per * e + k)],
+                  M.visits[static_cast<std::size_t>(per * it->second + k)]);
+      }
+    }
+    std::map<std::pair<int, int>, int64_t> phi_f, phi_m;
+    for (std::size_t i = 0; i < F.phi_from.size(); ++i)
+      phi_f[{o_map[static_cast<std::size_t>(F.phi_from[i])],
+             o_map[static_cast<std::size_t>(F.phi_to[i])]}] = F.phi_count[i];
+    for (std::size_t i = 0; i < M.phi_from.size(); ++i)
+      phi_m[{M.phi_from[i], M.phi_to[i]}] = M.phi_count[i];
+    EXPECT_EQ(phi_f, phi_m) << "table " << t;
+  }
 }
 
 TEST(Exploration, EvaluationOfTheExploredSetHitsAndMatchesTheQp) {

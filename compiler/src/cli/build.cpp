@@ -102,7 +102,7 @@ int run_build(const BuildOptions& o) {
   }
   base.name = o.name;
   const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
-  Exploration ex(base, concatenate(cfg.trajectories), plants, settings);
+  Exploration ex(base, interleave(cfg.trajectories), plants, settings);
 
   const std::string ckpt = o.checkpoint.empty() ? o.output + ".checkpoint" : o.checkpoint;
   const double interval =
@@ -157,7 +157,9 @@ int run_build(const BuildOptions& o) {
   const auto explore_start = std::chrono::steady_clock::now();
   const int done_before = ex.progress().done;
   const long ticks_before = ex.progress().ticks;
-  while (ex.step(threads, threads, &g_cancel)) {
+  // Batches of several flights per worker keep the workers busy across flights of unequal
+  // length; merging stays in trajectory order.
+  while (ex.step(threads, 4 * threads, &g_cancel)) {
     progress.update(ex.progress());
     if (g_cancel.load()) break;
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() >=
@@ -211,7 +213,7 @@ int run_build(const BuildOptions& o) {
     eo.threads = threads;
     const auto e0 = std::chrono::steady_clock::now();
     const EvaluationResult r =
-        evaluate_database(*db, concatenate(cfg.evaluation.trajectories), *plants, eo);
+        evaluate_database(*db, interleave(cfg.evaluation.trajectories), *plants, eo);
     const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
     print_evaluation(stdout, cfg.evaluation.file, r, es);
   }

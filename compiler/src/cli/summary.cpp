@@ -3,6 +3,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <utility>
+#include <vector>
 
 namespace epc::cli {
 
@@ -40,6 +42,20 @@ void print_build_summary(std::FILE* out, const std::string& artifact, const Data
   }
   std::fprintf(out, "   total %ld, pruned %.0f\n", total,
                statistic(d, "exploration.pruned_entries"));
+  // Saturation: distinct active sets per table against trajectories flown.
+  for (std::size_t t = 0; t < d.tables.size(); ++t) {
+    std::fprintf(out, "  saturation table %zu  ", t);
+    const std::string prefix = "saturation.table" + std::to_string(t) + ".after_";
+    std::vector<std::pair<std::string, double>> points;
+    for (const auto& s : d.statistics)
+      if (s.first.compare(0, prefix.size(), prefix) == 0)
+        points.emplace_back(s.first.substr(prefix.size()), s.second);
+    const std::size_t step = points.size() > 8 ? (points.size() + 7) / 8 : 1;
+    for (std::size_t k = 0; k < points.size(); ++k)
+      if (k % step == step - 1 || k + 1 == points.size())
+        std::fprintf(out, "%s:%.0f ", points[k].first.c_str(), points[k].second);
+    std::fprintf(out, "  (trajectories:sets, before pruning)\n");
+  }
   if (f.trajectories > 0 && f.explore_seconds > 0)
     std::fprintf(out,
                  "  throughput          %.0f simulated ticks/s (= exact QP solves/s), %.2f "

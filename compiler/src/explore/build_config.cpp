@@ -166,22 +166,30 @@ BuildConfig load_build_config(const std::string& path) {
   return c;
 }
 
-TrajectorySource concatenate(const std::vector<TrajectoryFamily>& families) {
+TrajectorySource interleave(const std::vector<TrajectoryFamily>& families) {
+  // Round robin over the families that still have members: family 0 member 0, family 1
+  // member 0, ..., family 0 member 1, ... A prefix of the list is then a mix of every
+  // family, which is what a stop criterion that ends the exploration early needs.
   auto fams = std::make_shared<std::vector<TrajectoryFamily>>(families);
-  auto locate = [fams](int i) {
-    std::size_t f = 0;
-    while (f < fams->size() && i >= (*fams)[f].count()) i -= (*fams)[f++].count();
-    return std::pair<std::size_t, int>(f, i);
-  };
+  auto order = std::make_shared<std::vector<std::pair<int, int>>>();
+  for (int k = 0;; ++k) {
+    bool any = false;
+    for (std::size_t f = 0; f < fams->size(); ++f)
+      if (k < (*fams)[f].count()) {
+        order->emplace_back(static_cast<int>(f), k);
+        any = true;
+      }
+    if (!any) break;
+  }
   TrajectorySource s;
-  for (const TrajectoryFamily& f : families) s.count += f.count();
-  s.make = [fams, locate](int i) {
-    const auto [f, k] = locate(i);
-    return (*fams)[f].make(k);
+  s.count = static_cast<int>(order->size());
+  s.make = [fams, order](int i) {
+    const auto [f, k] = (*order)[static_cast<std::size_t>(i)];
+    return (*fams)[static_cast<std::size_t>(f)].make(k);
   };
-  s.describe = [fams, locate](int i) {
-    const auto [f, k] = locate(i);
-    return (*fams)[f].describe(k);
+  s.describe = [fams, order](int i) {
+    const auto [f, k] = (*order)[static_cast<std::size_t>(i)];
+    return (*fams)[static_cast<std::size_t>(f)].describe(k);
   };
   return s;
 }

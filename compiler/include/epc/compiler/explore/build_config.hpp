@@ -46,8 +46,9 @@ struct BuildConfig {
 
 BuildConfig load_build_config(const std::string& path);
 
-/// Trajectory index i of the concatenated families (family order, member order).
-TrajectorySource concatenate(const std::vector<TrajectoryFamily>& families);
+/// The families' members as one list, interleaved round robin (member 0 of every family,
+/// then member 1, ...), so that any prefix mixes all families.
+TrajectorySource interleave(const std::vector<TrajectoryFamily>& families);
 
 /// The plants a build config flies.
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config);
