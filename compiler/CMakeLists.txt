@@ -24,5 +24,9 @@ target_link_libraries(epc_compiler PUBLIC epc::runtime PkgConfig::IPOPT ${EPC_YA
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(epc ${EPC_CLI_SOURCES})
 target_link_libraries(epc PRIVATE epc_compiler epc::io CLI11::CLI11 epc_warnings)
-target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}")
+target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}"
+  EPC_SOURCE_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
+  EPC_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/epc/scripts")
+install(FILES ${PROJECT_SOURCE_DIR}/scripts/report_html.py
+  DESTINATION ${CMAKE_INSTALL_DATADIR}/epc/scripts)
 install(TARGETS epc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

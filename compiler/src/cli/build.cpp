@@ -179,7 +179,8 @@ int run_build(const BuildOptions& o) {
   const double explore_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - explore_start).count();
 
-  const DatabaseData data = ex.finish();
+  DatabaseData data = ex.finish();
+  record_plant(cfg.plant, data);
   io::WriteOptions wo;
   wo.created_utc = fixed_timestamp();
   std::string error;

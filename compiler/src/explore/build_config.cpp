@@ -1,5 +1,6 @@
 #include "epc/compiler/explore/build_config.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -147,23 +148,29 @@ BuildConfig load_build_config(const std::string& path) {
 
   if (root.has("evaluation")) {
     c.has_evaluation = true;
-    EvaluationConfig& e = c.evaluation;
-    e.file = resolve(dir, root.at("evaluation").as_string());
-    const YamlReader ev = YamlReader::load(e.file);
-    ev.allow_only({"seed", "flight", "trajectories"});
-    e.flight = c.settings.flight;
-    if (ev.has("flight")) e.flight = load_flight(ev.at("flight"), e.flight);
-    if (ev.has("seed")) {
-      const int s = ev.at("seed").as_int();
-      if (s < 0) ev.at("seed").fail("an integer >= 0");
-      e.seed = static_cast<std::uint64_t>(s);
-    }
-    e.trajectories = load_trajectory_families(ev.at("trajectories"), folder(e.file));
-    digest_file(h, e.file);
-    digest_families(h, e.trajectories);
+    c.evaluation =
+        load_evaluation_config(resolve(dir, root.at("evaluation").as_string()), c.settings.flight);
+    digest_file(h, c.evaluation.file);
+    digest_families(h, c.evaluation.trajectories);
   }
   c.digest = h;
   return c;
+}
+
+EvaluationConfig load_evaluation_config(const std::string& path, const FlightOptions& flight) {
+  EvaluationConfig e;
+  e.file = path;
+  const YamlReader ev = YamlReader::load(e.file);
+  ev.allow_only({"seed", "flight", "trajectories"});
+  e.flight = flight;
+  if (ev.has("flight")) e.flight = load_flight(ev.at("flight"), e.flight);
+  if (ev.has("seed")) {
+    const int s = ev.at("seed").as_int();
+    if (s < 0) ev.at("seed").fail("an integer >= 0");
+    e.seed = static_cast<std::uint64_t>(s);
+  }
+  e.trajectories = load_trajectory_families(ev.at("trajectories"), folder(e.file));
+  return e;
 }
 
 TrajectorySource interleave(const std::vector<TrajectoryFamily>& families) {
@@ -194,10 +201,56 @@ TrajectorySource interleave(const std::vector<TrajectoryFamily>& families) {
   return s;
 }
 
+std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle) {
+  if (plant.kind == "double_integrator")
+    return double_integrator_plants(1.0 / plant.simulator.outer_rate_hz);
+  return rigid_body_plants(vehicle, plant.simulator);
+}
+
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config) {
-  if (config.plant.kind == "double_integrator")
-    return double_integrator_plants(1.0 / config.plant.simulator.outer_rate_hz);
-  return rigid_body_plants(config.project.vehicle, config.plant.simulator);
+  return make_plants(config.plant, config.project.vehicle);
+}
+
+namespace {
+
+// The plant's numbers by statistic name, in one place for writing and reading.
+template <class F>
+void plant_fields(F&& f, PlantConfig& p) {
+  SimulatorOptions& s = p.simulator;
+  f("simulator.physics_rate_hz", s.physics_rate_hz);
+  f("simulator.inner_rate_hz", s.inner_rate_hz);
+  f("simulator.outer_rate_hz", s.outer_rate_hz);
+  f("simulator.max_tilt_rad", s.max_tilt);
+  for (int i = 0; i < 3; ++i) {
+    f(std::string("simulator.attitude_kp_") + "xyz"[i], s.gains.kp(i));
+    f(std::string("simulator.attitude_kd_") + "xyz"[i], s.gains.kd(i));
+  }
+  f("simulator.noise_position_m", s.noise.position_std);
+  f("simulator.noise_velocity_m_s", s.noise.velocity_std);
+  f("simulator.noise_attitude_rad", s.noise.attitude_std);
+  f("simulator.noise_rate_rad_s", s.noise.rate_std);
+}
+
+}  // namespace
+
+void record_plant(const PlantConfig& plant, DatabaseData& data) {
+  PlantConfig p = plant;
+  data.statistics.emplace_back("simulator.rigid_body", p.kind == "rigid_body" ? 1.0 : 0.0);
+  plant_fields([&](const std::string& k, double& v) { data.statistics.emplace_back(k, v); }, p);
+}
+
+PlantConfig recorded_plant(const DatabaseData& data) {
+  PlantConfig p;
+  auto find = [&](const std::string& k, double& v) {
+    for (const auto& s : data.statistics)
+      if (s.first == k && std::isfinite(s.second)) v = s.second;
+  };
+  double rigid = 1.0;
+  find("simulator.rigid_body", rigid);
+  p.kind = rigid != 0.0 ? "rigid_body" : "double_integrator";
+  plant_fields(find, p);
+  if (!p.simulator.validate().empty()) p.simulator = SimulatorOptions{};
+  return p;
 }
 
 }  // namespace epc::compiler

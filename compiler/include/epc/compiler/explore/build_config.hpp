@@ -46,11 +46,21 @@ struct BuildConfig {
 
 BuildConfig load_build_config(const std::string& path);
 
+/// An evaluation-set file: `seed`, `flight` (defaults: `flight` here) and `trajectories`.
+EvaluationConfig load_evaluation_config(const std::string& path, const FlightOptions& flight);
+
 /// The families' members as one list, interleaved round robin (member 0 of every family,
 /// then member 1, ...), so that any prefix mixes all families.
 TrajectorySource interleave(const std::vector<TrajectoryFamily>& families);
 
+/// Records the plant in a database's statistics ("simulator.*"), so that a later report
+/// replays through the plant the database was explored with.
+void record_plant(const PlantConfig& plant, DatabaseData& data);
+/// The plant recorded by record_plant(); the simulator's defaults for what is missing.
+PlantConfig recorded_plant(const DatabaseData& data);
+
 /// The plants a build config flies.
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config);
+std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle);
 
 }  // namespace epc::compiler

@@ -1,0 +1,42 @@
+#pragma once
+// Replay of an evaluation set under a frozen database, logging every tick: what `epc
+// report` summarizes and plots. Each trajectory is flown through a plant under the
+// runtime's query (no growth); the log keeps per tick the query's status, candidates and
+// latency, the controller of every block, the true state, the reference, the command and
+// the constraint excess of the applied command and the state.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/explore/exploration.hpp"
+#include "epc/db/query.hpp"
+
+namespace epc::compiler {
+
+struct TrajectoryLog {
+  std::string name;
+  std::vector<double> t;                     ///< s
+  std::vector<int> status;                   ///< QueryStatus as int
+  std::vector<int> candidates;               ///< candidates checked
+  std::vector<double> latency_us;            ///< wall time of the query call
+  std::vector<std::vector<int>> controller;  ///< [block][tick], -1 = fallback
+  std::vector<Vec3> position, reference, velocity, command;
+  std::vector<double> reference_acceleration;  ///< |a_ref| [m/s^2]
+  /// Largest excess over the first-step constraint rows (the true state against the state
+  /// rows, the applied command against the input rows), 0 when every row holds.
+  std::vector<double> violation;
+  std::size_t ticks() const { return t.size(); }
+};
+
+struct ReplayOptions {
+  FlightOptions flight;
+  std::uint64_t seed = 0;
+  QueryOptions query;
+  int threads = 1;  ///< latency is measured per call: 1 keeps the timings undisturbed
+};
+
+/// Flies every trajectory of `source` under `db`; logs in trajectory order. Allocates.
+std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& source,
+                                  const PlantFactory& plants, const ReplayOptions& options);
+
+}  // namespace epc::compiler

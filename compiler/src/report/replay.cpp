@@ -1,0 +1,95 @@
+#include "epc/compiler/report/replay.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <thread>
+
+#include "epc/compiler/closed_loop.hpp"
+
+namespace epc::compiler {
+namespace {
+
+double excess(const Mat& G, const Vec& g, const Vec& z) {
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < G.rows(); ++i) worst = std::max(worst, G.row(i).dot(z) - g(i));
+  return worst;
+}
+
+TrajectoryLog fly(const Database& db, const Trajectory& traj, OuterPlant& plant,
+                  const ReplayOptions& o, std::uint64_t stream) {
+  TrajectoryLog log;
+  QueryWorkspace ws(db);
+  const MpcProblem& p = db.data().problem;
+  MpcParameters th = MpcParameters::nominal(p);
+  Vec x(6), truth(6), u(p.nu);
+  Vec3 p0, v0;
+  initial_state(traj, o.flight, stream, p0, v0);
+  plant.reset(p0, v0, traj.sample(0.0).yaw);
+  const double period = plant.period();
+  const long ticks = flight_ticks(traj, o.flight, period);
+  const std::size_t nb = db.blocks().blocks.size();
+  log.controller.assign(nb, {});
+  for (long k = 0; k < ticks; ++k) {
+    const double t = static_cast<double>(k) * period;
+    plant.estimate(x);
+    outer_loop_parameters(p, x, traj, t, th);
+    const auto t0 = std::chrono::steady_clock::now();
+    const QueryResult r = ws.query(th, o.query, u);
+    const auto t1 = std::chrono::steady_clock::now();
+    plant.truth(truth);
+    const ReferenceSample ref = traj.sample(t);
+    log.t.push_back(t);
+    log.status.push_back(static_cast<int>(r.status));
+    log.candidates.push_back(r.candidates_checked);
+    log.latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    for (std::size_t b = 0; b < nb; ++b) log.controller[b].push_back(ws.controllers()[b]);
+    log.position.push_back(truth.head<3>());
+    log.velocity.push_back(truth.tail<3>());
+    log.reference.push_back(ref.p);
+    log.reference_acceleration.push_back(ref.a.norm());
+    log.command.push_back(u.head<3>());
+    log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
+                                     p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
+    plant.apply(u.head<3>(), ref.yaw, ref.yaw_rate);
+  }
+  return log;
+}
+
+}  // namespace
+
+std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& source,
+                                  const PlantFactory& plants, const ReplayOptions& options) {
+  const int n = source.count;
+  std::vector<TrajectoryLog> logs(static_cast<std::size_t>(n));
+  const int workers = std::max(1, std::min(options.threads, n));
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(workers));
+  std::atomic<int> next{0};
+  auto work = [&](int w) {
+    try {
+      for (int i; (i = next.fetch_add(1)) < n;) {
+        const auto traj = source.make(i);
+        const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
+        const auto plant = plants.make(stream);
+        TrajectoryLog& log = logs[static_cast<std::size_t>(i)];
+        log = fly(db, *traj, *plant, options, stream);
+        log.name = source.describe ? source.describe(i) : std::to_string(i);
+      }
+    } catch (...) {
+      errors[static_cast<std::size_t>(w)] = std::current_exception();
+    }
+  };
+  if (workers == 1) {
+    work(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
+    for (auto& t : pool) t.join();
+  }
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return logs;
+}
+
+}  // namespace epc::compiler
