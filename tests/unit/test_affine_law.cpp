@@ -2,6 +2,7 @@
 // its two forms (compact, E matrices) against each other.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <map>
 #include <random>
 #include <set>
@@ -282,6 +283,137 @@ TEST_P(AffineLaw, TiesAtRegionBoundariesAreAcceptedByBothNeighbours) {
   EXPECT_GE(boundaries, 20) << "the boundary property must be exercised";
 }
 
+// The lazy path of the runtime query (U_unc only, then slacks, bounds and primal rows on
+// demand, mirror rows from their twin's product, chained rows from their predecessor's)
+// against the eager one (every slack up front) and against a dense reference check.
+// `polytopic` adds general state rows: rows with no structure, a row and its exact
+// negation (a mirror pair the decomposition does not know about), and a row that is
+// another plus a sparse term.
+void expect_lazy_equals_eager(const MpcProblem& p, unsigned seed) {
+  const CondensedMpc mpc(p);
+  const ParametricQp qp(mpc);
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  ASSERT_TRUE(solver.setup(mpc.H(), mpc.Gamma()));
+  LawWorkspace eager(qp), lazy(qp);
+  const KktTolerances tol;
+  std::mt19937 rng(seed);
+  Vec h(mpc.n()), gamma(mpc.m());
+  const Index m = qp.m();
+
+  // Mirror pairs are symmetric, exact negations of Gamma and Gtheta rows.
+  int pairs = 0;
+  for (int i = 0; i < qp.m(); ++i) {
+    const int q = qp.mirror_row(i);
+    if (q < 0) continue;
+    EXPECT_EQ(qp.mirror_row(q), i);
+    EXPECT_TRUE(qp.Gamma().row(q) == -qp.Gamma().row(i)) << "row " << i;
+    EXPECT_TRUE(qp.Gtheta().row(q) == -qp.Gtheta().row(i)) << "row " << i;
+    pairs += q > i ? 1 : 0;
+  }
+  ::testing::Test::RecordProperty("mirror_pairs", pairs);
+
+  std::vector<CompactLaw> library;
+  std::set<std::vector<int>> seen;
+  int agree = 0, passes = 0, mirrored_checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const MpcParameters th = random_tick(p, rng);
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    if (solver.solve(h, gamma) != QpStatus::kOptimal) continue;
+    const std::vector<int> a = to_vector(solver.active_set());
+    if (seen.insert(a).second && library.size() < 80) {
+      library.emplace_back();
+      ASSERT_TRUE(library.back().build(qp, a));
+    }
+    qp.prepare(th, eager);
+    qp.unconstrained_optimum(eager.theta, eager.g, lazy);
+    ASSERT_TRUE(lazy.U_unc == eager.U_unc) << "U_unc bitwise, trial " << trial;
+    for (int i = 0; i < qp.m(); ++i) {
+      ASSERT_EQ(qp.bound(i, eager.theta, eager.g), eager.gamma(i)) << "row " << i;
+      ASSERT_EQ(qp.slack(i, lazy), eager.s(i)) << "row " << i;
+      // s_q = -s_p - gamma_p - gamma_q for a mirror pair (derived, not computed).
+      const int q = qp.mirror_row(i);
+      if (q < 0) continue;
+      const double scale = 1.0 + std::abs(eager.s(i)) + std::abs(eager.gamma(i)) +
+                           std::abs(eager.gamma(q));
+      EXPECT_NEAR(eager.s(q), -eager.s(i) - eager.gamma(i) - eager.gamma(q), 1e-14 * scale);
+      ++mirrored_checked;
+    }
+    for (const CompactLaw& law : library) {
+      const IndexSpan rows{law.active().data(), static_cast<int>(law.active().size())};
+      const LawCheck ce = compact_check(qp, rows, law.M(), tol, eager);
+      const LawCheck cl = compact_check_lazy(qp, rows, law.M().data(), tol, lazy);
+      ASSERT_EQ(ce.applies, cl.applies);
+      ASSERT_EQ(ce.worst, cl.worst);
+      const Index na = rows.size;
+      ASSERT_TRUE(eager.lambda.head(na) == lazy.lambda.head(na));
+      if (ce.applies) {
+        ASSERT_TRUE(eager.U == lazy.U) << "plan bitwise";
+      }
+      // Dense reference: lambda = M s_a, U = U_unc - W_a lambda, v = Gamma U - gamma on
+      // every inactive row, no early exit, no structure.
+      Vec sa(na), lam(na);
+      for (Index k = 0; k < na; ++k) sa(k) = eager.s(rows[static_cast<int>(k)]);
+      lam = law.M() * sa;
+      Vec U = eager.U_unc;
+      for (Index k = 0; k < na; ++k) U -= lam(k) * qp.W().col(rows[static_cast<int>(k)]);
+      const Vec v = qp.Gamma() * U - eager.gamma;
+      double dual = lam.size() ? (-lam).maxCoeff() : -1e300, primal = -1e300;
+      std::vector<char> act(static_cast<std::size_t>(m), 0);
+      for (int r : rows) act[static_cast<std::size_t>(r)] = 1;
+      for (Index i = 0; i < m; ++i)
+        if (!act[static_cast<std::size_t>(i)]) primal = std::max(primal, v(i));
+      const bool ref = dual <= tol.dual && primal <= tol.primal;
+      // Away from ties (a margin well above rounding) the verdicts must agree.
+      if (std::abs(dual - tol.dual) > 1e-10 && std::abs(primal - tol.primal) > 1e-10) {
+        EXPECT_EQ(ce.applies, ref) << "trial " << trial << " dual " << dual << " primal "
+                                   << primal;
+        ++agree;
+      }
+      if (ce.applies) {
+        ++passes;
+        EXPECT_LT((eager.U - U).cwiseAbs().maxCoeff(), 1e-12);
+        EXPECT_LT((eager.U - solver.solution()).cwiseAbs().maxCoeff(), 1e-8);
+      }
+    }
+  }
+  EXPECT_GT(agree, 1000);
+  EXPECT_GT(passes, 50) << "passing checks must be exercised";
+  ::testing::Test::RecordProperty("mirrored_checked", mirrored_checked);
+}
+
+TEST_P(AffineLaw, LazySlacksAndChecksEqualTheEagerOnes) {
+  const MpcProblem p = outer_loop_problem(GetParam());
+  {
+    // Every box row of the benchmark problem (input box, |vx|, |vy|) has its mirror.
+    const ParametricQp qp{CondensedMpc(p)};
+    for (int i = 0; i < qp.m(); ++i) EXPECT_GE(qp.mirror_row(i), 0) << "row " << i;
+  }
+  expect_lazy_equals_eager(p, 3000 + static_cast<unsigned>(GetParam()));
+}
+
+TEST_P(AffineLaw, LazyPathOnGeneralPolytopicRows) {
+  MpcProblem p = outer_loop_problem(GetParam());
+  std::mt19937 rng(77 + GetParam());
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int k = 1; k <= p.N; k += 3) {
+    Vec a(6);
+    for (Index i = 0; i < 6; ++i) a(i) = u(rng);
+    a.head(3) *= 0.1;           // mostly on velocities: reachable, sometimes binding
+    p.add_state_row(k, a, 1.5);   // no structure
+    p.add_state_row(k, -a, 1.5);  // its exact negation: a mirror pair of general rows
+    Vec b = Vec::Zero(6);
+    b(3) = 0.7;
+    b(5) = -0.4;
+    p.add_state_row(k, b, 1.4);  // sparse, shares columns with the box rows
+  }
+  const ParametricQp qp{CondensedMpc(p)};
+  int unpaired = 0;
+  for (int i = 0; i < qp.m(); ++i) unpaired += qp.mirror_row(i) < 0 ? 1 : 0;
+  EXPECT_GT(unpaired, 0) << "the sparse rows have no mirror";
+  expect_lazy_equals_eager(p, 4000 + static_cast<unsigned>(GetParam()));
+}
+
 INSTANTIATE_TEST_SUITE_P(Horizon, AffineLaw, ::testing::Values(10, 20));
 
 TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
@@ -338,12 +470,15 @@ TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
   test::AllocationCounter counter;
   for (const MpcParameters& th : ticks) {
     qp.prepare(th, ws);
+    qp.unconstrained_optimum(ws.theta, ws.g, ws);  // the lazy path: bitwise the same state
     for (std::size_t j = 0; j < laws.size(); ++j) {
       if (laws[j].check(qp, tol, ws).applies) {
         laws[j].first_input(qp, ws, u0);
         laws[j].plan(qp, ws);
         ++applied;
       }
+      compact_check_lazy(qp, IndexSpan{laws[j].active().data(), static_cast<int>(laws[j].active().size())},
+                         laws[j].M().data(), tol, ws);
       elaws[j].check(qp, tol, ws);
       const auto& a = laws[j].active();
       uncached_check(qp, IndexSpan{a.data(), static_cast<int>(a.size())}, tol, ws);

@@ -77,18 +77,22 @@ bool CompactLaw::build(const ParametricQp& qp, const std::vector<int>& active) {
   return true;
 }
 
-LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Ref<const Mat>& M,
-                       const KktTolerances& tol, LawWorkspace& ws) {
+namespace {
+
+// The compact check (architecture notes, "The query") once the active slacks s_a are in
+// ws.s_a: lambda_a = M_a s_a and dual feasibility first (the cheap part, and where most
+// wrong candidates fail), then the plan U = U_unc - W_a lambda_a and primal feasibility of
+// the inactive rows, Gamma_i U - gamma_i <= tol, row by row with early exit. Evaluating the
+// rows on U costs n na + (one sparse row product per representative row), against
+// m na + m for v = s - G_a lambda_a, and needs no slack of an inactive row.
+LawCheck compact_check_on(const ParametricQp& qp, IndexSpan active, const double* Mc, Index ldm,
+                          const KktTolerances& tol, LawWorkspace& ws) {
   LawCheck out;
   out.worst = -1e300;
   const int na = active.size;
-  const double* s = ws.s.data();
-  double* sa = ws.s_a.data();
+  const double* sa = ws.s_a.data();
   double* lam = ws.lambda.data();
-  for (int i = 0; i < na; ++i) sa[i] = s[active[i]];
   // lambda_a = M_a s_a, then dual feasibility (NaN fails the comparison).
-  const double* Mc = M.data();
-  const Index ldm = M.outerStride();
   for (int i = 0; i < na; ++i) lam[i] = 0.0;
   for (int j = 0; j < na; ++j) {
     const double t = sa[j];
@@ -99,27 +103,37 @@ LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Re
     out.worst = std::max(out.worst, -lam[i]);
     if (!(lam[i] >= -tol.dual)) return out;
   }
-  // v = s - G_a lambda_a equals Gamma U - gamma for U = U_unc - W_a lambda_a.
-  const Index m = ws.s.size();
-  double* v = ws.v.data();
-  for (Index i = 0; i < m; ++i) v[i] = s[i];
-  const double* G = qp.G().data();
+  // U = U_unc - W_a lambda_a (the plan; its head is the command).
+  const Index n = qp.n();
+  double* __restrict U = ws.U.data();
+  const double* __restrict uu = ws.U_unc.data();
+  for (Index i = 0; i < n; ++i) U[i] = uu[i];
+  const double* W = qp.W().data();
   for (int j = 0; j < na; ++j) {
     const double t = lam[j];
-    const double* col = G + static_cast<Index>(active[j]) * m;
-    for (Index i = 0; i < m; ++i) v[i] -= t * col[i];
+    const double* __restrict col = W + static_cast<Index>(active[j]) * n;
+    for (Index i = 0; i < n; ++i) U[i] -= t * col[i];
   }
-  // Active rows are ~0 by construction; mark them so they are not judged as inactive.
-  for (int j = 0; j < na; ++j) v[active[j]] = -1e300;
-  double worst = out.worst;
-  bool ok = true;
-  for (Index i = 0; i < m; ++i) {
-    worst = std::max(worst, v[i]);
-    ok = ok && v[i] <= tol.primal;
-  }
-  out.worst = worst;
-  out.applies = ok;
+  // Active rows hold with equality by construction: not judged as inactive.
+  out.applies = qp.primal_feasible(active, tol.primal, ws, out.worst);
   return out;
+}
+
+}  // namespace
+
+LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Ref<const Mat>& M,
+                       const KktTolerances& tol, LawWorkspace& ws) {
+  const double* s = ws.s.data();
+  double* sa = ws.s_a.data();
+  for (int i = 0; i < active.size; ++i) sa[i] = s[active[i]];
+  return compact_check_on(qp, active, M.data(), M.outerStride(), tol, ws);
+}
+
+LawCheck compact_check_lazy(const ParametricQp& qp, IndexSpan active, const double* M,
+                            const KktTolerances& tol, LawWorkspace& ws) {
+  double* sa = ws.s_a.data();
+  for (int i = 0; i < active.size; ++i) sa[i] = qp.slack(active[i], ws);
+  return compact_check_on(qp, active, M, active.size, tol, ws);
 }
 
 void compact_first_input(const ParametricQp& qp, IndexSpan active, const LawWorkspace& ws,

@@ -1,6 +1,8 @@
 #include "epc/control/parametric_qp.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
+#include <limits>
 #include <numeric>
 
 namespace epc {
@@ -83,6 +85,8 @@ void ParametricQp::finish(const CondensedMpc& mpc) {
   for (std::size_t j = 0; j < gtheta_cols_.size(); ++j)
     Gtheta_nz_.col(static_cast<Index>(j)) = Gtheta_.col(gtheta_cols_[j]);
 
+  build_lazy_structure();
+
   const Eigen::LLT<Mat> llt(H_);
   Hinv_ = llt.solve(Mat::Identity(n, n));
   Hinv_ = 0.5 * (Hinv_ + Hinv_.transpose()).eval();
@@ -90,6 +94,121 @@ void ParametricQp::finish(const CondensedMpc& mpc) {
   G_ = Gamma_ * W_;
   G_ = 0.5 * (G_ + G_.transpose()).eval();
   K_ = -(Hinv_ * Htheta_);
+  pack_k();
+}
+
+void ParametricQp::build_lazy_structure() {
+  const Index n = Gamma_.cols(), m = Gamma_.rows(), nc = Gtheta_.cols();
+  // Gtheta by rows, on the columns gather() reads, in gather()'s order.
+  gt_row_ptr_.assign(1, 0);
+  gt_theta_.clear();
+  gt_val_.clear();
+  for (Index i = 0; i < m; ++i) {
+    for (std::size_t j = 0; j < gtheta_cols_.size(); ++j) {
+      const double a = Gtheta_nz_(i, static_cast<Index>(j));
+      if (a == 0.0) continue;
+      gt_theta_.push_back(cols_[static_cast<std::size_t>(gtheta_cols_[j])]);
+      gt_val_.push_back(a);
+    }
+    gt_row_ptr_.push_back(static_cast<int>(gt_theta_.size()));
+  }
+  // Mirror pairs: exact negation of both the Gamma row and the Gtheta row.
+  mirror_row_.assign(static_cast<std::size_t>(m), -1);
+  for (Index i = 0; i < m; ++i) {
+    if (mirror_row_[static_cast<std::size_t>(i)] >= 0) continue;
+    for (Index q = i + 1; q < m; ++q) {
+      if (mirror_row_[static_cast<std::size_t>(q)] >= 0) continue;
+      bool neg = true;
+      for (Index j = 0; j < n && neg; ++j) neg = Gamma_(q, j) == -Gamma_(i, j);
+      for (Index j = 0; j < nc && neg; ++j) neg = Gtheta_(q, j) == -Gtheta_(i, j);
+      if (!neg) continue;
+      mirror_row_[static_cast<std::size_t>(i)] = static_cast<int>(q);
+      mirror_row_[static_cast<std::size_t>(q)] = static_cast<int>(i);
+      break;
+    }
+  }
+  // The sweep: one entry per representative row (a row without mirror, or the first of a
+  // pair). Each entry starts from the earlier entry whose row differs from its own in the
+  // fewest columns, where every differing column is zero in the earlier row (so the sum
+  // only gains terms and nothing cancels); with no such entry it sums its own row.
+  sweep_.clear();
+  sweep_col_.clear();
+  sweep_val_.clear();
+  for (Index i = 0; i < m; ++i) {
+    const int q = mirror_row_[static_cast<std::size_t>(i)];
+    if (q >= 0 && q < i) continue;
+    int best = -1, best_nnz = 0;
+    for (Index j = 0; j < n; ++j) best_nnz += Gamma_(i, j) != 0.0 ? 1 : 0;
+    for (std::size_t e = 0; e < sweep_.size(); ++e) {
+      const Index p = sweep_[e].row;
+      int nnz = 0;
+      bool ok = true;
+      for (Index j = 0; j < n && ok; ++j) {
+        if (Gamma_(i, j) == Gamma_(p, j)) continue;
+        ok = Gamma_(p, j) == 0.0;
+        ++nnz;
+      }
+      if (ok && nnz < best_nnz) {
+        best = static_cast<int>(e);
+        best_nnz = nnz;
+      }
+    }
+    SweepRow r{};
+    r.row = static_cast<int>(i);
+    r.base = best;
+    r.begin = static_cast<int>(sweep_col_.size());
+    for (Index j = 0; j < n; ++j) {
+      const double base = best >= 0 ? Gamma_(sweep_[static_cast<std::size_t>(best)].row, j) : 0.0;
+      if (Gamma_(i, j) == base) continue;
+      sweep_col_.push_back(static_cast<int>(j));
+      sweep_val_.push_back(Gamma_(i, j));
+    }
+    r.end = static_cast<int>(sweep_col_.size());
+    sweep_.push_back(r);
+  }
+  // Bound slots: b[e] = gamma of the entry's row, b[ne + e] = gamma of its mirror.
+  const int ne = static_cast<int>(sweep_.size());
+  slot_of_row_.assign(static_cast<std::size_t>(m), -1);
+  slot_g_.assign(static_cast<std::size_t>(2 * ne), -1);
+  for (int e = 0; e < ne; ++e) {
+    const int i = sweep_[static_cast<std::size_t>(e)].row;
+    const int q = mirror_row_[static_cast<std::size_t>(i)];
+    slot_of_row_[static_cast<std::size_t>(i)] = e;
+    slot_g_[static_cast<std::size_t>(e)] = rows_[static_cast<std::size_t>(i)];
+    if (q >= 0) {
+      slot_of_row_[static_cast<std::size_t>(q)] = ne + e;
+      slot_g_[static_cast<std::size_t>(ne + e)] = rows_[static_cast<std::size_t>(q)];
+    }
+  }
+  term_slot_.clear();
+  term_theta_.clear();
+  term_val_.clear();
+  for (Index i = 0; i < m; ++i)
+    for (int k = gt_row_ptr_[static_cast<std::size_t>(i)];
+         k < gt_row_ptr_[static_cast<std::size_t>(i) + 1]; ++k) {
+      term_slot_.push_back(slot_of_row_[static_cast<std::size_t>(i)]);
+      term_theta_.push_back(gt_theta_[static_cast<std::size_t>(k)]);
+      term_val_.push_back(gt_val_[static_cast<std::size_t>(k)]);
+    }
+}
+
+void ParametricQp::pack_k() {
+  const Index n = K_.rows(), nc = K_.cols();
+  k_pack_.clear();
+  k_panel_ptr_.clear();
+  k_panel_row_.clear();
+  k_panel_rows_.clear();
+  k_panel_width_.clear();
+  for (Index r0 = 0; r0 < n; r0 += kPanel) {
+    const int rows = static_cast<int>(std::min<Index>(kPanel, n - r0));
+    const int width = rows + (rows % 2);
+    k_panel_ptr_.push_back(static_cast<int>(k_pack_.size()));
+    k_panel_row_.push_back(static_cast<int>(r0));
+    k_panel_rows_.push_back(rows);
+    k_panel_width_.push_back(width);
+    for (Index j = 0; j < nc; ++j)
+      for (int r = 0; r < width; ++r) k_pack_.push_back(r < rows ? K_(r0 + r, j) : 0.0);
+  }
 }
 
 // The per-query kernels below are plain loops over raw arrays: the blocks are small (tens
@@ -100,15 +219,13 @@ void ParametricQp::gather(ConstVecRef theta, ConstVecRef g, LawWorkspace& ws) co
   double* tb = ws.theta_b.data();
   const std::size_t nc = cols_.size();
   for (std::size_t j = 0; j < nc; ++j) tb[j] = th[cols_[j]];
-  const double* gg = g.data();
   double* gam = ws.gamma.data();
-  const std::size_t m = rows_.size();
-  for (std::size_t i = 0; i < m; ++i) gam[i] = gg[rows_[i]];
-  const double* col = Gtheta_nz_.data();
-  for (std::size_t j = 0; j < gtheta_cols_.size(); ++j, col += m) {
-    const double t = tb[gtheta_cols_[j]];
-    for (std::size_t i = 0; i < m; ++i) gam[i] += t * col[i];
-  }
+  const int m = static_cast<int>(rows_.size());
+  for (int i = 0; i < m; ++i) gam[i] = bound_at(i, th, g.data());
+  double* b = ws.bounds.data();
+  const std::size_t ns = slot_g_.size();
+  for (std::size_t k = 0; k < ns; ++k) b[k] = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < m; ++i) b[slot_of_row_[static_cast<std::size_t>(i)]] = gam[i];
 }
 
 void ParametricQp::unconstrained(LawWorkspace& ws) const {
@@ -134,6 +251,134 @@ void ParametricQp::unconstrained(LawWorkspace& ws) const {
   }
 }
 
+namespace {
+
+// One panel of U_unc = K theta_b: W accumulators (registers) over all columns; row r sums
+// t_0 K(r,0) + t_1 K(r,1) + ... in that order, as the column loop of unconstrained() does.
+template <int W>
+void panel_product(const double* __restrict k, const int* __restrict cols, Index nc,
+                   const double* __restrict theta, int rows, double* __restrict out) {
+  double acc[W] = {};
+  for (Index j = 0; j < nc; ++j, k += W) {
+    const double t = theta[cols[j]];
+    for (int r = 0; r < W; ++r) acc[r] += t * k[r];
+  }
+  if (rows == W) {
+    for (int r = 0; r < W; ++r) out[r] = acc[r];
+  } else {
+    for (int r = 0; r < rows; ++r) out[r] = acc[r];
+  }
+}
+
+}  // namespace
+
+void ParametricQp::unconstrained_optimum(const Vec& theta, const Vec& g, LawWorkspace& ws) const {
+  const Index nc = K_.cols();
+  const double* th = theta.data();
+  const int* cols = cols_.data();
+  double* u = ws.U_unc.data();
+  for (std::size_t p = 0; p < k_panel_ptr_.size(); ++p) {
+    const double* k = k_pack_.data() + k_panel_ptr_[p];
+    double* out = u + k_panel_row_[p];
+    const int rows = k_panel_rows_[p];
+    switch (k_panel_width_[p]) {
+      case 2:
+        panel_product<2>(k, cols, nc, th, rows, out);
+        break;
+      case 4:
+        panel_product<4>(k, cols, nc, th, rows, out);
+        break;
+      case 6:
+        panel_product<6>(k, cols, nc, th, rows, out);
+        break;
+      case 8:
+        panel_product<8>(k, cols, nc, th, rows, out);
+        break;
+      case 10:
+        panel_product<10>(k, cols, nc, th, rows, out);
+        break;
+      default:
+        panel_product<kPanel>(k, cols, nc, th, rows, out);
+        break;
+    }
+  }
+  fill_bounds(th, g.data(), ws);
+}
+
+// gamma by slot: g, then the Gtheta terms of each row in its order (bound_at's operations).
+void ParametricQp::fill_bounds(const double* __restrict theta, const double* __restrict g,
+                               LawWorkspace& ws) const {
+  double* __restrict b = ws.bounds.data();
+  const int* __restrict sg = slot_g_.data();
+  const std::size_t ns = slot_g_.size();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < ns; ++k) b[k] = sg[k] >= 0 ? g[sg[k]] : inf;
+  const int* __restrict ts = term_slot_.data();
+  const int* __restrict tt = term_theta_.data();
+  const double* __restrict tv = term_val_.data();
+  const std::size_t nt = term_slot_.size();
+  for (std::size_t k = 0; k < nt; ++k) b[ts[k]] += theta[tt[k]] * tv[k];
+}
+
+double ParametricQp::bound(int i, const Vec& theta, const Vec& g) const {
+  return bound_at(i, theta.data(), g.data());
+}
+
+double ParametricQp::slack(int i, const LawWorkspace& ws) const {
+  const double* u = ws.U_unc.data();
+  double acc = -ws.bounds[slot_of_row_[static_cast<std::size_t>(i)]];
+  for (int k = gamma_row_ptr_[static_cast<std::size_t>(i)];
+       k < gamma_row_ptr_[static_cast<std::size_t>(i) + 1]; ++k)
+    acc += gamma_val_[static_cast<std::size_t>(k)] * u[gamma_col_[static_cast<std::size_t>(k)]];
+  return acc;
+}
+
+// v = Gamma_i U - gamma_i over the sweep entries, mirrors on -y_e (Gamma_q U = -Gamma_p U
+// exactly). The active rows' slots hold +inf meanwhile, so they pass without a branch; a
+// NaN anywhere fails (every comparison with it is false). The rows are judged without
+// branches and the verdict is looked at once per chunk of kChunk entries.
+bool ParametricQp::primal_feasible(IndexSpan active, double tol, LawWorkspace& ws,
+                                   double& worst) const {
+  constexpr int kChunk = 8;
+  // b is written (mask, restore) and read (judge) through different pointers: no restrict.
+  double* b = ws.bounds.data();
+  double* held = ws.held.data();
+  const int* slot = slot_of_row_.data();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < active.size; ++j) {
+    held[j] = b[slot[active[j]]];
+    b[slot[active[j]]] = inf;
+  }
+  const double* __restrict U = ws.U.data();
+  double* __restrict y = ws.y.data();
+  const int* __restrict col = sweep_col_.data();
+  const double* __restrict val = sweep_val_.data();
+  const SweepRow* __restrict rows = sweep_.data();
+  const int ne = static_cast<int>(sweep_.size());
+  const double* br = b;
+  const double* bp = b + ne;
+  double w = worst;
+  bool ok = true;
+  for (int e0 = 0; e0 < ne && ok; e0 += kChunk) {
+    const int e1 = std::min(ne, e0 + kChunk);
+    for (int e = e0; e < e1; ++e) {
+      const SweepRow& r = rows[e];
+      double acc = r.base >= 0 ? y[r.base] : 0.0;
+      for (int k = r.begin; k < r.end; ++k) acc += val[k] * U[col[k]];
+      y[e] = acc;
+    }
+    for (int e = e0; e < e1; ++e) {
+      const double v1 = y[e] - br[e], v2 = -y[e] - bp[e];
+      const double vm = v1 > v2 ? v1 : v2;
+      w = vm > w ? vm : w;
+      ok = ok & (v1 <= tol) & (v2 <= tol);
+    }
+  }
+  for (int j = 0; j < active.size; ++j) b[slot[active[j]]] = held[j];
+  worst = w;
+  return ok;
+}
+
 void ParametricQp::prepare(const MpcParameters& p, LawWorkspace& ws) const {
   layout_.stack(p, ws.theta, ws.g);
   gather(ws.theta, ws.g, ws);
@@ -152,6 +397,9 @@ LawWorkspace::LawWorkspace(const ParametricQp& qp)
       gamma(qp.m()),
       s(qp.m()),
       v(qp.m()),
+      y(qp.m()),
+      bounds(2 * qp.m()),
+      held(qp.n()),
       lambda(qp.n()),
       s_a(qp.n()),
       U(qp.n()),

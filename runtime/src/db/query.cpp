@@ -99,8 +99,8 @@ bool QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) 
   }
   switch (options.form) {
     case LawForm::kCompact: {
-      const Eigen::Map<const Mat> M(cv.M, rows.size, rows.size);
-      return compact_check(qp, rows, M, options.tolerances, ws).applies;
+      // The lazy form: only U_unc and the bounds were prepared for this block (query()).
+      return compact_check_lazy(qp, rows, cv.M, options.tolerances, ws).applies;
     }
     case LawForm::kEForm:
       return db_->eform(b, o).check(qp, options.tolerances, ws).applies;
@@ -115,17 +115,11 @@ void QueryWorkspace::apply_hit(int b, int o, const QueryOptions& options, VecRef
   const ParametricQp& qp = db_->block_qp(b);
   LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
   const int nf = qp.nu_first();
-  if (options.form == LawForm::kCompact) {
-    // check_candidate left the (possibly mirrored) rows in place for this candidate.
-    const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
-    const ControllerView cv = db_->controller(t, o);
-    const IndexSpan rows = cv.mirrored ? IndexSpan{mirrored_rows_.data(), cv.rows.size} : cv.rows;
-    compact_first_input(qp, rows, ws, u_block_.head(nf));
-    if (options.want_plan) compact_plan(qp, rows, ws);
-  } else {
-    u_block_.head(nf) = ws.U.head(nf);
-  }
-  for (int i = 0; i < nf; ++i) u0(qp.vars()[static_cast<std::size_t>(i)]) = u_block_(i);
+  (void)o;
+  // Every form leaves the plan of a passing check in ws.U (the compact form: U_unc - W_a
+  // lambda_a, bitwise what compact_first_input and compact_plan give).
+  const double* U = ws.U.data();
+  for (int i = 0; i < nf; ++i) u0(qp.vars()[static_cast<std::size_t>(i)]) = U[i];
   if (options.want_plan)
     for (std::size_t i = 0; i < qp.vars().size(); ++i)
       plan_(qp.vars()[i]) = ws.U(static_cast<Index>(i));
@@ -159,6 +153,7 @@ bool QueryWorkspace::solve_fallback_block(int fb, VecRef u0, QueryResult& result
 void QueryWorkspace::last_resort(int b, VecRef u0) {
   const ParametricQp& qp = db_->block_qp(b);
   LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+  qp.gather(theta_, g_, ws);  // the compact form's lazy path gathered nothing
   qp.unconstrained(ws);
   for (int i = 0; i < qp.nu_first(); ++i) {
     const int v = qp.vars()[static_cast<std::size_t>(i)];
@@ -220,8 +215,12 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
   for (int b = 0; b < nblocks; ++b) {
     const ParametricQp& qp = db.block_qp(b);
     LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
-    qp.gather(theta_, g_, ws);
-    if (options.form == LawForm::kCompact) qp.unconstrained(ws);
+    // The compact form needs U_unc and the bounds only; a slack is computed for the rows a
+    // candidate reads. The E forms read the gathered theta_b and gamma.
+    if (options.form == LawForm::kCompact)
+      qp.unconstrained_optimum(theta_, g_, ws);
+    else
+      qp.gather(theta_, g_, ws);
     const int t = db.blocks().blocks[static_cast<std::size_t>(b)].table;
     const ControllerTableData& tb = db.table(t);
     std::vector<std::uint32_t>& stamp = stamp_[static_cast<std::size_t>(t)];

@@ -52,7 +52,8 @@ class CompactLaw {
   const Mat& M() const { return M_; }  ///< na x na
 
   /// Checks the KKT conditions at the parameter prepared in `ws` (ParametricQp::prepare).
-  /// Leaves lambda_a in ws.lambda. Does not allocate.
+  /// Leaves lambda_a in ws.lambda and, when the dual check passes, the plan in ws.U.
+  /// Does not allocate.
   LawCheck check(const ParametricQp& qp, const KktTolerances& tol, LawWorkspace& ws) const;
   /// After check(): the block's first-step inputs (nu_first) into u0. Does not allocate.
   void first_input(const ParametricQp& qp, const LawWorkspace& ws, VecRef u0) const;
@@ -65,9 +66,18 @@ class CompactLaw {
 };
 
 /// The compact check with the active rows and M given explicitly (views into a database's
-/// flat arrays). Same semantics as CompactLaw::check. Does not allocate.
+/// flat arrays). Same semantics as CompactLaw::check: dual feasibility of lambda_a = M_a s_a
+/// first, then the plan U = U_unc - W_a lambda_a into ws.U and the inactive rows'
+/// Gamma_i U - gamma_i <= tol with early exit (ParametricQp::primal_feasible). Reads ws.s
+/// and the bounds of gather() + unconstrained(). Does not allocate.
 LawCheck compact_check(const ParametricQp& qp, IndexSpan active, const Eigen::Ref<const Mat>& M,
                        const KktTolerances& tol, LawWorkspace& ws);
+/// The same check on the lazy path: after ParametricQp::unconstrained_optimum() only, the
+/// active slacks computed on demand (one sparse row product each). M: na x na,
+/// column-major (a database's flat array). Bitwise the same verdict, worst, lambda_a and
+/// plan as compact_check after gather() + unconstrained(). Does not allocate.
+LawCheck compact_check_lazy(const ParametricQp& qp, IndexSpan active, const double* M,
+                            const KktTolerances& tol, LawWorkspace& ws);
 /// u0 (nu_first) after compact_check on the same rows. Does not allocate.
 void compact_first_input(const ParametricQp& qp, IndexSpan active, const LawWorkspace& ws,
                          VecRef u0);
