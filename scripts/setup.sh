@@ -13,6 +13,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev
   python3 python3-matplotlib python3-h5py python3-numpy
+  chromium
 )
 
 missing=()

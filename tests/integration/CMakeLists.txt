@@ -18,3 +18,20 @@ if(NOT EPC_SANITIZE AND TARGET epc_io AND TARGET epc_compiler)
   set_tests_properties(Integration.InstalledPackageConsumer PROPERTIES LABELS integration
     TIMEOUT 600)
 endif()
+
+# End-to-end checks of the epc build/merge contracts (determinism, kill -9 and signal
+# checkpoints with --resume, shards and merge, config errors, help, the summary) on the small
+# test config. One entry per mode, each well under two minutes even in a sanitizer build;
+# they share no files (each mode cleans and uses build_cli/MODE).
+if(TARGET epc)
+  foreach(mode IN ITEMS determinism interrupt shards errors)
+    string(SUBSTRING ${mode} 0 1 first)
+    string(TOUPPER ${first} first)
+    string(SUBSTRING ${mode} 1 -1 rest)
+    add_test(NAME Integration.BuildCli.${first}${rest}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_build_cli.sh $<TARGET_FILE:epc>
+        ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/build_cli ${mode})
+    set_tests_properties(Integration.BuildCli.${first}${rest} PROPERTIES LABELS integration
+      TIMEOUT 600)
+  endforeach()
+endif()

@@ -22,6 +22,7 @@
 #include "epc/io/artifact.hpp"
 #include "progress.hpp"
 #include "summary.hpp"
+#include "timestamp.hpp"
 
 namespace epc::cli {
 namespace {
@@ -63,21 +64,6 @@ bool parse_shard(const std::string& s, int& index, int& count) {
   return count >= 1 && index >= 0 && index < count;
 }
 
-/// SOURCE_DATE_EPOCH (the reproducible-builds convention) fixes the artifact's timestamp.
-std::string fixed_timestamp() {
-  const char* e = std::getenv("SOURCE_DATE_EPOCH");
-  if (!e || !*e) return {};
-  char* end = nullptr;
-  const long long v = std::strtoll(e, &end, 10);
-  if (*end != '\0' || v < 0) return {};
-  const std::time_t t = static_cast<std::time_t>(v);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 int run_build(const BuildOptions& o) {
   using namespace epc::compiler;
   const auto t0 = std::chrono::steady_clock::now();
@@ -109,9 +95,9 @@ int run_build(const BuildOptions& o) {
       o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
   if (o.resume) {
     if (!std::filesystem::exists(ckpt)) {
-      if (!o.quiet)
-        std::fprintf(stderr, "epc build: no checkpoint at %s; starting from the beginning\n",
-                     ckpt.c_str());
+      // Said even with --quiet: a resume that starts over should not go unnoticed.
+      std::fprintf(stderr, "epc build: no checkpoint at %s; starting from the beginning\n",
+                   ckpt.c_str());
     } else {
       ExplorationState st;
       std::string error;
@@ -190,6 +176,7 @@ int run_build(const BuildOptions& o) {
   }
   std::error_code ec;
   std::filesystem::remove(ckpt, ec);
+  std::filesystem::remove(ckpt + ".tmp", ec);  // left by a kill in the middle of a save
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (o.quiet) return 0;

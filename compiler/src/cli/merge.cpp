@@ -10,6 +10,7 @@
 #include "epc/db/builder.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
+#include "timestamp.hpp"
 
 namespace epc::cli {
 namespace {
@@ -82,7 +83,9 @@ int run_merge(const MergeOptions& o) {
       return 2;
     }
   std::string error;
-  if (!io::write_artifact(o.output, out, &error)) {
+  io::WriteOptions wo;
+  wo.created_utc = fixed_timestamp();
+  if (!io::write_artifact(o.output, out, &error, wo)) {
     std::fprintf(stderr, "epc merge: %s\n", error.c_str());
     return 1;
   }

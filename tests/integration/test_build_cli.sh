@@ -1,0 +1,487 @@
+#!/usr/bin/env bash
+# End-to-end checks of the `epc build` / `epc merge` contracts on the small test config:
+# byte-identical artifacts whatever the thread count, nothing half-written after kill -9,
+# SIGINT/SIGTERM checkpoints that --resume continues to the identical artifact, shards that
+# merge, config errors that name file:line and key, help texts and the build summary.
+#
+# usage: test_build_cli.sh EPC SOURCE_DIR WORK_DIR [MODE...]
+#   MODE: determinism, interrupt, shards, errors, or all (default). Each mode works in its
+#   own WORK_DIR/MODE, cleaned at its start, so the modes can run as separate CTest entries.
+set -u -o pipefail
+
+if [ $# -lt 3 ]; then
+  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|all]..." >&2
+  exit 2
+fi
+EPC=$1
+SRC=$2
+WORK=$3
+shift 3
+MODES=("$@")
+[ ${#MODES[@]} -eq 0 ] && MODES=(all)
+
+CONFIG=$SRC/datasets/configs/ci_small.yaml
+# The artifact's only time-dependent bytes are its created_utc attribute; this fixes them.
+export SOURCE_DATE_EPOCH=1700000000
+
+pass() { echo "PASS: $*"; }
+fail() {
+  echo "FAIL: $*"
+  exit 1
+}
+# show FILE: the tail of a captured stream, for failure messages.
+show() { [ -f "$1" ] && sed -e 's/^/    | /' "$1" | tail -n 25; }
+
+# epc_run NAME ARGS...: runs epc with stdout/stderr captured in $D/NAME.out/.err, sets RC.
+epc_run() {
+  local name=$1
+  shift
+  "$EPC" "$@" >"$D/$name.out" 2>"$D/$name.err"
+  RC=$?
+}
+
+# expect_rc NAME WANT WHAT: fails unless the last epc_run returned WANT.
+expect_rc() {
+  if [ "$RC" -ne "$2" ]; then
+    echo "  stdout:"
+    show "$D/$1.out"
+    echo "  stderr:"
+    show "$D/$1.err"
+    fail "$3: exit code $RC, expected $2"
+  fi
+}
+
+# expect_grep NAME STREAM(out|err) FIXED_STRING WHAT
+expect_grep() {
+  if ! grep -qF -- "$3" "$D/$1.$2"; then
+    echo "  std$2:"
+    show "$D/$1.$2"
+    fail "$4: std$2 does not contain '$3'"
+  fi
+}
+
+# same FILE_A FILE_B WHAT: byte-identical artifacts.
+same() {
+  [ -f "$1" ] || fail "$3: $1 was not written"
+  [ -f "$2" ] || fail "$3: $2 was not written"
+  if ! cmp "$1" "$2"; then
+    fail "$3: $1 and $2 differ"
+  fi
+}
+
+# controllers_of NAME: the 'total N' of a build summary in $D/NAME.out.
+controllers_of() {
+  sed -n 's/^  controllers .*total \([0-9][0-9]*\),.*/\1/p' "$D/$1.out"
+}
+
+# make_dir MODE: a fresh work dir $D for MODE.
+make_dir() {
+  D=$WORK/$1
+  rm -rf "$D"
+  mkdir -p "$D" || fail "cannot create $D"
+}
+
+# reference: the uninterrupted one-thread build of ci_small (seed 0) into $D/ref.h5.
+reference() {
+  epc_run ref build "$CONFIG" -o "$D/ref.h5" --threads 1 --seed 0 --no-evaluation -q
+  expect_rc ref 0 "reference build (--threads 1)"
+  [ -f "$D/ref.h5" ] || fail "reference build: $D/ref.h5 not written"
+}
+
+# A top-level config in $D naming the ci_small vehicle, problem and evaluation by absolute path
+# (relative paths resolve against the config's own folder) with the given problem and
+# exploration files. write_config OUT PROBLEM EXPLORATION
+write_config() {
+  cat >"$1" <<EOF
+vehicle: $SRC/datasets/vehicles/hexarotor.yaml
+problem: $2
+exploration: $3
+evaluation: $SRC/datasets/evaluation/ci_small.yaml
+EOF
+}
+
+# ---------------------------------------------------------------------------------------
+# 1. Determinism: --threads 1 and --threads 2 give the same bytes; another seed does not.
+mode_determinism() {
+  make_dir determinism
+  reference
+  epc_run t2 build "$CONFIG" -o "$D/t2.h5" --threads 2 --seed 0 --no-evaluation -q
+  expect_rc t2 0 "build --threads 2"
+  same "$D/ref.h5" "$D/t2.h5" "determinism (--threads 1 vs --threads 2)"
+  pass "determinism: --threads 1 and --threads 2 artifacts are byte-identical"
+
+  epc_run s1 build "$CONFIG" -o "$D/s1.h5" --threads 2 --seed 1 --no-evaluation -q
+  expect_rc s1 0 "build --seed 1"
+  [ -f "$D/s1.h5" ] || fail "build --seed 1: no artifact"
+  if cmp -s "$D/ref.h5" "$D/s1.h5"; then
+    fail "determinism: --seed 1 gives the same bytes as --seed 0 (the seed is ignored)"
+  fi
+  pass "determinism: --seed 1 gives a different artifact"
+  for f in "$D"/*; do
+    case $f in
+      *.h5 | *.out | *.err) ;;
+      *) fail "determinism: leftover file $f after successful builds" ;;
+    esac
+  done
+  pass "determinism: no checkpoint or temporary file left after successful builds"
+}
+
+# ---------------------------------------------------------------------------------------
+# 2-4. Interruption and resume.
+
+# A longer copy of the config (five times the trajectories) for when a build outruns the
+# kill. Sets LONG_CONFIG and builds its uninterrupted reference LONG_REF once.
+LONG_CONFIG=""
+LONG_REF=""
+long_config() {
+  [ -n "$LONG_CONFIG" ] && return 0
+  sed -e 's/^\(  *count:\) *40/\1 200/' "$SRC/datasets/explorations/ci_small.yaml" \
+    >"$D/long_exploration.yaml"
+  grep -q 'count: 200' "$D/long_exploration.yaml" || fail "could not lengthen the exploration"
+  LONG_CONFIG=$D/long.yaml
+  write_config "$LONG_CONFIG" "$SRC/datasets/problems/outer_loop.yaml" "$D/long_exploration.yaml"
+  LONG_REF=$D/long_ref.h5
+  epc_run long_ref build "$LONG_CONFIG" -o "$LONG_REF" --threads 1 --no-evaluation -q
+  expect_rc long_ref 0 "reference build of the longer config"
+}
+
+# interrupt SIGNAL TAG CONFIG: starts a one-thread build of CONFIG into $D/TAG/out.h5, waits
+# for its first checkpoint, sends SIGNAL while the process is still running. Sets IRC to the
+# build's exit status, or returns 3 if the build finished before the signal could land.
+interrupt() {
+  local sig=$1 tag=$2 config=$3
+  local dir=$D/$tag
+  rm -rf "$dir"
+  mkdir -p "$dir"
+  OUT=$dir/out.h5
+  CKPT=$OUT.checkpoint
+  "$EPC" build "$config" -o "$OUT" --threads 1 --checkpoint-interval 0.05 --no-evaluation \
+    >"$dir/build.out" 2>"$dir/build.err" &
+  local pid=$!
+  local n=0
+  while [ ! -e "$CKPT" ]; do
+    if ! kill -0 "$pid" 2>/dev/null; then break; fi
+    n=$((n + 1))
+    if [ $n -gt 6000 ]; then
+      kill -9 "$pid" 2>/dev/null
+      wait "$pid" 2>/dev/null
+      fail "$tag: no checkpoint $CKPT after 120 s"
+    fi
+    sleep 0.02
+  done
+  if ! kill "-$sig" "$pid" 2>/dev/null; then
+    wait "$pid"
+    IRC=$?
+    echo "  note: $tag: the build exited (status $IRC) before SIG$sig could be sent"
+    return 3
+  fi
+  wait "$pid"
+  IRC=$?
+  if [ "$IRC" -eq 0 ]; then
+    echo "  note: $tag: the build completed before SIG$sig took effect"
+    return 3
+  fi
+  return 0
+}
+
+# interrupt_with_retry SIGNAL TAG: interrupt on ci_small; on a race, once more on the longer
+# config. Sets REF to the matching uninterrupted artifact and ICONFIG to the config used.
+interrupt_with_retry() {
+  ICONFIG=$CONFIG
+  REF=$D/ref.h5
+  if interrupt "$1" "$2" "$ICONFIG"; then return 0; fi
+  long_config
+  ICONFIG=$LONG_CONFIG
+  REF=$LONG_REF
+  if interrupt "$1" "$2" "$ICONFIG"; then return 0; fi
+  fail "$2: the build finished before SIG$1 could land, even on the longer config"
+}
+
+# resume_and_compare TAG THREADS: --resume the build of $OUT and compare with $REF.
+resume_and_compare() {
+  local tag=$1 threads=$2
+  local dir=$D/$tag
+  "$EPC" build "$ICONFIG" -o "$OUT" --threads "$threads" --resume --no-evaluation \
+    >"$dir/resume.out" 2>"$dir/resume.err"
+  local rc=$?
+  if [ $rc -ne 0 ]; then
+    show "$dir/resume.err"
+    fail "$tag: --resume exited $rc"
+  fi
+  if ! grep -q "resuming at trajectory [0-9]" "$dir/resume.err"; then
+    show "$dir/resume.err"
+    fail "$tag: --resume did not continue from the checkpoint (no 'resuming at trajectory')"
+  fi
+  same "$REF" "$OUT" "$tag: resumed artifact vs uninterrupted build"
+  [ -e "$CKPT" ] && fail "$tag: the checkpoint $CKPT is still there after a completed build"
+  pass "$tag: --resume (--threads $threads) gives the artifact of the uninterrupted build"
+}
+
+# no_artifact TAG: after an interruption nothing but the checkpoint may carry the output's name.
+no_artifact() {
+  local tag=$1 f
+  [ -e "$OUT" ] && fail "$tag: $OUT exists after the interruption (half-written artifact?)"
+  for f in "$(dirname "$OUT")"/out.h5*; do
+    [ -e "$f" ] || continue
+    case $f in
+      "$CKPT") ;;
+      # kill -9 can land inside a checkpoint write; its temporary is not an artifact.
+      "$CKPT.tmp") echo "  note: $tag: the interrupted checkpoint write left $f" ;;
+      *) fail "$tag: leftover file $f after the interruption" ;;
+    esac
+  done
+  [ -f "$CKPT" ] || fail "$tag: no checkpoint $CKPT after the interruption"
+}
+
+mode_interrupt() {
+  make_dir interrupt
+  reference
+
+  # 2. kill -9: nothing is half-written, and --resume continues from the last checkpoint.
+  interrupt_with_retry 9 kill9
+  [ "$IRC" -eq 137 ] || fail "kill9: exit status $IRC, expected 137 (killed by SIGKILL)"
+  no_artifact kill9
+  pass "kill9: killed while running; no artifact or temporary left, only the checkpoint"
+  cp "$CKPT" "$D/seed0.checkpoint" || fail "kill9: cannot copy the checkpoint"
+  local seed0_config=$ICONFIG
+  resume_and_compare kill9 1
+
+  # 3. SIGINT and SIGTERM: exit 128+signal, a checkpoint, a hint to --resume.
+  local sig code tag threads
+  for sig in INT TERM; do
+    if [ $sig = INT ]; then code=130 tag=sigint threads=1; else code=143 tag=sigterm threads=2; fi
+    interrupt_with_retry $sig $tag
+    if [ "$IRC" -ne $code ]; then
+      show "$D/$tag/build.err"
+      fail "$tag: exit status $IRC, expected $code"
+    fi
+    if ! grep -qF -- "--resume" "$D/$tag/build.err"; then
+      show "$D/$tag/build.err"
+      fail "$tag: stderr does not mention --resume"
+    fi
+    no_artifact $tag
+    pass "$tag: exit $code, checkpoint written, stderr mentions --resume, no artifact"
+    resume_and_compare $tag $threads
+  done
+
+  # 4. A checkpoint of another seed is refused (exit 2, naming it), and left alone.
+  [ -f "$D/seed0.checkpoint" ] || fail "mismatch: no saved copy of the kill9 checkpoint"
+  epc_run mismatch build "$seed0_config" -o "$D/mismatch.h5" --seed 1 --threads 1 --resume \
+    --checkpoint "$D/seed0.checkpoint" --no-evaluation -q
+  expect_rc mismatch 2 "--resume --seed 1 with a checkpoint of seed 0"
+  expect_grep mismatch err "$D/seed0.checkpoint" "--resume with a checkpoint of another seed"
+  [ -e "$D/mismatch.h5" ] && fail "mismatch: an artifact was written despite the refused checkpoint"
+  [ -f "$D/seed0.checkpoint" ] || fail "mismatch: the refused checkpoint was removed"
+  pass "mismatch: a checkpoint of another seed is refused (exit 2, named), nothing written"
+
+  # A truncated checkpoint and one that is not a checkpoint at all: refused, exit 2, named.
+  local size bad
+  size=$(wc -c <"$D/seed0.checkpoint")
+  head -c $((size / 2)) "$D/seed0.checkpoint" >"$D/truncated.checkpoint"
+  echo "not a checkpoint" >"$D/garbage.checkpoint"
+  for bad in truncated garbage; do
+    epc_run $bad build "$seed0_config" -o "$D/$bad.h5" --threads 1 --resume \
+      --checkpoint "$D/$bad.checkpoint" --no-evaluation -q
+    expect_rc $bad 2 "--resume with a $bad checkpoint"
+    expect_grep $bad err "$D/$bad.checkpoint" "--resume with a $bad checkpoint"
+    [ -e "$D/$bad.h5" ] && fail "$bad: an artifact was written despite the refused checkpoint"
+  done
+  pass "corrupt: truncated and garbage checkpoints are refused (exit 2, named), nothing written"
+
+  # --resume without a checkpoint starts from the beginning, with a note.
+  epc_run nockpt build "$CONFIG" -o "$D/nockpt.h5" --threads 1 --resume --no-evaluation
+  expect_rc nockpt 0 "--resume with no checkpoint"
+  expect_grep nockpt err "starting from the beginning" "--resume with no checkpoint"
+  same "$D/ref.h5" "$D/nockpt.h5" "--resume with no checkpoint vs the reference"
+  pass "nockpt: --resume with no checkpoint starts over (noted) and gives the reference artifact"
+}
+
+# ---------------------------------------------------------------------------------------
+# 5. Shards and merge.
+mode_shards() {
+  make_dir shards
+  local i n counts=()
+  for i in 0 1; do
+    epc_run shard$i build "$CONFIG" -o "$D/shard$i.h5" --shard $i/2 --threads 2 --no-evaluation
+    expect_rc shard$i 0 "build --shard $i/2"
+    expect_grep shard$i err "(shard $i/2)" "build --shard $i/2"
+    n=$(controllers_of shard$i)
+    [ -n "$n" ] || fail "build --shard $i/2: no 'controllers ... total N' in its summary"
+    counts+=("$n")
+  done
+  cmp -s "$D/shard0.h5" "$D/shard1.h5" && fail "shards 0/2 and 1/2 gave the same artifact"
+  pass "shards: --shard 0/2 and 1/2 build (${counts[0]} and ${counts[1]} controllers)"
+
+  epc_run merge merge "$D/shard0.h5" "$D/shard1.h5" -o "$D/merged.h5"
+  expect_rc merge 0 "epc merge of the two shards"
+  local m
+  m=$(sed -n "s/.*database 'outer_loop', \([0-9][0-9]*\) controllers from 2 inputs.*/\1/p" \
+    "$D/merge.out")
+  if [ -z "$m" ]; then
+    show "$D/merge.out"
+    fail "merge: stdout reports no controller count"
+  fi
+  for n in "${counts[@]}"; do
+    [ "$m" -ge "$n" ] || fail "merge: $m controllers, fewer than a shard's $n"
+  done
+  pass "merge: $m controllers, >= each shard's (${counts[0]}, ${counts[1]})"
+
+  # The merged file loads: merging it with itself succeeds and deduplicates to the same count.
+  epc_run self merge "$D/merged.h5" "$D/merged.h5" -o "$D/self.h5"
+  expect_rc self 0 "epc merge of the merged artifact with itself"
+  local s
+  s=$(sed -n "s/.*database 'outer_loop', \([0-9][0-9]*\) controllers from 2 inputs.*/\1/p" \
+    "$D/self.out")
+  [ "$s" = "$m" ] || fail "merge with itself: $s controllers, expected the merged file's $m"
+  pass "merge: the merged artifact loads; merged with itself it keeps its $m controllers"
+
+  # Bad --shard strings: rejected before anything is built, naming --shard.
+  local bad k=0
+  for bad in 2/2 a/b 1 1/0 -1/2 0/2x; do
+    k=$((k + 1))
+    epc_run badshard$k build "$CONFIG" -o "$D/badshard$k.h5" "--shard=$bad" -q
+    if [ "$RC" -eq 0 ]; then fail "--shard '$bad' accepted (exit 0)"; fi
+    expect_grep badshard$k err "--shard" "--shard '$bad'"
+    [ -e "$D/badshard$k.h5" ] && fail "--shard '$bad': an artifact was written"
+  done
+  pass "shards: bad --shard strings (2/2 a/b 1 1/0 -1/2 0/2x) fail naming --shard"
+
+  # Merging with a non-artifact fails naming it, and writes nothing.
+  echo "not an artifact" >"$D/notes.txt"
+  epc_run badmerge merge "$D/shard0.h5" "$D/notes.txt" -o "$D/badmerge.h5"
+  [ "$RC" -eq 0 ] && fail "merge with a text file succeeded"
+  expect_grep badmerge err "notes.txt" "merge with a text file"
+  local f
+  for f in "$D"/badmerge.h5*; do
+    [ -e "$f" ] && fail "merge with a text file: $f was written"
+  done
+  pass "merge: a non-artifact input fails (exit $RC) naming it; no output written"
+}
+
+# ---------------------------------------------------------------------------------------
+# 6-8. Config errors, help texts, the default summary.
+
+# config_error TAG CONFIG FILE KEY: epc build CONFIG exits 2, stderr names FILE:LINE: (LINE =
+# the line of the first "KEY:" in FILE, or $LINE if set) and 'KEY'; nothing written.
+config_error() {
+  local tag=$1 config=$2 file=$3 key=$4 line
+  line=${LINE:-$(grep -n -m1 -E "^[ -]*${key##*.}:" "$file" | cut -d: -f1)}
+  [ -n "$line" ] || fail "$tag: fixture $file has no '$key:' line"
+  epc_run $tag build "$config" -o "$D/$tag.h5"
+  expect_rc $tag 2 "$tag"
+  expect_grep $tag err "$file:$line:" "$tag"
+  expect_grep $tag err "'$key'" "$tag"
+  local f
+  for f in "$D/$tag".h5*; do
+    [ -e "$f" ] && fail "$tag: $f was written despite the config error"
+  done
+  pass "$tag: exit 2, '$file:$line:' and key '$key' named, nothing written"
+}
+
+mode_errors() {
+  make_dir errors
+  local prob=$SRC/datasets/problems/outer_loop.yaml
+  local expl=$SRC/datasets/explorations/ci_small.yaml
+  local bad
+
+  # 6. Unknown keys, in a problem file and in an exploration file.
+  bad=$D/problem_unknown.yaml
+  sed -e 's/^horizon:.*/&\nhorizn: 3/' "$prob" >"$bad"
+  write_config "$D/c_problem_unknown.yaml" "$bad" "$expl"
+  config_error problem_unknown_key "$D/c_problem_unknown.yaml" "$bad" horizn
+
+  bad=$D/exploration_unknown.yaml
+  sed -e 's/^trajectories:/trajectoriez:/' "$expl" >"$bad"
+  write_config "$D/c_exploration_unknown.yaml" "$prob" "$bad"
+  config_error exploration_unknown_key "$D/c_exploration_unknown.yaml" "$bad" trajectoriez
+
+  # Unknown key in the top-level config itself.
+  bad=$D/c_top_unknown.yaml
+  write_config "$bad" "$prob" "$expl"
+  echo "evalution: x" >>"$bad"
+  config_error top_unknown_key "$bad" "$bad" evalution
+
+  # Wrong types.
+  bad=$D/problem_type.yaml
+  sed -e 's/^horizon:.*/horizon: ten/' "$prob" >"$bad"
+  write_config "$D/c_problem_type.yaml" "$bad" "$expl"
+  config_error problem_wrong_type "$D/c_problem_type.yaml" "$bad" horizon
+
+  bad=$D/exploration_type.yaml
+  sed -e 's/^max_controllers_per_table:.*/max_controllers_per_table: [1, 2]/' "$expl" >"$bad"
+  write_config "$D/c_exploration_type.yaml" "$prob" "$bad"
+  config_error exploration_wrong_type "$D/c_exploration_type.yaml" "$bad" max_controllers_per_table
+
+  # Out of range: a family with count 0.
+  bad=$D/exploration_range.yaml
+  sed -e '0,/^\(  *count:\).*/s//\1 0/' "$expl" >"$bad"
+  grep -q '^ *count: 0$' "$bad" || fail "could not write the count: 0 fixture"
+  write_config "$D/c_exploration_range.yaml" "$prob" "$bad"
+  config_error family_count_zero "$D/c_exploration_range.yaml" "$bad" "trajectories[0].count"
+
+  # A missing config file, and a config naming a missing problem file.
+  epc_run missing build "$D/no_such_config.yaml" -o "$D/missing.h5"
+  [ "$RC" -eq 0 ] && fail "build of a missing config succeeded"
+  expect_grep missing err "no_such_config.yaml" "build of a missing config"
+  [ -e "$D/missing.h5" ] && fail "build of a missing config wrote an artifact"
+  write_config "$D/c_missing_problem.yaml" "$D/no_such_problem.yaml" "$expl"
+  epc_run missing_problem build "$D/c_missing_problem.yaml" -o "$D/missing_problem.h5"
+  expect_rc missing_problem 2 "config naming a missing problem file"
+  expect_grep missing_problem err "$D/no_such_problem.yaml" "config naming a missing problem file"
+  [ -e "$D/missing_problem.h5" ] && fail "config naming a missing problem file wrote an artifact"
+  pass "config: a missing config (exit $RC) and a missing problem file (exit 2) are named"
+
+  # 7. Help texts.
+  epc_run help --help
+  expect_rc help 0 "epc --help"
+  for w in build merge simulate --version; do expect_grep help out "$w" "epc --help"; done
+  epc_run build_help build --help
+  expect_rc build_help 0 "epc build --help"
+  for w in --output --threads --seed --shard --resume --checkpoint --checkpoint-interval \
+    --name --no-evaluation --quiet; do
+    expect_grep build_help out "$w" "epc build --help"
+  done
+  epc_run merge_help merge --help
+  expect_rc merge_help 0 "epc merge --help"
+  for w in --output --max-per-table; do expect_grep merge_help out "$w" "epc merge --help"; done
+  epc_run simulate_help simulate --help
+  expect_rc simulate_help 0 "epc simulate --help"
+  # (only options that have been stable: the simulate command is still growing)
+  for w in "Options:" --trajectory --seed; do
+    expect_grep simulate_help out "$w" "epc simulate --help"
+  done
+  pass "help: epc, build, merge and simulate --help exit 0 and list their options"
+
+  # 8. The default build's summary, with evaluation; plain progress lines off a terminal.
+  epc_run summary build "$CONFIG" -o "$D/summary.h5"
+  expect_rc summary 0 "default build of ci_small"
+  local w
+  for w in "wrote $D/summary.h5" "controllers" "epc evaluation:" "coverage" "fallback calls" \
+    "candidates per hit"; do
+    expect_grep summary out "$w" "default build summary"
+  done
+  expect_grep summary err "120/120 trajectories" "default build progress"
+  if grep -q $'\r' "$D/summary.err" "$D/summary.out"; then
+    fail "default build: carriage returns in the output although it is not a terminal"
+  fi
+  [ -e "$D/summary.h5.checkpoint" ] && fail "default build: checkpoint left after success"
+  pass "summary: coverage, fallback calls, candidates per hit, controllers; plain progress lines"
+}
+
+for mode in "${MODES[@]}"; do
+  case $mode in
+    determinism) mode_determinism ;;
+    interrupt) mode_interrupt ;;
+    shards) mode_shards ;;
+    errors) mode_errors ;;
+    all)
+      rm -rf "$WORK"
+      mode_determinism
+      mode_interrupt
+      mode_shards
+      mode_errors
+      ;;
+    *) fail "unknown mode '$mode'" ;;
+  esac
+done
+echo "all checks passed (${MODES[*]})"
