@@ -3,30 +3,39 @@
 // order-1 chain over the oriented controllers of each table, its stationary distribution,
 // its closed classes, and the number of candidates the query is expected to check.
 //
-// The chain. P = Phi with normalized rows (the report's Phi-bar), except that a row with
-// no outgoing transition (a dead end: the last controller of a flight that was never left
-// otherwise) restarts from the cold-start distribution q = visits / sum(visits) (uniform
-// when no controller was visited). That is what the query does after a dead end: Omega(j)
-// is empty, so the cold-start order is scanned, and the next controller is drawn as at the
-// start of a flight. With the restart every row of P sums to 1.
+// The chain. P = Phi with normalized rows (the report's Phi-bar), with the ends of flights
+// made explicit: a controller's visits count every tick it was used, its transitions every
+// such tick but the last of a flight, so ends_j = max(0, visits_j - sum_i Phi(j, i)) ticks of
+// j had no successor. Row j follows Phi with probability out_j / (out_j + ends_j) and
+// otherwise restarts from the cold-start distribution q = visits / sum(visits) (uniform when
+// nothing was visited). A dead end (no outgoing transition) always restarts: the query then
+// finds Omega(j) empty and scans the cold-start order, as at the start of a flight. Without
+// the ends, a flight that finished on a controller with only a self-transition would make
+// it absorbing and pi a point mass on it. Where visits do not exceed the counted transitions
+// (a hand-built table), P is Phi row-normalized with restarts at dead ends only.
 //
-// The stationary distribution. pi' P = pi', sum(pi) = 1, solved as a sparse linear system
-// with UMFPACK. When the chain is reducible (several closed classes), pi is the long-run
-// distribution of the chain started from q: pi = sum_C a_C pi_C, with pi_C the stationary
-// distribution of the closed class C and a_C the probability that the chain started from q
-// ends in C (q(C) plus the flow from the transient controllers into C). Transient
-// controllers get pi = 0. It is the Cesaro limit of q' P^k, so it does not depend on a
-// choice of class and it is the distribution a query started cold settles into.
+// The stationary distribution. pi' P = pi', sum(pi) = 1, solved with UMFPACK in renewal
+// form: expected visits between restarts, (I - Q') x = q with Q the Phi part of P, a matrix
+// as sparse as Phi (no dense restart or normalization row), then scaled to sum 1. When the chain is
+// reducible (several closed classes), pi is the long-run distribution of the chain started from q:
+// pi = sum_C a_C pi_C, with pi_C the stationary distribution of the closed class C and a_C the
+// probability that the chain started from q ends in C (q(C) plus the flow from the transient
+// controllers into C). Transient controllers get pi = 0. It is the Cesaro limit of q' P^k, so it
+// does not depend on a choice of class and it is the distribution a query started cold settles
+// into.
 //
 // Expected candidates (per block query, as QueryWorkspace::query counts them). For a
 // transition j -> i the Markov-ordered query checks, in this order, Omega(j) (the
 // previous controller itself only where it is its own successor), then the cold-start
 // order, skipping every candidate already checked for this block on this tick; the rank
-// of i in that list (1-based) is the number of candidates checked. The importance scan
+// of i in that list (1-based) is the number of candidates checked. A restart is the first
+// tick of a flight, which the query starts without a previous controller (a fresh or reset
+// workspace): its rank is the one in the cold-start order alone. The importance scan
 // checks by decreasing importance (ties by id, as Database::importance_order). Both are
 // averaged as sum_j pi_j sum_i P(j, i) rank_j(i). Ticks whose block misses (the query
-// checks every candidate up to the cap, then falls back) and the first tick of a flight
-// (no previous controller) are not part of the expectation.
+// checks every candidate up to the cap, then falls back) are not part of the expectation;
+// neither is the Markov state a miss leaves behind (the query keeps the last controller
+// that applied).
 #include <vector>
 
 #include "epc/db/database_data.hpp"
