@@ -35,3 +35,13 @@ if(TARGET epc)
       TIMEOUT 600)
   endforeach()
 endif()
+
+# epc report end to end: the JSON against an independent recount from the tick logs, CSV and
+# folder evaluation sets, a strategy comparison, and report.html rendered by headless
+# Chromium; epc validate gates the small database the test builds, as a user's CI would.
+if(TARGET epc)
+  add_test(NAME Integration.Report
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh $<TARGET_FILE:epc>
+      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/report)
+  set_tests_properties(Integration.Report PROPERTIES LABELS integration TIMEOUT 600)
+endif()

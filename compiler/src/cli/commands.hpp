@@ -10,6 +10,12 @@ void register_simulate(CLI::App& app);
 void register_build(CLI::App& app);
 /// `epc merge A.h5 B.h5 ... -o OUT.h5`: merge databases of the same problem.
 void register_merge(CLI::App& app);
+/// `epc report DB.h5 --eval EVAL -o DIR`: replay an evaluation set, write a coverage report.
+void register_report(CLI::App& app);
+/// `epc validate DB.h5`: check an artifact (exit 0 valid, 1 invalid, 2 unusable).
+void register_validate(CLI::App& app);
+/// `epc inspect DB.h5`: show what an artifact holds.
+void register_inspect(CLI::App& app);
 
 /// Called by a subcommand's parse callback: the work to run once parsing succeeded.
 void set_command(std::function<int()> run);

@@ -27,7 +27,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", EPC_VERSION_STRING);
   epc::cli::register_build(app);
   epc::cli::register_merge(app);
+  epc::cli::register_report(app);
   epc::cli::register_simulate(app);
+  epc::cli::register_validate(app);
+  epc::cli::register_inspect(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

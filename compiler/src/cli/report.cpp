@@ -1,0 +1,289 @@
+// `epc report DB.h5 --eval EVAL -o DIR [--config CONFIG.yaml] [--strategy NAME]`: replays an
+// evaluation set in the closed-loop simulator under the frozen database and writes
+// DIR/report.json (schema/report_v1.md), per-tick logs DIR/ticks/*.csv and, through
+// scripts/report_html.py, DIR/report.html with its figures.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/report/figures.hpp"
+#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/sim/actuators.hpp"
+#include "epc/compiler/trajectory_csv.hpp"
+#include "epc/db/problem_hash.hpp"
+#include "epc/io/artifact.hpp"
+#include "report_io.hpp"
+
+namespace epc::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace epc::compiler;
+
+struct ReportOptions {
+  std::string database;
+  std::string eval;
+  std::string output;
+  std::string config;
+  std::string strategy = "markov";
+  std::string compare;           // a second artifact
+  std::string compare_strategy;  // or a second strategy
+  std::string name;              // database inside the artifact (default: the first)
+  int threads = 1;
+  bool no_figures = false;
+};
+ReportOptions g_report;
+
+bool parse_strategy(const std::string& s, QueryOptions& q) {
+  if (s == "markov") {
+    q.order = QueryOrder::kMarkov;
+    q.form = LawForm::kCompact;
+  } else if (s == "scan") {
+    q.order = QueryOrder::kImportanceScan;
+    q.form = LawForm::kCompact;
+  } else if (s == "eform") {
+    q.order = QueryOrder::kMarkov;
+    q.form = LawForm::kEForm;
+  } else if (s == "uncached") {
+    q.order = QueryOrder::kMarkov;
+    q.form = LawForm::kUncached;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+/// The evaluation set: an evaluation YAML, one CSV, or a folder of CSVs (sorted by name).
+EvaluationConfig load_eval(const std::string& path) {
+  FlightOptions flight;
+  flight.settle_time = 1.0;
+  if (fs::is_directory(path)) {
+    EvaluationConfig e;
+    e.file = path;
+    e.flight = flight;
+    std::vector<std::string> files;
+    for (const auto& entry : fs::directory_iterator(path))
+      if (entry.is_regular_file() && entry.path().extension() == ".csv")
+        files.push_back(entry.path().string());
+    std::sort(files.begin(), files.end());
+    if (files.empty())
+      throw ConfigError(path +
+                        ": expected an evaluation YAML, a CSV file or a folder of CSV "
+                        "files; the folder holds no .csv file");
+    TrajectoryFamilySpec spec;
+    spec.kind = TrajectoryKind::kCsv;
+    spec.count = static_cast<int>(files.size());
+    spec.files = files;
+    e.trajectories.emplace_back(spec);
+    return e;
+  }
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".csv") {
+    EvaluationConfig e;
+    e.file = path;
+    e.flight = flight;
+    CsvTrajectory::load(path);  // errors name the line and column now, not mid-replay
+    TrajectoryFamilySpec spec;
+    spec.kind = TrajectoryKind::kCsv;
+    spec.count = 1;
+    spec.files = {path};
+    e.trajectories.emplace_back(spec);
+    return e;
+  }
+  return load_evaluation_config(path, flight);
+}
+
+struct Run {
+  std::string label;
+  std::string artifact;
+  std::string strategy;
+  std::vector<TrajectoryLog> logs;
+  ReportFigures total;
+  long controllers = 0;
+  std::unique_ptr<Database> db;
+};
+
+int run_report(const ReportOptions& o) {
+  QueryOptions query;
+  if (!parse_strategy(o.strategy, query)) {
+    std::fprintf(stderr, "epc report: --strategy '%s': expected markov, scan, eform or uncached\n",
+                 o.strategy.c_str());
+    return 2;
+  }
+  QueryOptions query2 = query;
+  if (!o.compare_strategy.empty() && !parse_strategy(o.compare_strategy, query2)) {
+    std::fprintf(stderr,
+                 "epc report: --compare-strategy '%s': expected markov, scan, eform or "
+                 "uncached\n",
+                 o.compare_strategy.c_str());
+    return 2;
+  }
+  const EvaluationConfig eval = load_eval(o.eval);
+
+  auto load = [&](const std::string& file, bool eform, Run& run) -> bool {
+    const io::LoadResult r = io::read_artifact(file);
+    if (!r.ok) {
+      std::fprintf(stderr, "epc report: %s\n", r.error.c_str());
+      return false;
+    }
+    const DatabaseData* pick = &r.databases.front();
+    if (!o.name.empty()) {
+      pick = nullptr;
+      for (const auto& d : r.databases)
+        if (d.name == o.name) pick = &d;
+      if (!pick) {
+        std::fprintf(stderr, "epc report: %s: no database named '%s'\n", file.c_str(),
+                     o.name.c_str());
+        return false;
+      }
+    }
+    if (pick->model != "outer_loop") {
+      std::fprintf(stderr,
+                   "epc report: %s: database '%s' is a %s database; reports replay "
+                   "outer-loop databases\n",
+                   file.c_str(), pick->name.c_str(), pick->model.c_str());
+      return false;
+    }
+    DatabaseOptions dopt;
+    dopt.eform_cache = eform;
+    std::string error;
+    run.db = Database::create(*pick, &error, dopt);
+    if (!run.db) {
+      std::fprintf(stderr, "epc report: %s: %s\n", file.c_str(), error.c_str());
+      return false;
+    }
+    run.artifact = file;
+    run.controllers = 0;
+    for (const auto& t : pick->tables) run.controllers += static_cast<long>(t.entries());
+    return true;
+  };
+
+  std::vector<Run> runs(1);
+  const bool compare = !o.compare.empty() || !o.compare_strategy.empty();
+  if (compare) runs.resize(2);
+  const bool eform = query.form == LawForm::kEForm || query2.form == LawForm::kEForm;
+  if (!load(o.database, eform, runs[0])) return 2;
+  runs[0].strategy = o.strategy;
+  if (compare) {
+    if (!load(o.compare.empty() ? o.database : o.compare, eform, runs[1])) return 2;
+    runs[1].strategy = o.compare_strategy.empty() ? o.strategy : o.compare_strategy;
+  }
+
+  // The plant: the config's vehicle and simulator, or the vehicle stored in the artifact
+  // flown through the plant the database was explored with.
+  const DatabaseData& data = runs[0].db->data();
+  VehicleConfig vehicle;
+  PlantConfig plant;
+  std::string plant_source;
+  if (!o.config.empty()) {
+    const BuildConfig cfg = load_build_config(o.config);
+    vehicle = cfg.project.vehicle;
+    plant = cfg.plant;
+    plant_source = "config " + o.config;
+    const DatabaseData mine = database_data(cfg.project.vehicle, cfg.project.problem);
+    if (problem_hash(mine) != problem_hash(data))
+      std::fprintf(stderr,
+                   "epc report: note: %s describes another vehicle or problem than %s: the "
+                   "report measures the database under that model mismatch\n",
+                   o.config.c_str(), o.database.c_str());
+  } else {
+    vehicle.name = data.vehicle_name;
+    vehicle.params = data.vehicle;
+    vehicle.actuators = default_actuators(data.vehicle);
+    plant = recorded_plant(data);
+    plant_source = "artifact (vehicle " + data.vehicle_name + ")";
+  }
+  const auto plants = make_plants(plant, vehicle);
+  const TrajectorySource source = interleave(eval.trajectories);
+
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    ReplayOptions ro;
+    ro.flight = eval.flight;
+    ro.seed = eval.seed;
+    ro.query = r == 0 ? query : query2;
+    ro.threads = o.threads;
+    runs[r].logs = replay(*runs[r].db, source, *plants, ro);
+    runs[r].total = figures_of(runs[r].logs, "total");
+    runs[r].label = fs::path(runs[r].artifact).filename().string() + " / " + runs[r].strategy;
+  }
+
+  fs::create_directories(o.output);
+  ReportContext ctx;
+  ctx.eval = eval.file;
+  ctx.plant = plants->describe() + " from the " + plant_source;
+  for (Run& r : runs) {
+    RunSummary s;
+    s.label = r.label;
+    s.artifact = r.artifact;
+    s.strategy = r.strategy;
+    s.controllers = r.controllers;
+    s.db = r.db.get();
+    s.logs = &r.logs;
+    s.total = r.total;
+    ctx.runs.push_back(std::move(s));
+  }
+  std::string error;
+  if (!write_report(o.output, ctx, &error)) {
+    std::fprintf(stderr, "epc report: %s\n", error.c_str());
+    return 1;
+  }
+  const ReportFigures& t = runs[0].total;
+  std::printf("epc report: %s on %s (%zu trajectories) -> %s\n", o.database.c_str(),
+              eval.file.c_str(), runs[0].logs.size(), o.output.c_str());
+  for (const Run& r : runs)
+    std::printf(
+        "  %-32s coverage %.3f%%  fallback %ld  candidates mean %.2f p99 %.0f  "
+        "latency median %.2f us p99 %.2f us\n",
+        r.label.c_str(), 100.0 * r.total.coverage, r.total.fallback_calls, r.total.candidates.mean,
+        r.total.candidates.p99, r.total.latency_us.median, r.total.latency_us.p99);
+  std::printf("  tracking MAE [m]  x %.4f y %.4f z %.4f   constraint violations %ld (worst %.3g)\n",
+              t.tracking_mae_m[0], t.tracking_mae_m[1], t.tracking_mae_m[2],
+              t.constraint_violations, t.worst_violation);
+  if (o.no_figures) return 0;
+  if (!render_html(o.output, &error)) {
+    std::fprintf(stderr, "epc report: figures and report.html not made: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("  %s\n", (fs::path(o.output) / "report.html").string().c_str());
+  return 0;
+}
+
+}  // namespace
+
+void register_report(CLI::App& app) {
+  CLI::App* sub = app.add_subcommand(
+      "report", "Replay an evaluation set under a database and report coverage and tracking");
+  sub->add_option("database", g_report.database, "Artifact (HDF5)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--eval", g_report.eval,
+                  "Evaluation-set YAML, one reference CSV, or a folder of CSVs")
+      ->required()
+      ->check(CLI::ExistingPath);
+  sub->add_option("-o,--output", g_report.output, "Folder for report.json and report.html")
+      ->required();
+  sub->add_option("--config", g_report.config,
+                  "Build config whose vehicle and simulator fly the replay (default: the "
+                  "vehicle and plant stored in the artifact)")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--strategy", g_report.strategy, "markov, scan, eform or uncached")
+      ->capture_default_str();
+  sub->add_option("--compare", g_report.compare, "A second artifact, side by side")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--compare-strategy", g_report.compare_strategy,
+                  "A second strategy on the same database, side by side");
+  sub->add_option("--name", g_report.name, "Database inside the artifact (default: the first)");
+  sub->add_option("--threads", g_report.threads,
+                  "Replay threads (1 keeps the latency figures undisturbed)")
+      ->check(CLI::Range(1, 1024));
+  sub->add_flag("--no-figures", g_report.no_figures, "Write report.json and the logs only");
+  sub->callback([] { set_command([] { return run_report(g_report); }); });
+}
+
+}  // namespace epc::cli

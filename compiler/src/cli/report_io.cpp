@@ -1,0 +1,170 @@
+#include "report_io.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "epc/compiler/report/markov_json.hpp"
+
+namespace epc::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using compiler::json_number;
+using compiler::json_string;
+
+bool write_file(const fs::path& path, const std::string& text, std::string* error) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+    if (!out) {
+      if (error) *error = path.string() + ": cannot write";
+      return false;
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    if (error) *error = path.string() + ": " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+std::string ticks_csv(const compiler::TrajectoryLog& log) {
+  std::ostringstream o;
+  o << "t,status,candidates,latency_us";
+  for (std::size_t b = 0; b < log.controller.size(); ++b) o << ",controller_" << b;
+  o << ",px,py,pz,rx,ry,rz,vx,vy,vz,ux,uy,uz,a_ref,violation\n";
+  char buf[64];
+  auto num = [&](double v) {
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return std::string(buf);
+  };
+  for (std::size_t k = 0; k < log.ticks(); ++k) {
+    o << num(log.t[k]) << ',' << log.status[k] << ',' << log.candidates[k] << ','
+      << num(log.latency_us[k]);
+    for (const auto& c : log.controller) o << ',' << c[k];
+    for (const auto* v : {&log.position[k], &log.reference[k], &log.velocity[k], &log.command[k]})
+      for (int i = 0; i < 3; ++i) o << ',' << num((*v)(i));
+    o << ',' << num(log.reference_acceleration[k]) << ',' << num(log.violation[k]) << '\n';
+  }
+  return o.str();
+}
+
+std::string run_json(const RunSummary& r, std::size_t index, int indent) {
+  const std::string p(static_cast<std::size_t>(indent + 2), ' ');
+  std::ostringstream o;
+  // summary = the totals plus the database's size.
+  std::string summary = compiler::to_json(r.total, indent + 2);
+  summary.insert(1, "\n" + p + "  \"controllers\": " + std::to_string(r.controllers) + ",");
+  o << "{\n";
+  o << p << "\"label\": " << json_string(r.label) << ",\n";
+  o << p << "\"artifact\": " << json_string(r.artifact) << ",\n";
+  o << p << "\"strategy\": " << json_string(r.strategy) << ",\n";
+  o << p << "\"database\": " << json_string(r.db->data().name) << ",\n";
+  o << p << "\"summary\": " << summary << ",\n";
+  o << p << "\"markov\": " << compiler::markov_json(*r.db, *r.logs, indent + 2) << ",\n";
+  o << p << "\"trajectories\": [";
+  for (std::size_t i = 0; i < r.logs->size(); ++i) {
+    std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
+    char file[64];
+    std::snprintf(file, sizeof file, "ticks/run%zu_%03zu.csv", index, i);
+    t.insert(1, "\n" + p + "    \"ticks_file\": " + json_string(file) + ",");
+    o << (i ? ", " : "") << t;
+  }
+  o << "]\n" << std::string(static_cast<std::size_t>(indent), ' ') << "}";
+  return o.str();
+}
+
+}  // namespace
+
+bool write_report(const std::string& dir, const ReportContext& ctx, std::string* error) {
+  const fs::path root(dir);
+  std::error_code ec;
+  fs::create_directories(root / "ticks", ec);
+  if (ec) {
+    if (error) *error = (root / "ticks").string() + ": " + ec.message();
+    return false;
+  }
+  for (std::size_t r = 0; r < ctx.runs.size(); ++r)
+    for (std::size_t i = 0; i < ctx.runs[r].logs->size(); ++i) {
+      char file[64];
+      std::snprintf(file, sizeof file, "run%zu_%03zu.csv", r, i);
+      if (!write_file(root / "ticks" / file, ticks_csv((*ctx.runs[r].logs)[i]), error))
+        return false;
+    }
+  std::ostringstream o;
+  const RunSummary& main = ctx.runs.front();
+  o << "{\n";
+  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.0\",\n";
+  o << "  \"artifact\": " << json_string(main.artifact) << ",\n";
+  o << "  \"evaluation\": " << json_string(ctx.eval) << ",\n";
+  o << "  \"plant\": " << json_string(ctx.plant) << ",\n";
+  o << "  \"strategy\": " << json_string(main.strategy) << ",\n";
+  // The first step's state boxes (the figure script draws them).
+  {
+    const MpcProblem& p = main.db->data().problem;
+    std::map<int, std::pair<double, double>> box;
+    if (!p.state_rows.empty())
+      for (std::size_t r = 0; r < p.state_rows[0].size(); ++r) {
+        const ConstraintRow& row = p.state_rows[0][r];
+        if (row.box_index < 0) continue;
+        auto& b = box.try_emplace(row.box_index, -HUGE_VAL, HUGE_VAL).first->second;
+        if (row.box_sign > 0) b.second = p.gx[0](static_cast<Eigen::Index>(r));
+        if (row.box_sign < 0) b.first = -p.gx[0](static_cast<Eigen::Index>(r));
+      }
+    o << "  \"state_bounds\": [";
+    bool first_box = true;
+    for (const auto& [index, b] : box) {
+      o << (first_box ? "" : ", ") << "{\"state\": " << index
+        << ", \"lower\": " << json_number(b.first) << ", \"upper\": " << json_number(b.second)
+        << "}";
+      first_box = false;
+    }
+    o << "],\n";
+  }
+  // The subject's summary and trajectories at the top level; every run (the subject first,
+  // then the comparison) in full under runs[].
+  const std::string first = run_json(main, 0, 2);
+  const auto s0 = first.find("\"summary\": ");
+  const auto m0 = first.find(",\n    \"markov\": ");
+  const auto t0 = first.find("\"trajectories\": [");
+  o << "  " << first.substr(s0, m0 - s0) << ",\n";
+  o << "  " << first.substr(t0, first.rfind(']') - t0 + 1) << ",\n";
+  o << "  \"runs\": [";
+  for (std::size_t r = 0; r < ctx.runs.size(); ++r)
+    o << (r ? ", " : "") << (r == 0 ? first : run_json(ctx.runs[r], r, 2));
+  o << "]\n}\n";
+  return write_file(root / "report.json", o.str(), error);
+}
+
+bool render_html(const std::string& dir, std::string* error) {
+  std::string script;
+  for (const char* env : {"EPC_SCRIPTS_DIR"})
+    if (const char* v = std::getenv(env)) script = std::string(v) + "/report_html.py";
+  for (const char* d : {EPC_INSTALLED_SCRIPTS_DIR, EPC_SOURCE_SCRIPTS_DIR})
+    if (script.empty() || !fs::exists(script))
+      if (fs::exists(std::string(d) + "/report_html.py"))
+        script = std::string(d) + "/report_html.py";
+  if (script.empty() || !fs::exists(script)) {
+    if (error) *error = "scripts/report_html.py not found (set EPC_SCRIPTS_DIR)";
+    return false;
+  }
+  // Debian's interpreter sees Debian's matplotlib; another python3 on PATH may not.
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " '" + script + "' '" + dir + "'";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    if (error) *error = cmd + " exited with status " + std::to_string(rc);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace epc::cli

@@ -1,0 +1,183 @@
+// validate_databases: the loaded databases through every recomputation check, in the order
+// docs/validate.md lists them.
+#include "epc/compiler/validate/validate.hpp"
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <utility>
+
+#include "epc/compiler/config.hpp"
+#include "epc/compiler/config_error.hpp"
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/db/problem_hash.hpp"
+#include "validate/checks.hpp"
+
+namespace epc::compiler {
+namespace detail {
+
+void Tally::add(bool ok, double score, Offender o) {
+  ++result_.checked;
+  if (!ok) {
+    ++result_.failed;
+    result_.passed = false;
+  }
+  // NaN scores rank as the worst: they mean the measurement itself broke.
+  const double s = score == score ? score : std::numeric_limits<double>::infinity();
+  const bool worse = (!ok && !worst_failed_) || (ok == !worst_failed_ && s > worst_score_) ||
+                     !result_.worst.present;
+  if (worse) {
+    worst_failed_ = !ok;
+    worst_score_ = s;
+    o.present = true;
+    result_.worst = std::move(o);
+  }
+}
+
+Offender offender(const Database& db, int table, long entry, double value, double limit,
+                  std::string detail) {
+  Offender o;
+  o.present = true;
+  o.database = db.data().name;
+  o.table = table;
+  o.entry = entry;
+  o.value = value;
+  o.limit = limit;
+  o.detail = std::move(detail);
+  return o;
+}
+
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+std::vector<int> entry_rows(const ControllerTableData& table, long e) {
+  const auto ue = static_cast<std::size_t>(e);
+  return std::vector<int>(table.active_rows.begin() + table.active_offsets[ue],
+                          table.active_rows.begin() + table.active_offsets[ue + 1]);
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::Tally;
+
+CheckResult loader_check(const char* name, long databases) {
+  CheckResult c;
+  c.name = name;
+  c.checked = databases;
+  c.message = "verified by the loader";
+  return c;
+}
+
+void summarize(Tally& tally, const std::string& what) {
+  CheckResult& r = tally.result();
+  r.message = std::to_string(r.checked) + " " + what + ", " + std::to_string(r.failed) + " failed";
+}
+
+}  // namespace
+
+ValidationReport validate_databases(const std::string& file,
+                                    const std::vector<DatabaseData>& databases,
+                                    const ValidateOptions& options) {
+  using namespace check_name;
+  ValidationReport report;
+  report.file = file;
+  const auto n = static_cast<long>(databases.size());
+  for (const char* name : {kSchema, kDimensions, kChecksums, kFinite})
+    report.checks.push_back(loader_check(name, n));
+
+  Tally hash(kProblemHash), hessian(kHessian), cached(kCachedMatrices), independent(kIndependence),
+      witness(kWitness), ordering(kOrdering), samples(kSamples);
+  Tally dims(kDimensions);
+  long hits = 0, fallbacks = 0;
+  const ValidationTolerances& tol = options.tolerances;
+  for (std::size_t k = 0; k < databases.size(); ++k) {
+    const DatabaseData& data = databases[k];
+    DatabaseSummary s;
+    s.name = data.name;
+    s.model = data.model;
+    s.vehicle = data.vehicle_name;
+    const std::uint64_t h = problem_hash(data);
+    s.hash = hash_hex(h);
+    s.tables = static_cast<int>(data.tables.size());
+    for (const auto& t : data.tables) {
+      s.entries += static_cast<long>(t.entries());
+      s.oriented += static_cast<long>(t.oriented());
+    }
+    report.databases.push_back(s);
+
+    std::string error;
+    const std::unique_ptr<Database> db = Database::create(data, &error);
+    if (!db) {  // the loader applies the same rules; only hand-made data gets here
+      Offender o;
+      o.present = true;
+      o.database = data.name;
+      o.detail = error;
+      dims.fail(o);
+      continue;
+    }
+    dims.add(true, 0, detail::offender(*db, -1, -1, 0, 0, "database builds"));
+    if (options.expected_hash) {
+      const bool ok = h == *options.expected_hash;
+      hash.add(ok, 0,
+               detail::offender(*db, -1, -1, 0, 0,
+                                "database hash " + s.hash + ", " +
+                                    (options.expected_hash_source.empty()
+                                         ? std::string("expected ")
+                                         : options.expected_hash_source + " gives ") +
+                                    hash_hex(*options.expected_hash)));
+    } else {
+      hash.add(
+          true, 0,
+          detail::offender(*db, -1, -1, 0, 0,
+                           "stored hash " + s.hash + " matches the content (no config given)"));
+    }
+    detail::check_hessian(*db, tol, hessian);
+    detail::check_cached_matrices(*db, tol, cached);
+    detail::check_independence(*db, tol, independent);
+    detail::check_witnesses(*db, tol, witness);
+    detail::check_ordering(*db, ordering);
+    detail::check_samples(*db, options, options.seed + k, samples, hits, fallbacks);
+  }
+  // The dimension check also covers the database build (normally implied by the load).
+  if (!dims.result().passed) {
+    report.checks[1] = dims.result();
+    report.checks[1].message = "a database does not build: " + dims.result().worst.detail;
+  }
+  summarize(hash, "databases");
+  summarize(hessian, "Hessians (condensed and per block)");
+  summarize(cached, "cached matrices");
+  summarize(independent, "active sets");
+  summarize(witness, "witnesses re-solved by Ipopt");
+  summarize(ordering, "Omega lists and cold orders");
+  summarize(samples, "database answers compared");
+  samples.result().message += " (" + std::to_string(hits + fallbacks) + " samples, " +
+                              std::to_string(fallbacks) + " not answered by the database)";
+  for (Tally* t : {&hash, &hessian, &cached, &independent, &witness, &ordering, &samples})
+    report.checks.push_back(t->result());
+  bool valid = true;
+  for (const CheckResult& c : report.checks) valid = valid && c.passed;
+  report.verdict = valid ? Verdict::kValid : Verdict::kInvalid;
+  return report;
+}
+
+std::uint64_t config_problem_hash(const std::string& path) {
+  // A build config names an exploration as well; try it first, then a project config.
+  try {
+    const BuildConfig cfg = load_build_config(path);
+    return problem_hash(database_data(cfg.project.vehicle, cfg.project.problem));
+  } catch (const ConfigError& build_error) {
+    try {
+      const ProjectConfig cfg = load_project_config(path);
+      return problem_hash(database_data(cfg.vehicle, cfg.problem));
+    } catch (const ConfigError&) {
+      throw build_error;
+    }
+  }
+}
+
+}  // namespace epc::compiler
