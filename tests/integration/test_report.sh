@@ -76,7 +76,7 @@ echo "PASS CSV and folder evaluation sets"
 printf 't,px,py,pz\n0,0,0,1\n0.1,abc,0,1\n' > "$work/bad.csv"
 "$epc" report "$work/db.h5" --eval "$work/bad.csv" -o "$work/bad" > "$work/bad.out" 2>&1
 rc=$?
-[ $rc -ne 0 ] || fail "bad CSV accepted"
+[ $rc -eq 2 ] || fail "bad CSV: exit $rc, expected 2"
 grep -q "bad.csv" "$work/bad.out" && grep -q "3" "$work/bad.out" || fail "bad CSV message: $(cat "$work/bad.out")"
 echo "PASS bad CSV rejected"
 

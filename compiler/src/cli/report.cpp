@@ -124,7 +124,13 @@ int run_report(const ReportOptions& o) {
                  o.compare_strategy.c_str());
     return 2;
   }
-  const EvaluationConfig eval = load_eval(o.eval);
+  EvaluationConfig eval;
+  try {
+    eval = load_eval(o.eval);
+  } catch (const CsvError& e) {
+    std::fprintf(stderr, "epc report: --eval: %s\n", e.what());
+    return 2;
+  }
 
   auto load = [&](const std::string& file, bool eform, Run& run) -> bool {
     const io::LoadResult r = io::read_artifact(file);

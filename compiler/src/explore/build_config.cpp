@@ -79,6 +79,20 @@ PlantConfig load_plant(const YamlReader& r) {
   return p;
 }
 
+// CSV references are read when a flight needs them; reading each once here turns a bad
+// file into an error at load time (naming its line and column), before anything is flown.
+void check_csv_members(const std::vector<TrajectoryFamily>& fams) {
+  for (const TrajectoryFamily& f : fams)
+    if (f.spec().kind == TrajectoryKind::kCsv)
+      for (int i = 0; i < f.count(); ++i) {
+        try {
+          f.make(i);
+        } catch (const CsvError& e) {
+          throw ConfigError(e.what());
+        }
+      }
+}
+
 void digest_families(std::uint64_t& h, const std::vector<TrajectoryFamily>& fams) {
   for (const TrajectoryFamily& f : fams)
     for (const std::string& file : f.spec().files) digest_file(h, file);
@@ -138,6 +152,7 @@ BuildConfig load_build_config(const std::string& path) {
   if (ex.has("checkpoint_interval"))
     c.checkpoint_interval_s = positive(ex.at("checkpoint_interval"));
   c.trajectories = load_trajectory_families(ex.at("trajectories"), folder(c.exploration_file));
+  check_csv_members(c.trajectories);
 
   std::uint64_t h = 0xcbf29ce484222325ull;
   digest_file(h, path);
@@ -170,6 +185,7 @@ EvaluationConfig load_evaluation_config(const std::string& path, const FlightOpt
     e.seed = static_cast<std::uint64_t>(s);
   }
   e.trajectories = load_trajectory_families(ev.at("trajectories"), folder(e.file));
+  check_csv_members(e.trajectories);
   return e;
 }
 
