@@ -79,6 +79,47 @@ bool CompactLaw::build(const ParametricQp& qp, const std::vector<int>& active) {
 
 namespace {
 
+// Rows [0, R) of the plan U = U_unc - sum_j lambda_j W_{:,a_j}, the R entries held in
+// registers over all active columns; each entry subtracts the columns in order j = 0, 1, ...
+// (the operations of a column-by-column update, so the same bits).
+template <int R>
+void plan_panel(const double* __restrict uu, const double* __restrict W, Index ldw,
+                const int* __restrict active, const double* __restrict lam, int na,
+                double* __restrict U) {
+  double acc[R];
+  for (int r = 0; r < R; ++r) acc[r] = uu[r];
+  for (int j = 0; j < na; ++j) {
+    const double t = lam[j];
+    const double* __restrict col = W + static_cast<Index>(active[j]) * ldw;
+    for (int r = 0; r < R; ++r) acc[r] -= t * col[r];
+  }
+  for (int r = 0; r < R; ++r) U[r] = acc[r];
+}
+
+// U = U_unc - W_a lambda_a (n), in panels of up to 12 rows.
+void plan_update(const double* uu, const double* W, Index n, const int* active,
+                 const double* lam, int na, double* U) {
+  for (Index r0 = 0; r0 < n; r0 += 12) {
+    const double* u = uu + r0;
+    const double* w = W + r0;
+    double* out = U + r0;
+    switch (std::min<Index>(12, n - r0)) {
+      case 1: plan_panel<1>(u, w, n, active, lam, na, out); break;
+      case 2: plan_panel<2>(u, w, n, active, lam, na, out); break;
+      case 3: plan_panel<3>(u, w, n, active, lam, na, out); break;
+      case 4: plan_panel<4>(u, w, n, active, lam, na, out); break;
+      case 5: plan_panel<5>(u, w, n, active, lam, na, out); break;
+      case 6: plan_panel<6>(u, w, n, active, lam, na, out); break;
+      case 7: plan_panel<7>(u, w, n, active, lam, na, out); break;
+      case 8: plan_panel<8>(u, w, n, active, lam, na, out); break;
+      case 9: plan_panel<9>(u, w, n, active, lam, na, out); break;
+      case 10: plan_panel<10>(u, w, n, active, lam, na, out); break;
+      case 11: plan_panel<11>(u, w, n, active, lam, na, out); break;
+      default: plan_panel<12>(u, w, n, active, lam, na, out); break;
+    }
+  }
+}
+
 // The compact check (architecture notes, "The query") once the active slacks s_a are in
 // ws.s_a: lambda_a = M_a s_a and dual feasibility first (the cheap part, and where most
 // wrong candidates fail), then the plan U = U_unc - W_a lambda_a and primal feasibility of
@@ -104,16 +145,7 @@ LawCheck compact_check_on(const ParametricQp& qp, IndexSpan active, const double
     if (!(lam[i] >= -tol.dual)) return out;
   }
   // U = U_unc - W_a lambda_a (the plan; its head is the command).
-  const Index n = qp.n();
-  double* __restrict U = ws.U.data();
-  const double* __restrict uu = ws.U_unc.data();
-  for (Index i = 0; i < n; ++i) U[i] = uu[i];
-  const double* W = qp.W().data();
-  for (int j = 0; j < na; ++j) {
-    const double t = lam[j];
-    const double* __restrict col = W + static_cast<Index>(active[j]) * n;
-    for (Index i = 0; i < n; ++i) U[i] -= t * col[i];
-  }
+  plan_update(ws.U_unc.data(), qp.W().data(), qp.n(), active.data, lam, na, ws.U.data());
   // Active rows hold with equality by construction: not judged as inactive.
   out.applies = qp.primal_feasible(active, tol.primal, ws, out.worst);
   return out;

@@ -180,15 +180,63 @@ void ParametricQp::build_lazy_structure() {
       slot_g_[static_cast<std::size_t>(ne + e)] = rows_[static_cast<std::size_t>(q)];
     }
   }
+  // Gtheta terms by slot. A mirror's terms are the exact negations of its pair's, in the
+  // same order, so one product serves both slots: b[e] += t v, b[ne + e] -= t v (t (-v) is
+  // -(t v) exactly, and x + (-p) is x - p). Rows without a mirror keep their own terms.
+  pair_slot_.clear();
+  pair_theta_.clear();
+  pair_val_.clear();
   term_slot_.clear();
   term_theta_.clear();
   term_val_.clear();
-  for (Index i = 0; i < m; ++i)
+  auto own_terms = [&](int i) {
     for (int k = gt_row_ptr_[static_cast<std::size_t>(i)];
          k < gt_row_ptr_[static_cast<std::size_t>(i) + 1]; ++k) {
       term_slot_.push_back(slot_of_row_[static_cast<std::size_t>(i)]);
       term_theta_.push_back(gt_theta_[static_cast<std::size_t>(k)]);
       term_val_.push_back(gt_val_[static_cast<std::size_t>(k)]);
+    }
+  };
+  for (int e = 0; e < ne; ++e) {
+    const int i = sweep_[static_cast<std::size_t>(e)].row;
+    const int q = mirror_row_[static_cast<std::size_t>(i)];
+    const int ki = gt_row_ptr_[static_cast<std::size_t>(i)];
+    const int ni = gt_row_ptr_[static_cast<std::size_t>(i) + 1] - ki;
+    bool paired = q >= 0;
+    if (paired) {
+      const int kq = gt_row_ptr_[static_cast<std::size_t>(q)];
+      paired = gt_row_ptr_[static_cast<std::size_t>(q) + 1] - kq == ni;
+      for (int k = 0; k < ni && paired; ++k)
+        paired = gt_theta_[static_cast<std::size_t>(kq + k)] ==
+                     gt_theta_[static_cast<std::size_t>(ki + k)] &&
+                 gt_val_[static_cast<std::size_t>(kq + k)] == -gt_val_[static_cast<std::size_t>(ki + k)];
+    }
+    if (!paired) {
+      own_terms(i);
+      if (q >= 0) own_terms(q);
+      continue;
+    }
+    for (int k = 0; k < ni; ++k) {
+      pair_slot_.push_back(e);
+      pair_theta_.push_back(gt_theta_[static_cast<std::size_t>(ki + k)]);
+      pair_val_.push_back(gt_val_[static_cast<std::size_t>(ki + k)]);
+    }
+  }
+  bounds_dense_ = std::all_of(slot_g_.begin(), slot_g_.end(), [](int k) { return k >= 0; });
+  // The sweep's common shape: every entry adds exactly one term to its base (a box row to
+  // nothing, a chained row to the previous one). Then the entry is three flat arrays, the
+  // base shifted by one so that y[0] = 0 stands for "no base" (0 + t is what the general
+  // loop computes too).
+  sweep_single_ = true;
+  for (const SweepRow& r : sweep_) sweep_single_ = sweep_single_ && r.end - r.begin == 1;
+  sweep_base1_.clear();
+  sweep_col0_.clear();
+  sweep_val0_.clear();
+  if (sweep_single_)
+    for (const SweepRow& r : sweep_) {
+      sweep_base1_.push_back(r.base + 1);
+      sweep_col0_.push_back(sweep_col_[static_cast<std::size_t>(r.begin)]);
+      sweep_val0_.push_back(sweep_val_[static_cast<std::size_t>(r.begin)]);
     }
 }
 
@@ -255,11 +303,18 @@ namespace {
 
 // One panel of U_unc = K theta_b: W accumulators (registers) over all columns; row r sums
 // t_0 K(r,0) + t_1 K(r,1) + ... in that order, as the column loop of unconstrained() does.
+// Two columns per iteration (the second added after the first, per row).
 template <int W>
 void panel_product(const double* __restrict k, const int* __restrict cols, Index nc,
                    const double* __restrict theta, int rows, double* __restrict out) {
   double acc[W] = {};
-  for (Index j = 0; j < nc; ++j, k += W) {
+  Index j = 0;
+  for (; j + 1 < nc; j += 2, k += 2 * W) {
+    const double t0 = theta[cols[j]], t1 = theta[cols[j + 1]];
+    for (int r = 0; r < W; ++r) acc[r] += t0 * k[r];
+    for (int r = 0; r < W; ++r) acc[r] += t1 * k[W + r];
+  }
+  if (j < nc) {
     const double t = theta[cols[j]];
     for (int r = 0; r < W; ++r) acc[r] += t * k[r];
   }
@@ -310,9 +365,30 @@ void ParametricQp::fill_bounds(const double* __restrict theta, const double* __r
                                LawWorkspace& ws) const {
   double* __restrict b = ws.bounds.data();
   const int* __restrict sg = slot_g_.data();
-  const std::size_t ns = slot_g_.size();
-  const double inf = std::numeric_limits<double>::infinity();
-  for (std::size_t k = 0; k < ns; ++k) b[k] = sg[k] >= 0 ? g[sg[k]] : inf;
+  const int ns = static_cast<int>(slot_g_.size());
+  if (bounds_dense_) {
+    int k = 0;
+    for (; k + 4 <= ns; k += 4) {
+      b[k] = g[sg[k]];
+      b[k + 1] = g[sg[k + 1]];
+      b[k + 2] = g[sg[k + 2]];
+      b[k + 3] = g[sg[k + 3]];
+    }
+    for (; k < ns; ++k) b[k] = g[sg[k]];
+  } else {
+    const double inf = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < ns; ++k) b[k] = sg[k] >= 0 ? g[sg[k]] : inf;
+  }
+  const int ne = ns / 2;
+  const int* __restrict ps = pair_slot_.data();
+  const int* __restrict pt = pair_theta_.data();
+  const double* __restrict pv = pair_val_.data();
+  const std::size_t np = pair_slot_.size();
+  for (std::size_t k = 0; k < np; ++k) {
+    const double t = theta[pt[k]] * pv[k];
+    b[ps[k]] += t;
+    b[ps[k] + ne] -= t;
+  }
   const int* __restrict ts = term_slot_.data();
   const int* __restrict tt = term_theta_.data();
   const double* __restrict tv = term_val_.data();
@@ -335,8 +411,9 @@ double ParametricQp::slack(int i, const LawWorkspace& ws) const {
 
 // v = Gamma_i U - gamma_i over the sweep entries, mirrors on -y_e (Gamma_q U = -Gamma_p U
 // exactly). The active rows' slots hold +inf meanwhile, so they pass without a branch; a
-// NaN anywhere fails (every comparison with it is false). The rows are judged without
-// branches and the verdict is looked at once per chunk of kChunk entries.
+// NaN anywhere fails (every comparison with it is false). Each entry is summed and judged
+// in one pass, without branches; the verdict is looked at once per chunk of kChunk entries.
+// y[0] = 0 and entry e lands in y[e + 1] (the base of an entry without one is y[0]).
 bool ParametricQp::primal_feasible(IndexSpan active, double tol, LawWorkspace& ws,
                                    double& worst) const {
   constexpr int kChunk = 8;
@@ -351,27 +428,43 @@ bool ParametricQp::primal_feasible(IndexSpan active, double tol, LawWorkspace& w
   }
   const double* __restrict U = ws.U.data();
   double* __restrict y = ws.y.data();
-  const int* __restrict col = sweep_col_.data();
-  const double* __restrict val = sweep_val_.data();
-  const SweepRow* __restrict rows = sweep_.data();
+  y[0] = 0.0;
   const int ne = static_cast<int>(sweep_.size());
   const double* br = b;
   const double* bp = b + ne;
   double w = worst;
   bool ok = true;
-  for (int e0 = 0; e0 < ne && ok; e0 += kChunk) {
-    const int e1 = std::min(ne, e0 + kChunk);
-    for (int e = e0; e < e1; ++e) {
-      const SweepRow& r = rows[e];
-      double acc = r.base >= 0 ? y[r.base] : 0.0;
-      for (int k = r.begin; k < r.end; ++k) acc += val[k] * U[col[k]];
-      y[e] = acc;
+  if (sweep_single_) {
+    const int* __restrict base = sweep_base1_.data();
+    const int* __restrict col = sweep_col0_.data();
+    const double* __restrict val = sweep_val0_.data();
+    for (int e0 = 0; e0 < ne && ok; e0 += kChunk) {
+      const int e1 = std::min(ne, e0 + kChunk);
+      for (int e = e0; e < e1; ++e) {
+        const double acc = y[base[e]] + val[e] * U[col[e]];
+        y[e + 1] = acc;
+        const double v1 = acc - br[e], v2 = -acc - bp[e];
+        const double vm = v1 > v2 ? v1 : v2;
+        w = vm > w ? vm : w;
+        ok = ok & (v1 <= tol) & (v2 <= tol);
+      }
     }
-    for (int e = e0; e < e1; ++e) {
-      const double v1 = y[e] - br[e], v2 = -y[e] - bp[e];
-      const double vm = v1 > v2 ? v1 : v2;
-      w = vm > w ? vm : w;
-      ok = ok & (v1 <= tol) & (v2 <= tol);
+  } else {
+    const int* __restrict col = sweep_col_.data();
+    const double* __restrict val = sweep_val_.data();
+    const SweepRow* __restrict rows = sweep_.data();
+    for (int e0 = 0; e0 < ne && ok; e0 += kChunk) {
+      const int e1 = std::min(ne, e0 + kChunk);
+      for (int e = e0; e < e1; ++e) {
+        const SweepRow& r = rows[e];
+        double acc = y[r.base + 1];
+        for (int k = r.begin; k < r.end; ++k) acc += val[k] * U[col[k]];
+        y[e + 1] = acc;
+        const double v1 = acc - br[e], v2 = -acc - bp[e];
+        const double vm = v1 > v2 ? v1 : v2;
+        w = vm > w ? vm : w;
+        ok = ok & (v1 <= tol) & (v2 <= tol);
+      }
     }
   }
   for (int j = 0; j < active.size; ++j) b[slot[active[j]]] = held[j];
@@ -397,7 +490,7 @@ LawWorkspace::LawWorkspace(const ParametricQp& qp)
       gamma(qp.m()),
       s(qp.m()),
       v(qp.m()),
-      y(qp.m()),
+      y(qp.m() + 1),
       bounds(2 * qp.m()),
       held(qp.n()),
       lambda(qp.n()),

@@ -21,13 +21,26 @@ const char* to_string(QueryStatus s) {
 }
 
 namespace {
-// True when every entry is finite: x * 0 is 0 for finite x and NaN for an infinity or a
-// NaN, and a NaN survives the sum. One vectorizable pass, no branches.
-bool all_finite(const Vec& x) {
-  double acc = 0.0;
-  const double* p = x.data();
-  for (Index i = 0; i < x.size(); ++i) acc += p[i] * 0.0;
-  return acc == 0.0;
+// Copies src (n) to dst and adds x * 0 of every entry into two accumulators: x * 0 is 0 for
+// a finite x and NaN for an infinity or a NaN, and a NaN survives the sums. The stacking
+// and the finiteness check in one vectorizable pass, no branches.
+inline void copy_finite(const double* __restrict src, double* __restrict dst, Index n,
+                        double& acc0, double& acc1) {
+  double a0 = acc0, a1 = acc1;  // locals: kept in one register pair
+  Index i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const double x0 = src[i], x1 = src[i + 1];
+    dst[i] = x0;
+    dst[i + 1] = x1;
+    a0 += x0 * 0.0;
+    a1 += x1 * 0.0;
+  }
+  if (i < n) {
+    dst[i] = src[i];
+    a0 += src[i] * 0.0;
+  }
+  acc0 = a0;
+  acc1 = a1;
 }
 
 QpSettings fallback_settings(const Database& db) {
@@ -87,20 +100,25 @@ void QueryWorkspace::reset() {
 
 bool QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) {
   const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
-  const ControllerView cv = db_->controller(t, o);
+  const ControllerTableData& tb = db_->table(t);
   const ParametricQp& qp = db_->block_qp(b);
   LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
-  IndexSpan rows = cv.rows;
-  if (cv.mirrored) {
-    const auto& mirror = db_->table(t).mirror;
-    for (int i = 0; i < rows.size; ++i)
-      mirrored_rows_[static_cast<std::size_t>(i)] = mirror[static_cast<std::size_t>(rows[i])];
-    rows = IndexSpan{mirrored_rows_.data(), rows.size};
+  // Database::controller(t, o), inlined on the hot path: entry, orientation, rows, M.
+  const bool symmetric = tb.symmetric();
+  const auto e = static_cast<std::size_t>(symmetric ? o >> 1 : o);
+  const int* stored = tb.active_rows.data() + tb.active_offsets[e];
+  IndexSpan rows{stored, static_cast<int>(tb.active_offsets[e + 1] - tb.active_offsets[e])};
+  if (symmetric && (o & 1)) {
+    const int* mirror = tb.mirror.data();
+    int* out = mirrored_rows_.data();
+    for (int i = 0; i < rows.size; ++i) out[i] = mirror[stored[i]];
+    rows = IndexSpan{out, rows.size};
   }
   switch (options.form) {
     case LawForm::kCompact: {
       // The lazy form: only U_unc and the bounds were prepared for this block (query()).
-      return compact_check_lazy(qp, rows, cv.M, options.tolerances, ws).applies;
+      const double* M = tb.matrices.data() + tb.matrix_offsets[e];
+      return compact_check_lazy(qp, rows, M, options.tolerances, ws).applies;
     }
     case LawForm::kEForm:
       return db_->eform(b, o).check(qp, options.tolerances, ws).applies;
@@ -187,8 +205,16 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
   else if (p.gu.size() != L.mu)
     bad = "gu: expected one bound per input-constraint row";
   if (!bad) {
-    L.stack(p, theta_, g_);
-    if (!all_finite(theta_) || !all_finite(g_)) bad = db.mpc().check_parameters(p);
+    // theta = [r; c; uref], g = [gx; gu] (ParameterLayout::stack), checked as copied.
+    const Index nr = L.N * L.nx;
+    double acc0 = 0.0, acc1 = 0.0;
+    double* th = theta_.data();
+    copy_finite(p.r.data(), th, nr, acc0, acc1);
+    copy_finite(p.c.data(), th + nr, L.nx, acc0, acc1);
+    copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, acc0, acc1);
+    copy_finite(p.gx.data(), g_.data(), L.mx, acc0, acc1);
+    copy_finite(p.gu.data(), g_.data() + L.mx, L.mu, acc0, acc1);
+    if (!(acc0 + acc1 == 0.0)) bad = db.mpc().check_parameters(p);
   }
   if (bad) {
     result.rejected_field = bad;

@@ -158,11 +158,21 @@ class ParametricQp {
   std::vector<SweepRow> sweep_;
   std::vector<int> slot_of_row_;  // m: the slot of b holding gamma_i
   std::vector<int> slot_g_;       // 2 ne: the entry of g in each slot, -1 for +inf
-  // Gtheta terms by slot, in each row's order: b[slot] += theta[theta] * val.
+  bool bounds_dense_ = false;     // every slot has an entry of g (no +inf slot)
+  // Gtheta terms of a mirror pair, in the representative row's order: p = theta[theta] * val,
+  // b[slot] += p, b[ne + slot] -= p (the mirror's terms are the exact negations).
+  std::vector<int> pair_slot_, pair_theta_;
+  std::vector<double> pair_val_;
+  // Gtheta terms of the other rows by slot, in each row's order: b[slot] += theta[theta] * val.
   std::vector<int> term_slot_, term_theta_;
   std::vector<double> term_val_;
   std::vector<int> sweep_col_;
   std::vector<double> sweep_val_;
+  // When every sweep entry has exactly one term (box and chained rows): y_e = y[base + 1] +
+  // val0 * U[col0] with y[0] = 0, from these flat arrays.
+  bool sweep_single_ = false;
+  std::vector<int> sweep_base1_, sweep_col0_;
+  std::vector<double> sweep_val0_;
 };
 
 /// Tolerances of the parametric KKT check. A row outside the active set is accepted
@@ -187,7 +197,7 @@ struct LawWorkspace {
   Vec gamma;    ///< m
   Vec s;        ///< m
   Vec v;        ///< m, Gamma U - gamma of the last E-form or uncached check
-  Vec y;        ///< m, row products Gamma_i U of the last primal sweep (by sweep entry)
+  Vec y;        ///< m + 1: 0, then the row products Gamma_i U of the last primal sweep (by sweep entry)
   Vec bounds;   ///< 2m, gamma by sweep slot (ParametricQp::unconstrained_optimum, gather)
   Vec held;     ///< n, bounds of the active rows while primal_feasible() masks them
   Vec lambda;   ///< up to n active multipliers
