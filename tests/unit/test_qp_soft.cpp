@@ -3,6 +3,8 @@
 // multiplier/slack relation, warm start, rejection of bad data and allocation.
 #include <gtest/gtest.h>
 
+#include "support/trials.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -105,7 +107,7 @@ void augmented(const SoftProblem& p, Mat& H_aug, Vec& h_aug, Mat& Gamma_aug) {
 TEST(SoftQp, MatchesIpoptOnAugmentedProblem) {
   Rng rng(31);
   double worst = 0.0;
-  for (int trial = 0; trial < 200; ++trial) {
+  for (int trial = 0; trial < test::trials(200); ++trial) {
     const int n = trial % 10 == 9 ? uniform_int(rng, 20, 30) : uniform_int(rng, 1, 12);
     const int m = uniform_int(rng, 1, 3 * n + 6);
     const int n_soft = uniform_int(rng, 0, m);

@@ -3,6 +3,8 @@
 // directly; then infeasibility, warm starts, limits, invalid input and allocation.
 #include <gtest/gtest.h>
 
+#include "support/trials.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -190,7 +192,7 @@ TEST(DualActiveSetQp, ToStringNamesEveryStatus) {
 TEST(DualActiveSetQp, RandomQpsMatchIpoptAndSatisfyKkt) {
   Rng rng(20240611);
   Agreement agreement;
-  for (int trial = 0; trial < 900; ++trial) {
+  for (int trial = 0; trial < test::trials(900); ++trial) {
     int n, m;
     if (trial % 100 == 99) {
       n = uniform_int(rng, 50, 80);
@@ -207,7 +209,7 @@ TEST(DualActiveSetQp, RandomQpsMatchIpoptAndSatisfyKkt) {
     expect_matches_ipopt(p, agreement, "trial " + std::to_string(trial));
     if (HasFatalFailure()) return;
   }
-  EXPECT_EQ(agreement.solved, 900);
+  EXPECT_EQ(agreement.solved, test::trials(900));
   RecordProperty("worst_objective_rel", sci(agreement.worst_objective));
   RecordProperty("worst_solution_rel", sci(agreement.worst_solution));
 }
@@ -215,13 +217,13 @@ TEST(DualActiveSetQp, RandomQpsMatchIpoptAndSatisfyKkt) {
 TEST(DualActiveSetQp, MpcShapedQpsMatchIpoptAndSatisfyKkt) {
   Rng rng(77);
   Agreement agreement;
-  for (int trial = 0; trial < 200; ++trial) {
+  for (int trial = 0; trial < test::trials(200); ++trial) {
     const int steps = trial % 20 == 19 ? uniform_int(rng, 15, 26) : uniform_int(rng, 1, 10);
     const Qp p = random_mpc_qp(rng, steps);
     expect_matches_ipopt(p, agreement, "mpc trial " + std::to_string(trial));
     if (HasFatalFailure()) return;
   }
-  EXPECT_EQ(agreement.solved, 200);
+  EXPECT_EQ(agreement.solved, test::trials(200));
   RecordProperty("worst_objective_rel", sci(agreement.worst_objective));
   RecordProperty("worst_solution_rel", sci(agreement.worst_solution));
 }
