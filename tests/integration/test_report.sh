@@ -62,6 +62,21 @@ assert r["runs"][1]["summary"]["candidates_checked"]["mean"] >= s["candidates_ch
 print("PASS JSON matches the recount:", tot["q"], "queries,", tot["hit"], "hits")
 PY
 
+# Two databases side by side: the small database against a shard of its own build.
+"$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/half.h5" -q --no-evaluation \
+  --shard 0/2 || fail "shard build"
+"$epc" report "$work/db.h5" --eval "$src/datasets/evaluation/ci_small.yaml" -o "$work/cmp" \
+  --compare "$work/half.h5" --no-figures > /dev/null || fail "report --compare"
+/usr/bin/python3 - "$work/cmp/report.json" <<'PY' || fail "comparison JSON"
+import json, sys
+r = json.load(open(sys.argv[1]))
+a, b = r["runs"]
+assert a["artifact"].endswith("db.h5") and b["artifact"].endswith("half.h5"), (a["artifact"], b["artifact"])
+assert a["summary"]["queries"] == b["summary"]["queries"]
+assert all("controllers" in t for t in a["trajectories"])
+print("PASS comparison of two databases: coverage", a["summary"]["coverage"], "vs", b["summary"]["coverage"])
+PY
+
 # One CSV and a folder of CSVs are evaluation sets too.
 "$epc" report "$work/db.h5" --eval "$src/datasets/trajectories/synthetic_flight_20hz.csv" \
   -o "$work/one" --no-figures -q > /dev/null 2>&1 || "$epc" report "$work/db.h5" \

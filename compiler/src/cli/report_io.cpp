@@ -75,7 +75,8 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent) {
     std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
     char file[64];
     std::snprintf(file, sizeof file, "ticks/run%zu_%03zu.csv", index, i);
-    t.insert(1, "\n" + p + "    \"ticks_file\": " + json_string(file) + ",");
+    t.insert(1, "\n" + p + "    \"ticks_file\": " + json_string(file) + ",\n" + p +
+                    "    \"controllers\": " + std::to_string(r.controllers) + ",");
     o << (i ? ", " : "") << t;
   }
   o << "]\n" << std::string(static_cast<std::size_t>(indent), ' ') << "}";
