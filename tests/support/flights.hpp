@@ -3,6 +3,7 @@
 // closed-loop flights under the exact MPC at the 100 Hz control period.
 #include "epc/compiler/closed_loop.hpp"
 #include "epc/compiler/config.hpp"
+#include "epc/compiler/explore/exploration.hpp"
 #include "epc/db/builder.hpp"
 
 namespace epc::test {
@@ -27,6 +28,21 @@ inline compiler::ClosedLoopResult fly(const MpcProblem& p, const compiler::Traje
   opt.steps = steps;
   opt.control_period = 0.01;
   return compiler::run_outer_loop_mpc(p, traj, x0, opt);
+}
+
+/// A small exploration set: circles and back-and-forth lines of growing size and speed,
+/// 4 s each, a pure function of the index.
+inline compiler::TrajectorySource small_source(int count) {
+  compiler::TrajectorySource s;
+  s.count = count;
+  s.make = [](int i) -> std::unique_ptr<compiler::Trajectory> {
+    if (i % 2 == 0)
+      return std::make_unique<compiler::CircleTrajectory>(0.8 + 0.35 * i, 0.8 + 0.3 * i, 1.0, 4.0);
+    return std::make_unique<compiler::BackAndForthLine>(
+        Vec3(0, 0, 1), Vec3(1.0 + 0.4 * i, 0.5 * i, 0.2), 1.0 + 0.1 * i, 4.0);
+  };
+  s.describe = [](int i) { return "item " + std::to_string(i); };
+  return s;
 }
 
 }  // namespace epc::test

@@ -17,20 +17,6 @@
 namespace epc::compiler {
 namespace {
 
-// A small family: circles and lines of varying size and speed (pure functions of i).
-TrajectorySource small_source(int count) {
-  TrajectorySource s;
-  s.count = count;
-  s.make = [](int i) -> std::unique_ptr<Trajectory> {
-    if (i % 2 == 0)
-      return std::make_unique<CircleTrajectory>(0.8 + 0.35 * i, 0.8 + 0.3 * i, 1.0, 4.0);
-    return std::make_unique<BackAndForthLine>(Vec3(0, 0, 1), Vec3(1.0 + 0.4 * i, 0.5 * i, 0.2),
-                                              1.0 + 0.1 * i, 4.0);
-  };
-  s.describe = [](int i) { return "item " + std::to_string(i); };
-  return s;
-}
-
 ExplorationSettings small_settings() {
   ExplorationSettings st;
   st.flight.settle_time = 0.5;
@@ -60,7 +46,7 @@ void expect_same_tables(const DatabaseData& a, const DatabaseData& b) {
 }
 
 DatabaseData explore(const ExplorationSettings& st, int threads, int batch, int count = 8) {
-  Exploration ex(test::base_data(), small_source(count), double_integrator_plants(0.01), st);
+  Exploration ex(test::base_data(), test::small_source(count), double_integrator_plants(0.01), st);
   while (ex.step(threads, batch)) {
   }
   return ex.finish();
@@ -78,7 +64,7 @@ Sequential sequential_alg3(const ExplorationSettings& st, int count) {
   const CondensedMpc mpc(base.problem);
   DualActiveSetQp qp(mpc.n(), mpc.m());
   EXPECT_TRUE(qp.setup(mpc.H(), mpc.Gamma()));
-  const TrajectorySource src = small_source(count);
+  const TrajectorySource src = test::small_source(count);
   const auto plants = double_integrator_plants(0.01);
   Sequential out;
   for (int i = 0; i < count; ++i) {
@@ -154,7 +140,7 @@ TEST(Exploration, CheckpointResumeEqualsUninterrupted) {
   const std::string path =
       (std::filesystem::temp_directory_path() / "epc_test_exploration.ckpt").string();
   {
-    Exploration ex(test::base_data(), small_source(8), double_integrator_plants(0.01), st);
+    Exploration ex(test::base_data(), test::small_source(8), double_integrator_plants(0.01), st);
     ASSERT_TRUE(ex.step(2, 3));
     ExplorationState s = ex.state();
     s.config_digest = 1234;
@@ -166,7 +152,7 @@ TEST(Exploration, CheckpointResumeEqualsUninterrupted) {
   ASSERT_TRUE(load_checkpoint(path, &loaded, &error)) << error;
   EXPECT_EQ(loaded.config_digest, 1234u);
   EXPECT_EQ(loaded.next, 3);
-  Exploration ex(test::base_data(), small_source(8), double_integrator_plants(0.01), st);
+  Exploration ex(test::base_data(), test::small_source(8), double_integrator_plants(0.01), st);
   ASSERT_EQ(ex.resume(loaded), "");
   while (ex.step(1, 4)) {
   }
@@ -179,7 +165,7 @@ TEST(Exploration, CheckpointResumeEqualsUninterrupted) {
 TEST(Exploration, DamagedCheckpointIsRejectedByName) {
   const std::string path =
       (std::filesystem::temp_directory_path() / "epc_test_damaged.ckpt").string();
-  Exploration ex(test::base_data(), small_source(2), double_integrator_plants(0.01),
+  Exploration ex(test::base_data(), test::small_source(2), double_integrator_plants(0.01),
                  small_settings());
   ex.step(1, 1);
   std::string error;
@@ -219,7 +205,7 @@ TEST(Exploration, StopsOnDatabaseSizeAndCoverage) {
   while (n < 8 && entries_after(unbounded, n) == entries_after(unbounded, n - 1)) ++n;
   ASSERT_LT(n, 8);
   st.max_controllers = entries_after(unbounded, n);
-  Exploration ex(test::base_data(), small_source(8), double_integrator_plants(0.01), st);
+  Exploration ex(test::base_data(), test::small_source(8), double_integrator_plants(0.01), st);
   while (ex.step(2, 4)) {
   }
   EXPECT_EQ(ex.progress().done, n);
@@ -230,7 +216,7 @@ TEST(Exploration, StopsOnDatabaseSizeAndCoverage) {
   ExplorationSettings rep = small_settings();
   rep.flight.initial_position_offset = rep.flight.initial_velocity_offset = 0;
   rep.target_coverage = 0.999;
-  TrajectorySource same = small_source(6);
+  TrajectorySource same = test::small_source(6);
   same.make = [](int) { return std::make_unique<CircleTrajectory>(1.5, 1.5, 1.0, 4.0); };
   rep.coverage_window = flight_ticks(*same.make(0), rep.flight, 0.01);
   Exploration again(test::base_data(), same, double_integrator_plants(0.01), rep);
@@ -356,7 +342,7 @@ TEST(Exploration, EvaluationOfTheExploredSetHitsAndMatchesTheQp) {
   eo.flight = st.flight;
   eo.threads = 2;
   const EvaluationResult r =
-      evaluate_database(*db, small_source(6), *double_integrator_plants(0.01), eo);
+      evaluate_database(*db, test::small_source(6), *double_integrator_plants(0.01), eo);
   EXPECT_EQ(r.queries, stat(d, "exploration.ticks"));
   // The same flights again: every tick's active set is stored; only ties at region
   // boundaries may differ, and those are rare.
@@ -365,7 +351,7 @@ TEST(Exploration, EvaluationOfTheExploredSetHitsAndMatchesTheQp) {
   EXPECT_GE(r.mean_candidates(), 1.0);
   eo.threads = 1;
   const EvaluationResult r1 =
-      evaluate_database(*db, small_source(6), *double_integrator_plants(0.01), eo);
+      evaluate_database(*db, test::small_source(6), *double_integrator_plants(0.01), eo);
   EXPECT_EQ(r1.hits, r.hits);
   EXPECT_EQ(r1.candidates_per_hit, r.candidates_per_hit);
 }

@@ -483,25 +483,12 @@ TEST(Markov, LargeSparseChain) {
 
 // ---- a real database ----
 
-TrajectorySource small_source(int count) {
-  TrajectorySource s;
-  s.count = count;
-  s.make = [](int i) -> std::unique_ptr<Trajectory> {
-    if (i % 2 == 0)
-      return std::make_unique<CircleTrajectory>(0.8 + 0.35 * i, 0.8 + 0.3 * i, 1.0, 4.0);
-    return std::make_unique<BackAndForthLine>(Vec3(0, 0, 1), Vec3(1.0 + 0.4 * i, 0.5 * i, 0.2),
-                                              1.0 + 0.1 * i, 4.0);
-  };
-  s.describe = [](int i) { return "item " + std::to_string(i); };
-  return s;
-}
-
 TEST(Markov, PredictsTheCandidatesOfTheExploredFlights) {
   ExplorationSettings st;
   st.flight.settle_time = 0.5;
   st.flight.initial_position_offset = st.flight.initial_velocity_offset = 0;
   st.seed = 7;
-  Exploration ex(test::base_data(), small_source(6), double_integrator_plants(0.01), st);
+  Exploration ex(test::base_data(), test::small_source(6), double_integrator_plants(0.01), st);
   while (ex.step(2, 4)) {
   }
   const DatabaseData d = ex.finish();
@@ -530,10 +517,10 @@ TEST(Markov, PredictsTheCandidatesOfTheExploredFlights) {
   eo.flight = st.flight;
   eo.threads = 2;
   const EvaluationResult rm =
-      evaluate_database(*db, small_source(6), *double_integrator_plants(0.01), eo);
+      evaluate_database(*db, test::small_source(6), *double_integrator_plants(0.01), eo);
   eo.query.order = QueryOrder::kImportanceScan;
   const EvaluationResult rs =
-      evaluate_database(*db, small_source(6), *double_integrator_plants(0.01), eo);
+      evaluate_database(*db, test::small_source(6), *double_integrator_plants(0.01), eo);
   const double nb = static_cast<double>(blocks.size());
   std::printf(
       "candidates per hit per block: markov predicted %.3f measured %.3f, "

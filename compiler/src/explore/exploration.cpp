@@ -1,11 +1,11 @@
 #include "epc/compiler/explore/exploration.hpp"
 
+#include "epc/compiler/explore/parallel.hpp"
+
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <optional>
 #include <stdexcept>
-#include <thread>
 
 namespace epc::compiler {
 
@@ -54,32 +54,17 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
     fliers_.push_back(std::make_unique<ExperienceFlier>(base_));
 
   std::vector<std::optional<FlightExperience>> results(static_cast<std::size_t>(n));
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(workers));
-  std::atomic<int> next_job{0};
-  auto work = [&](int w) {
-    try {
-      for (int j; (j = next_job.fetch_add(1)) < n;) {
-        if (cancel && cancel->load()) return;
+  parallel_for(
+      n, workers,
+      [&](int j, int w) {
         const int item = items_[static_cast<std::size_t>(st_.next + j)];
         const std::unique_ptr<Trajectory> traj = source_.make(item);
         const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
         const std::unique_ptr<OuterPlant> plant = plants_->make(stream);
         results[static_cast<std::size_t>(j)] =
             fliers_[static_cast<std::size_t>(w)]->fly(*traj, *plant, settings_.flight, stream);
-      }
-    } catch (...) {
-      errors[static_cast<std::size_t>(w)] = std::current_exception();
-    }
-  };
-  if (workers == 1) {
-    work(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
-    for (std::thread& t : pool) t.join();
-  }
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+      },
+      cancel);
   for (const auto& r : results)
     if (!r) return true;  // cancelled: nothing of this batch is merged
 

@@ -1,12 +1,10 @@
 #include "epc/compiler/report/replay.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <exception>
-#include <thread>
 
 #include "epc/compiler/closed_loop.hpp"
+#include "epc/compiler/explore/parallel.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -63,32 +61,14 @@ std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& so
                                   const PlantFactory& plants, const ReplayOptions& options) {
   const int n = source.count;
   std::vector<TrajectoryLog> logs(static_cast<std::size_t>(n));
-  const int workers = std::max(1, std::min(options.threads, n));
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(workers));
-  std::atomic<int> next{0};
-  auto work = [&](int w) {
-    try {
-      for (int i; (i = next.fetch_add(1)) < n;) {
-        const auto traj = source.make(i);
-        const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
-        const auto plant = plants.make(stream);
-        TrajectoryLog& log = logs[static_cast<std::size_t>(i)];
-        log = fly(db, *traj, *plant, options, stream);
-        log.name = source.describe ? source.describe(i) : std::to_string(i);
-      }
-    } catch (...) {
-      errors[static_cast<std::size_t>(w)] = std::current_exception();
-    }
-  };
-  if (workers == 1) {
-    work(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
-    for (auto& t : pool) t.join();
-  }
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  parallel_for(n, options.threads, [&](int i, int /*worker*/) {
+    const auto traj = source.make(i);
+    const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
+    const auto plant = plants.make(stream);
+    TrajectoryLog& log = logs[static_cast<std::size_t>(i)];
+    log = fly(db, *traj, *plant, options, stream);
+    log.name = source.describe ? source.describe(i) : std::to_string(i);
+  });
   return logs;
 }
 
