@@ -7,15 +7,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-#include <cstdlib>
-#include <ctime>
 #include <filesystem>
-#include <functional>
 #include <string>
 #include <thread>
 
 #include "commands.hpp"
-#include "epc/compiler/closed_loop.hpp"
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/checkpoint.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
