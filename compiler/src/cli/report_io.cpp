@@ -15,7 +15,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using compiler::json_number;
-using compiler::json_string;
+using compiler::json_quote;
 
 bool write_file(const fs::path& path, const std::string& text, std::string* error) {
   const fs::path tmp = path.string() + ".tmp";
@@ -64,10 +64,10 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent) {
   std::string summary = compiler::to_json(r.total, indent + 2);
   summary.insert(1, "\n" + p + "  \"controllers\": " + std::to_string(r.controllers) + ",");
   o << "{\n";
-  o << p << "\"label\": " << json_string(r.label) << ",\n";
-  o << p << "\"artifact\": " << json_string(r.artifact) << ",\n";
-  o << p << "\"strategy\": " << json_string(r.strategy) << ",\n";
-  o << p << "\"database\": " << json_string(r.db->data().name) << ",\n";
+  o << p << "\"label\": " << json_quote(r.label) << ",\n";
+  o << p << "\"artifact\": " << json_quote(r.artifact) << ",\n";
+  o << p << "\"strategy\": " << json_quote(r.strategy) << ",\n";
+  o << p << "\"database\": " << json_quote(r.db->data().name) << ",\n";
   o << p << "\"summary\": " << summary << ",\n";
   o << p << "\"markov\": " << compiler::markov_json(*r.db, *r.logs, indent + 2) << ",\n";
   o << p << "\"trajectories\": [";
@@ -75,7 +75,7 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent) {
     std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
     char file[64];
     std::snprintf(file, sizeof file, "ticks/run%zu_%03zu.csv", index, i);
-    t.insert(1, "\n" + p + "    \"ticks_file\": " + json_string(file) + ",\n" + p +
+    t.insert(1, "\n" + p + "    \"ticks_file\": " + json_quote(file) + ",\n" + p +
                     "    \"controllers\": " + std::to_string(r.controllers) + ",");
     o << (i ? ", " : "") << t;
   }
@@ -104,10 +104,10 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
   const RunSummary& main = ctx.runs.front();
   o << "{\n";
   o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.0\",\n";
-  o << "  \"artifact\": " << json_string(main.artifact) << ",\n";
-  o << "  \"evaluation\": " << json_string(ctx.eval) << ",\n";
-  o << "  \"plant\": " << json_string(ctx.plant) << ",\n";
-  o << "  \"strategy\": " << json_string(main.strategy) << ",\n";
+  o << "  \"artifact\": " << json_quote(main.artifact) << ",\n";
+  o << "  \"evaluation\": " << json_quote(ctx.eval) << ",\n";
+  o << "  \"plant\": " << json_quote(ctx.plant) << ",\n";
+  o << "  \"strategy\": " << json_quote(main.strategy) << ",\n";
   // The first step's state boxes (the figure script draws them).
   {
     const MpcProblem& p = main.db->data().problem;

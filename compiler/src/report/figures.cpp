@@ -130,35 +130,6 @@ ReportFigures figures_of(const std::vector<TrajectoryLog>& logs, const std::stri
   return a.finish(name);
 }
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      default:
-        if (c < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          o += buf;
-        } else {
-          o += static_cast<char>(c);
-        }
-    }
-  }
-  return o + "\"";
-}
-
 std::string json_number(double v) {
   if (!std::isfinite(v)) return "null";
   if (v == std::floor(v) && std::abs(v) < 1e15) {
@@ -175,7 +146,7 @@ std::string to_json(const ReportFigures& f, int indent) {
   const std::string p = pad(indent + 2);
   std::ostringstream o;
   o << "{\n";
-  o << p << "\"name\": " << json_string(f.name) << ",\n";
+  o << p << "\"name\": " << json_quote(f.name) << ",\n";
   o << p << "\"queries\": " << f.queries << ",\n";
   o << p << "\"hits\": " << f.hits << ",\n";
   o << p << "\"coverage\": " << json_number(f.coverage) << ",\n";

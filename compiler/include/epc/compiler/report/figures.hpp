@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/validate/json.hpp"
 
 namespace epc::compiler {
 
@@ -42,8 +43,8 @@ constexpr double kViolationTolerance = 1e-6;
 ReportFigures figures_of(const TrajectoryLog& log);
 ReportFigures figures_of(const std::vector<TrajectoryLog>& logs, const std::string& name);
 
-/// Minimal JSON writer helpers (numbers with 17 significant digits; NaN/Inf as null).
-std::string json_string(const std::string& s);
+/// A JSON number: integers exactly, others with 17 significant digits; NaN/Inf as null.
+/// (Strings: json_quote of validate/json.hpp.)
 std::string json_number(double v);
 /// The figures as a JSON object.
 std::string to_json(const ReportFigures& f, int indent);
