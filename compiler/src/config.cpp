@@ -155,7 +155,7 @@ std::vector<int> parse_steps(const YamlReader& node, int lo, int hi) {
 
 ProblemConfig load_problem_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
-  root.allow_only({"model", "dt", "horizon", "weights", "constraints", "fallback"});
+  root.allow_only({"model", "dt", "horizon", "weights", "constraints", "fallback", "feedforward"});
   ProblemConfig c;
   c.file = path;
   const YamlReader model = root.at("model");
@@ -244,6 +244,12 @@ ProblemConfig load_problem_config(const std::string& path) {
   } else {
     c.fallback_horizon = std::max(1, c.horizon / 2);
     c.fallback_slack_weight = 1e4;
+  }
+  if (root.has("feedforward")) {
+    const YamlReader ff = root.at("feedforward");
+    ff.allow_only({"input", "state"});
+    if (ff.has("input")) c.feedforward.input = ff.at("input").as_bool();
+    if (ff.has("state")) c.feedforward.state = ff.at("state").as_bool();
   }
   return c;
 }

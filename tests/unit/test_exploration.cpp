@@ -88,7 +88,8 @@ Sequential sequential_alg3(const ExplorationSettings& st, int count) {
                 QpStatus::kOptimal);
       warm.assign(qp.active_set().begin(), qp.active_set().end());
       out.misses += builder.observe(th, qp.active_set()) > 0 ? 1 : 0;
-      plant->apply(qp.solution().head<3>(), 0.0, 0.0);
+      const ReferenceSample level;  // yaw 0, as the plant was reset
+      plant->apply(PlantCommand{qp.solution().head<3>(), base.problem.dt, &level});
     }
     out.ticks += ticks;
   }

@@ -163,6 +163,7 @@ int run_build(const BuildOptions& o) {
 
   DatabaseData data = ex.finish();
   record_plant(cfg.plant, data);
+  record_feedforward(cfg.project.problem.feedforward, data);
   io::WriteOptions wo;
   wo.created_utc = fixed_timestamp();
   std::string error;

@@ -17,6 +17,9 @@ void register_validate(CLI::App& app);
 /// `epc inspect DB.h5`: show what an artifact holds.
 void register_inspect(CLI::App& app);
 
+/// `epc experiment FILE.yaml`: fly references with several controllers, print the tables.
+void register_experiment(CLI::App& app);
+
 /// Called by a subcommand's parse callback: the work to run once parsing succeeded.
 void set_command(std::function<int()> run);
 

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   epc::cli::register_simulate(app);
   epc::cli::register_validate(app);
   epc::cli::register_inspect(app);
+  epc::cli::register_experiment(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -205,12 +205,13 @@ int run_report(const ReportOptions& o) {
     plant = recorded_plant(data);
     plant_source = "artifact (vehicle " + data.vehicle_name + ")";
   }
-  const auto plants = make_plants(plant, vehicle);
+  const auto plants = make_plants(plant, vehicle, data.model);
   const TrajectorySource source = interleave(eval.trajectories);
 
   for (std::size_t r = 0; r < runs.size(); ++r) {
     ReplayOptions ro;
     ro.flight = eval.flight;
+    ro.flight.feedforward = recorded_feedforward(runs[r].db->data());
     ro.seed = eval.seed;
     ro.query = r == 0 ? query : query2;
     ro.threads = o.threads;

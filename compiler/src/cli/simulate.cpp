@@ -55,6 +55,7 @@ int run_simulate(const SimulateOptions& o) {
   }
   FlightOptions flight;
   flight.settle_time = 0.0;
+  flight.feedforward = cfg.project.problem.feedforward;
   std::printf(
       "epc simulate: %s, %s along a %s (%s), %.1f s at %.0f Hz\n", o.config.c_str(),
       o.database.empty() ? "exact MPC" : "database", o.trajectory.c_str(),

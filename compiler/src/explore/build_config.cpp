@@ -5,9 +5,11 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <stdexcept>
 
 #include "../trajectory_yaml.hpp"
 #include "../yaml_reader.hpp"
+#include "build_yaml.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -37,6 +39,8 @@ double positive(const YamlReader& r, bool allow_zero = false) {
   if (!(allow_zero ? v >= 0 : v > 0)) r.fail(allow_zero ? "a number >= 0" : "a positive number");
   return v;
 }
+
+}  // namespace
 
 FlightOptions load_flight(const YamlReader& r, FlightOptions f) {
   r.allow_only(
@@ -79,6 +83,8 @@ PlantConfig load_plant(const YamlReader& r) {
   return p;
 }
 
+namespace {
+
 // CSV references are read when a flight needs them; reading each once here turns a bad
 // file into an error at load time (naming its line and column), before anything is flown.
 void check_csv_members(const std::vector<TrajectoryFamily>& fams) {
@@ -111,10 +117,10 @@ BuildConfig load_build_config(const std::string& path) {
   c.project.problem_file = resolve(dir, root.at("problem").as_string());
   c.project.vehicle = load_vehicle_config(c.project.vehicle_file);
   c.project.problem = load_problem_config(c.project.problem_file);
-  if (c.project.problem.model != "outer_loop")
-    root.at("problem").fail("an outer_loop problem (exploration flies the position loop; " +
-                            c.project.problem_file + " has model '" + c.project.problem.model +
-                            "')");
+  const std::string& model = c.project.problem.model;
+  if (model != "outer_loop" && model != "full_state")
+    root.at("problem").fail("an outer_loop or full_state problem (exploration flies one of "
+                            "them; " + c.project.problem_file + " has model '" + model + "')");
   c.exploration_file = resolve(dir, root.at("exploration").as_string());
 
   const YamlReader ex = YamlReader::load(c.exploration_file);
@@ -122,6 +128,10 @@ BuildConfig load_build_config(const std::string& path) {
                  "trajectories"});
   if (ex.has("simulator")) c.plant = load_plant(ex.at("simulator"));
   if (ex.has("flight")) c.settings.flight = load_flight(ex.at("flight"), c.settings.flight);
+  c.settings.flight.feedforward = c.project.problem.feedforward;
+  if (model == "full_state" && c.plant.kind != "rigid_body")
+    ex.at("simulator").at("plant").fail(
+        "'rigid_body' (the full-state model is flown on the rigid body only)");
   if (ex.has("stop")) {
     const YamlReader s = ex.at("stop");
     s.allow_only({"target_coverage", "coverage_window", "min_trajectories", "max_controllers"});
@@ -217,14 +227,20 @@ TrajectorySource interleave(const std::vector<TrajectoryFamily>& families) {
   return s;
 }
 
-std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle) {
+std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle,
+                                          const std::string& model) {
+  if (model == "full_state") {
+    if (plant.kind != "rigid_body")
+      throw std::invalid_argument("the full-state model is flown on the rigid body only");
+    return full_state_plants(vehicle, plant.simulator);
+  }
   if (plant.kind == "double_integrator")
     return double_integrator_plants(1.0 / plant.simulator.outer_rate_hz);
   return rigid_body_plants(vehicle, plant.simulator);
 }
 
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config) {
-  return make_plants(config.plant, config.project.vehicle);
+  return make_plants(config.plant, config.project.vehicle, config.project.problem.model);
 }
 
 namespace {
@@ -253,6 +269,20 @@ void record_plant(const PlantConfig& plant, DatabaseData& data) {
   PlantConfig p = plant;
   data.statistics.emplace_back("simulator.rigid_body", p.kind == "rigid_body" ? 1.0 : 0.0);
   plant_fields([&](const std::string& k, double& v) { data.statistics.emplace_back(k, v); }, p);
+}
+
+void record_feedforward(const FeedforwardSwitch& feedforward, DatabaseData& data) {
+  data.statistics.emplace_back("controller.feedforward_input", feedforward.input ? 1.0 : 0.0);
+  data.statistics.emplace_back("controller.feedforward_state", feedforward.state ? 1.0 : 0.0);
+}
+
+FeedforwardSwitch recorded_feedforward(const DatabaseData& data) {
+  FeedforwardSwitch f;
+  for (const auto& s : data.statistics) {
+    if (s.first == "controller.feedforward_input") f.input = s.second != 0.0;
+    if (s.first == "controller.feedforward_state") f.state = s.second != 0.0;
+  }
+  return f;
 }
 
 PlantConfig recorded_plant(const DatabaseData& data) {

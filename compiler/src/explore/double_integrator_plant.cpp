@@ -7,7 +7,7 @@
 namespace epc::compiler {
 namespace {
 
-class DoubleIntegratorPlant final : public OuterPlant {
+class DoubleIntegratorPlant final : public Plant {
  public:
   explicit DoubleIntegratorPlant(double period) : period_(period), x_(Vec::Zero(6)), next_(6) {
     const OuterLoopModel model;
@@ -19,11 +19,13 @@ class DoubleIntegratorPlant final : public OuterPlant {
     x_.head<3>() = p;
     x_.tail<3>() = v;
   }
+  int state_size() const override { return 6; }
+  int input_size() const override { return 3; }
   void estimate(VecRef x) const override { x = x_; }
   void truth(VecRef x) const override { x = x_; }
-  void apply(const Vec3& a, double /*yaw*/, double /*yaw_rate*/) override {
+  void apply(const PlantCommand& command) override {
     next_.noalias() = A_ * x_;
-    next_.noalias() += B_ * a;
+    next_.noalias() += B_ * command.plan.head<3>();
     x_.swap(next_);
   }
   double period() const override { return period_; }
@@ -37,10 +39,11 @@ class DoubleIntegratorPlant final : public OuterPlant {
 class DoubleIntegratorFactory final : public PlantFactory {
  public:
   explicit DoubleIntegratorFactory(double period) : period_(period) {}
-  std::unique_ptr<OuterPlant> make(std::uint64_t /*stream*/) const override {
+  std::unique_ptr<Plant> make(std::uint64_t /*stream*/) const override {
     return std::make_unique<DoubleIntegratorPlant>(period_);
   }
   double period() const override { return period_; }
+  const char* model() const override { return "outer_loop"; }
   std::string describe() const override {
     char buf[96];
     std::snprintf(buf, sizeof buf, "double integrator at %.0f Hz", 1.0 / period_);

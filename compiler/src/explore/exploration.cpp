@@ -60,7 +60,7 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
         const int item = items_[static_cast<std::size_t>(st_.next + j)];
         const std::unique_ptr<Trajectory> traj = source_.make(item);
         const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
-        const std::unique_ptr<OuterPlant> plant = plants_->make(stream);
+        const std::unique_ptr<Plant> plant = plants_->make(stream);
         results[static_cast<std::size_t>(j)] =
             fliers_[static_cast<std::size_t>(w)]->fly(*traj, *plant, settings_.flight, stream);
       },

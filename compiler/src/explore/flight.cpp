@@ -42,9 +42,10 @@ ExperienceFlier::ExperienceFlier(const DatabaseData& base)
     : base_(base),
       mpc_(std::make_unique<CondensedMpc>(base.problem)),
       solver_(mpc_->n(), mpc_->m()) {
-  if (base_.model != "outer_loop")
-    throw std::invalid_argument("exploration flies the outer-loop model; problem model is '" +
-                                base_.model + "'");
+  if (base_.model != "outer_loop" && base_.model != "full_state")
+    throw std::invalid_argument(
+        "exploration flies the outer_loop or full_state model; problem model is '" + base_.model +
+        "'");
   base_.tables.clear();
   if (!solver_.setup(mpc_->H(), mpc_->Gamma()))
     throw std::invalid_argument("exploration: the condensed QP of the problem is not convex");
@@ -58,9 +59,13 @@ ExperienceFlier::ExperienceFlier(const DatabaseData& base)
   if (!empty_db_) throw std::invalid_argument("exploration: " + error);
 }
 
-FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
+FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
                                       const FlightOptions& options, std::uint64_t stream) {
   const MpcProblem& p = base_.problem;
+  TickParameters former(base_, options.feedforward);
+  if (plant.state_size() != former.state_size() || plant.input_size() != p.nu)
+    throw std::invalid_argument("exploration: the plant does not fly the " + base_.model +
+                                " model");
   DatabaseBuilder builder(base_);
   FlightExperience out;
   const BlockStructure& blocks = builder.blocks();
@@ -69,7 +74,8 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
   QueryWorkspace fallback(*empty_db_);
   QueryOptions qopt;
   MpcParameters th = MpcParameters::nominal(p);
-  Vec h(mpc_->n()), gamma(mpc_->m()), x(6), truth(6), u(3);
+  const int nx = plant.state_size();
+  Vec h(mpc_->n()), gamma(mpc_->m()), x(nx), truth(nx), u(p.nu), plan(mpc_->n());
   std::vector<int> warm, oriented;
   Vec3 p0, v0;
   initial_state(traj, options, stream, p0, v0);
@@ -80,14 +86,16 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
   for (long k = 0; k < ticks; ++k) {
     const double t = static_cast<double>(k) * period;
     plant.estimate(x);
-    outer_loop_parameters(p, x, traj, t, th);
+    former.form(x, traj, t, th);
     mpc_->linear_term(th, h);
     mpc_->bounds(th, gamma);
     const QpStatus st =
         solver_.solve(h, gamma, IndexSpan{warm.data(), static_cast<int>(warm.size())});
     out.qp_iterations += solver_.iterations();
+    int plan_size = p.nu;
     if (st == QpStatus::kOptimal) {
-      u = solver_.solution().head(3);
+      plan = solver_.solution();
+      plan_size = mpc_->n();
       const IndexSpan a = solver_.active_set();
       warm.assign(a.begin(), a.end());
       if (!chain) builder.break_chain();
@@ -110,12 +118,14 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, OuterPlant& plant,
       warm.clear();
       chain = false;
       fallback.query(th, qopt, u);
+      plan.head(p.nu) = u;
     }
+    former.to_command(plan.head(p.nu));
     const ReferenceSample ref = traj.sample(t);
     plant.truth(truth);
     out.tracking_sq_sum += (truth.head<3>() - ref.p).squaredNorm();
-    out.max_abs_velocity = out.max_abs_velocity.cwiseMax(truth.tail<3>().cwiseAbs());
-    plant.apply(u, ref.yaw, ref.yaw_rate);
+    out.max_abs_velocity = out.max_abs_velocity.cwiseMax(truth.segment<3>(3).cwiseAbs());
+    plant.apply(PlantCommand{plan.head(plan_size), p.dt, &ref});
   }
   out.ticks = ticks;
   out.saturated_steps = plant.saturated_steps();

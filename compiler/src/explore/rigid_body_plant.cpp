@@ -6,7 +6,7 @@
 namespace epc::compiler {
 namespace {
 
-class RigidBodyPlant final : public OuterPlant {
+class RigidBodyPlant final : public Plant {
  public:
   RigidBodyPlant(const VehicleConfig& vehicle, const SimulatorOptions& options)
       : sim_(vehicle, options), x12_(Vec::Zero(12)) {}
@@ -17,12 +17,19 @@ class RigidBodyPlant final : public OuterPlant {
     x12_(8) = yaw;
     sim_.reset(x12_);
   }
+  int state_size() const override { return 6; }
+  int input_size() const override { return 3; }
   void estimate(VecRef x) const override { sim_.outer_estimate(x); }
   void truth(VecRef x) const override { x = sim_.state().head<6>(); }
-  void apply(const Vec3& a, double yaw, double yaw_rate) override {
-    sim_.step_outer(a, yaw, yaw_rate);
+  void apply(const PlantCommand& command) override {
+    const ReferenceSample& ref = *command.reference;
+    sim_.step_outer(command.plan.head<3>(), ref.yaw, ref.yaw_rate);
   }
   double period() const override { return sim_.outer_period(); }
+  bool vehicle_state(VecRef x12) const override {
+    x12 = sim_.state();
+    return true;
+  }
   long saturated_steps() const override { return sim_.saturated_physics_steps(); }
 
  private:
@@ -36,12 +43,13 @@ class RigidBodyFactory final : public PlantFactory {
       : vehicle_(vehicle), options_(options) {
     Simulator probe(vehicle_, options_);  // throws for unusable options, before any flight
   }
-  std::unique_ptr<OuterPlant> make(std::uint64_t stream) const override {
+  std::unique_ptr<Plant> make(std::uint64_t stream) const override {
     SimulatorOptions o = options_;
     o.seed = stream;
     return std::make_unique<RigidBodyPlant>(vehicle_, o);
   }
   double period() const override { return 1.0 / options_.outer_rate_hz; }
+  const char* model() const override { return "outer_loop"; }
   std::string describe() const override {
     char buf[160];
     std::snprintf(buf, sizeof buf,

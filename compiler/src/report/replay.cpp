@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <chrono>
 
+#include <stdexcept>
+
 #include "epc/compiler/closed_loop.hpp"
+#include "epc/compiler/explore/tick_parameters.hpp"
 #include "epc/compiler/explore/parallel.hpp"
 
 namespace epc::compiler {
@@ -15,13 +18,20 @@ double excess(const Mat& G, const Vec& g, const Vec& z) {
   return worst;
 }
 
-TrajectoryLog fly(const Database& db, const Trajectory& traj, OuterPlant& plant,
+TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant,
                   const ReplayOptions& o, std::uint64_t stream) {
   TrajectoryLog log;
   QueryWorkspace ws(db);
   const MpcProblem& p = db.data().problem;
+  TickParameters former(db.data(), o.flight.feedforward);
+  if (plant.state_size() != former.state_size() || plant.input_size() != p.nu)
+    throw std::invalid_argument("replay: the plant does not fly the " + db.data().model +
+                                " model");
   MpcParameters th = MpcParameters::nominal(p);
-  Vec x(6), truth(6), u(p.nu);
+  QueryOptions query = o.query;
+  query.want_plan = plant.wants_plan();
+  const int nx = plant.state_size();
+  Vec x(nx), truth(nx), u(p.nu);
   Vec3 p0, v0;
   initial_state(traj, o.flight, stream, p0, v0);
   plant.reset(p0, v0, traj.sample(0.0).yaw);
@@ -32,9 +42,10 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, OuterPlant& plant,
   for (long k = 0; k < ticks; ++k) {
     const double t = static_cast<double>(k) * period;
     plant.estimate(x);
-    outer_loop_parameters(p, x, traj, t, th);
+    former.form(x, traj, t, th);
     const auto t0 = std::chrono::steady_clock::now();
-    const QueryResult r = ws.query(th, o.query, u);
+    const QueryResult r = ws.query(th, query, u);
+    former.to_command(u);
     const auto t1 = std::chrono::steady_clock::now();
     plant.truth(truth);
     const ReferenceSample ref = traj.sample(t);
@@ -44,13 +55,15 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, OuterPlant& plant,
     log.latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     for (std::size_t b = 0; b < nb; ++b) log.controller[b].push_back(ws.controllers()[b]);
     log.position.push_back(truth.head<3>());
-    log.velocity.push_back(truth.tail<3>());
+    log.velocity.push_back(truth.segment<3>(3));
     log.reference.push_back(ref.p);
     log.reference_acceleration.push_back(ref.a.norm());
     log.command.push_back(u.head<3>());
     log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
                                      p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
-    plant.apply(u.head<3>(), ref.yaw, ref.yaw_rate);
+    // The plan of a hit: the stored controller's whole input sequence.
+    const bool whole_plan = query.want_plan && r.status == QueryStatus::kDatabase;
+    plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
   }
   return log;
 }

@@ -7,6 +7,7 @@
 
 #include "epc/compiler/config_error.hpp"
 #include "epc/compiler/sim/actuators.hpp"
+#include "epc/control/full_state_parameters.hpp"
 #include "epc/db/database_data.hpp"
 #include "epc/dynamics/model.hpp"
 #include "epc/dynamics/vehicle.hpp"
@@ -50,6 +51,9 @@ struct ProblemConfig {
   std::vector<PolytopicRow> polytopic;
   int fallback_horizon = 0;
   double fallback_slack_weight = 0.0;
+  /// `feedforward: {input: true, state: true}` (both default on): which references the
+  /// controller forms from the trajectory's derivatives (FeedforwardSwitch).
+  FeedforwardSwitch feedforward;
 };
 
 /// The model named by a problem config. Throws ConfigError for an unknown name.

@@ -59,8 +59,17 @@ void record_plant(const PlantConfig& plant, DatabaseData& data);
 /// The plant recorded by record_plant(); the simulator's defaults for what is missing.
 PlantConfig recorded_plant(const DatabaseData& data);
 
+/// Records the controller's feedforward switch ("controller.feedforward_*"), so that a later
+/// report forms its parameters as the build did.
+void record_feedforward(const FeedforwardSwitch& feedforward, DatabaseData& data);
+/// The switch recorded by record_feedforward(); both on when missing.
+FeedforwardSwitch recorded_feedforward(const DatabaseData& data);
+
 /// The plants a build config flies.
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config);
-std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle);
+/// The plants for `model`: "outer_loop" (the plant kind's) or "full_state" (rigid body,
+/// wrench commands; plant.kind must be rigid_body, else std::invalid_argument).
+std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle,
+                                          const std::string& model = "outer_loop");
 
 }  // namespace epc::compiler

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "epc/compiler/explore/plant.hpp"
+#include "epc/compiler/explore/tick_parameters.hpp"
 #include "epc/compiler/trajectory.hpp"
 #include "epc/db/database.hpp"
 #include "epc/db/query.hpp"
@@ -27,6 +28,8 @@ struct FlightOptions {
   /// from the flight's stream: exploration sees the transients a vehicle starts with.
   double initial_position_offset = 0.0;  ///< m
   double initial_velocity_offset = 0.0;  ///< m/s
+  /// Which feedforward the controller forms its parameters with (TickParameters).
+  FeedforwardSwitch feedforward;
 };
 
 struct FlightExperience {
@@ -53,14 +56,16 @@ void initial_state(const Trajectory& traj, const FlightOptions& options, std::ui
 /// Number of control ticks a flight of `traj` takes at `period`.
 long flight_ticks(const Trajectory& traj, const FlightOptions& options, double period);
 
-/// Reusable per-thread machinery for exploration flights of one problem (outer_loop
-/// model). Allocates at construction and in fly().
+/// Reusable per-thread machinery for exploration flights of one problem (outer_loop or
+/// full_state model). Allocates at construction and in fly().
 class ExperienceFlier {
  public:
   /// `base`: problem, model, vehicle and fallback; its tables are ignored. Throws
-  /// std::invalid_argument for a model other than "outer_loop".
+  /// std::invalid_argument for a model other than "outer_loop" or "full_state".
   explicit ExperienceFlier(const DatabaseData& base);
-  FlightExperience fly(const Trajectory& traj, OuterPlant& plant, const FlightOptions& options,
+  /// Throws std::invalid_argument when the plant does not fly the problem's model (state and
+  /// input sizes).
+  FlightExperience fly(const Trajectory& traj, Plant& plant, const FlightOptions& options,
                        std::uint64_t stream);
 
  private:

@@ -1,35 +1,64 @@
 #pragma once
-// The vehicle as the outer (position) loop sees it, during exploration and evaluation:
-// a state estimate [p; v] each control tick, and a held command for one control period.
-// Two plants: the translational double integrator discretized exactly at the control
-// period (fast; the MPC's own model), and the nonlinear rigid body of the simulator with
-// its attitude loop, mixer and actuator saturation (what a vehicle would do).
+// The vehicle as the MPC sees it, during exploration and evaluation: a state estimate each
+// control tick, and a held command for one control period. For the outer (position) loop
+// the state is [p; v] and the command a desired acceleration; two plants fly it, the
+// translational double integrator discretized exactly at the control period (fast; the
+// MPC's own model) and the nonlinear rigid body of the simulator with its attitude loop,
+// mixer and actuator saturation (what a vehicle would do). For the full-state model the
+// state is the 12-vector of eq. 2.1 and the command the wrench [F tau] (eq. 2.2), flown
+// through the mixer and its rotor limits on the same rigid body.
 #include <cstdint>
 #include <memory>
 #include <string>
 
 #include "epc/compiler/config.hpp"
 #include "epc/compiler/sim/simulator.hpp"
+#include "epc/compiler/trajectory.hpp"
 #include "epc/types.hpp"
 
 namespace epc::compiler {
 
-class OuterPlant {
+/// What one tick hands the plant: the MPC's whole plan U = [u_0; ...; u_{N-1}] (N nu, or just
+/// u_0 when no plan is known, e.g. after a fallback), its step, and the reference at the tick
+/// (yaw for the attitude loop of a cascaded plant; jerk and snap for attitude feedforward).
+struct PlantCommand {
+  ConstVecRef plan;
+  double plan_dt = 0.0;
+  const ReferenceSample* reference = nullptr;
+  /// Cascaded plants: the attitude loop gets the reference's body rates and angular
+  /// acceleration (from its jerk and snap, eq. 2.17-2.24) as feedforward.
+  bool attitude_feedforward = false;
+};
+
+class Plant {
  public:
-  virtual ~OuterPlant() = default;
+  virtual ~Plant() = default;
   /// Starts a flight at position p, velocity v (world frame) and yaw, level, at time 0.
   virtual void reset(const Vec3& p, const Vec3& v, double yaw) = 0;
-  /// The outer loop's state estimate [p; v] (6). Does not allocate.
+  /// Size of the state the controller sees: 6 ([p; v]) or 12 (eq. 2.1).
+  virtual int state_size() const = 0;
+  /// Size of the command: 3 (acceleration) or 4 (wrench).
+  virtual int input_size() const = 0;
+  /// The controller's state estimate (state_size()). Does not allocate.
   virtual void estimate(VecRef x) const = 0;
-  /// The true [p; v] (6), for figures (tracking, velocity bounds), never for control.
+  /// The true state (state_size()), for figures (tracking, bounds), never for control.
   virtual void truth(VecRef x) const = 0;
-  /// Holds the commanded acceleration (world frame, gravity compensated) and yaw reference
-  /// for one control period. Does not allocate.
-  virtual void apply(const Vec3& a_cmd, double yaw, double yaw_rate) = 0;
+  /// Holds the command's first input u_0 = plan.head(input_size()) for one control period.
+  /// Does not allocate.
+  virtual void apply(const PlantCommand& command) = 0;
   /// Control period [s].
   virtual double period() const = 0;
   /// Physics steps so far in which an actuator saturated (0 for the double integrator).
   virtual long saturated_steps() const { return 0; }
+  /// The rigid body's true 12-state (eq. 2.1) when the plant has one; false for the double
+  /// integrator (x untouched).
+  virtual bool vehicle_state(VecRef x12) const {
+    static_cast<void>(x12);
+    return false;
+  }
+  /// True when apply() uses the whole plan (an inner MPC builds its reference from it), so a
+  /// database query should evaluate it.
+  virtual bool wants_plan() const { return false; }
 };
 
 /// Builds fresh plants; each flight (possibly on its own thread) gets its own, seeded by
@@ -37,8 +66,10 @@ class OuterPlant {
 class PlantFactory {
  public:
   virtual ~PlantFactory() = default;
-  virtual std::unique_ptr<OuterPlant> make(std::uint64_t stream) const = 0;
+  virtual std::unique_ptr<Plant> make(std::uint64_t stream) const = 0;
   virtual double period() const = 0;
+  /// The MPC model the plants are flown by: "outer_loop" or "full_state".
+  virtual const char* model() const = 0;
   virtual std::string describe() const = 0;
 };
 
@@ -49,6 +80,14 @@ std::unique_ptr<PlantFactory> double_integrator_plants(double period);
 /// control period is 1 / options.outer_rate_hz. Each plant's estimate noise is seeded from
 /// its stream (options.seed is replaced). Throws std::invalid_argument for unusable options.
 std::unique_ptr<PlantFactory> rigid_body_plants(const VehicleConfig& vehicle,
+                                                const SimulatorOptions& options);
+
+/// The same rigid body flown by the full-state MPC: the command is the wrench [F tau],
+/// allocated to the rotors by the mixer (with its saturation) and held for one control period
+/// (1 / options.outer_rate_hz); no attitude loop. The estimate is the true 12-state plus the
+/// Gaussian noise of options.noise, drawn at each tick. Throws std::invalid_argument for
+/// unusable options.
+std::unique_ptr<PlantFactory> full_state_plants(const VehicleConfig& vehicle,
                                                 const SimulatorOptions& options);
 
 }  // namespace epc::compiler

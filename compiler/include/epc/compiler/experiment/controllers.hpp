@@ -1,0 +1,120 @@
+#pragma once
+// The controllers an experiment flies (report sections 2.5-2.6, 3.3.1), behind one interface:
+//   - MpcController: the plain linear MPC, its QP solved exactly every tick (the reference
+//     that EPC must equal);
+//   - EpcController: a compiled database queried as onboard (Markov order), optionally
+//     checked against the exact MPC on every tick;
+//   - PdController: the cascaded PD baseline, position PD on the outer loop over the
+//     simulator's attitude PD.
+// Each forms its command from the state estimate and the reference, and keeps statistics of
+// what it did (solves, hits, fallbacks, compute time per tick).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/explore/tick_parameters.hpp"
+#include "epc/compiler/trajectory.hpp"
+#include "epc/db/database.hpp"
+#include "epc/db/query.hpp"
+#include "epc/mpc/condensed.hpp"
+#include "epc/qp/dual_active_set.hpp"
+
+namespace epc::compiler {
+
+struct ControllerStats {
+  long ticks = 0;
+  long qp_solves = 0;
+  long qp_failures = 0;  ///< exact QP not solved (the soft fallback flew the tick)
+  long hits = 0;         ///< database answered
+  long fallbacks = 0;    ///< database missed (fallback or last resort)
+  /// EpcController with the exact check: the largest |u_db - u_qp| (inf-norm) on hits.
+  double max_deviation = 0.0;
+  long compared = 0;  ///< hits compared with the exact MPC
+  std::vector<double> tick_us;  ///< wall time of each command() [us]
+};
+
+class TrackingController {
+ public:
+  virtual ~TrackingController() = default;
+  /// The model of the plant it flies: "outer_loop" (acceleration commands to the cascaded
+  /// rigid body) or "full_state" (wrench commands).
+  virtual const std::string& model() const = 0;
+  /// Input size nu and plan step (for a plan consumer such as an inner MPC).
+  virtual int input_size() const = 0;
+  virtual double plan_dt() const = 0;
+  /// Writes the plan (its first nu entries are the command) into `plan` (sized by the
+  /// controller, at most N nu) and returns how many entries are valid. x: the estimate.
+  virtual int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) = 0;
+  /// Cascaded controllers: the attitude loop gets the reference's feedforward.
+  virtual bool attitude_feedforward() const { return false; }
+
+  ControllerStats stats;
+};
+
+/// The exact linear MPC of `data` (problem, model, vehicle, fallback; tables ignored).
+/// Throws std::invalid_argument for a model other than outer_loop / full_state.
+class MpcController final : public TrackingController {
+ public:
+  MpcController(DatabaseData data, const FeedforwardSwitch& feedforward);
+  const std::string& model() const override { return data_.model; }
+  int input_size() const override { return data_.problem.nu; }
+  double plan_dt() const override { return data_.problem.dt; }
+  int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) override;
+  bool attitude_feedforward() const override { return feedforward_.state; }
+  /// The parameters of the last command().
+  const MpcParameters& parameters() const { return theta_; }
+
+ private:
+  DatabaseData data_;
+  FeedforwardSwitch feedforward_;
+  std::unique_ptr<CondensedMpc> mpc_;
+  std::unique_ptr<DualActiveSetQp> solver_;
+  std::unique_ptr<Database> empty_;
+  std::unique_ptr<QueryWorkspace> fallback_;
+  TickParameters former_;
+  MpcParameters theta_;
+  Vec h_, gamma_, u_;
+  std::vector<int> warm_;
+};
+
+/// A database queried as onboard. With `check_exact`, every tick also solves the exact MPC
+/// (outside the timed section) and records the deviation on hits.
+class EpcController final : public TrackingController {
+ public:
+  EpcController(std::shared_ptr<const Database> db, const FeedforwardSwitch& feedforward,
+                bool check_exact, bool want_plan);
+  const std::string& model() const override { return db_->data().model; }
+  int input_size() const override { return db_->data().problem.nu; }
+  double plan_dt() const override { return db_->data().problem.dt; }
+  int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) override;
+  bool attitude_feedforward() const override { return feedforward_.state; }
+
+ private:
+  std::shared_ptr<const Database> db_;
+  FeedforwardSwitch feedforward_;
+  QueryWorkspace ws_;
+  QueryOptions query_;
+  TickParameters former_;
+  MpcParameters theta_;
+  Vec u_, plan_exact_;
+  std::unique_ptr<MpcController> exact_;
+};
+
+/// Cascaded PD: a = kp .* (p_ref - p) + kd .* (v_ref - v) (+ a_ref with input feedforward),
+/// per axis, over the simulator's attitude PD (outer_loop plant).
+class PdController final : public TrackingController {
+ public:
+  PdController(const Vec3& kp, const Vec3& kd, const FeedforwardSwitch& feedforward);
+  const std::string& model() const override { return model_; }
+  int input_size() const override { return 3; }
+  double plan_dt() const override { return 0.0; }
+  int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) override;
+  bool attitude_feedforward() const override { return feedforward_.state; }
+
+ private:
+  std::string model_ = "outer_loop";
+  Vec3 kp_, kd_;
+  FeedforwardSwitch feedforward_;
+};
+
+}  // namespace epc::compiler

@@ -1,0 +1,81 @@
+#pragma once
+// Closed-loop experiments (report chapter 2 and section 3.3.1): one or more references flown
+// by several controllers in the simulator, with the tracking and safety figures the report
+// compares. An experiment file (datasets/experiments/*.yaml, docs/experiments.md) names the
+// vehicle, the simulator, the references and the controllers; `epc experiment` flies it and
+// prints its table.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "epc/compiler/config.hpp"
+#include "epc/compiler/experiment/controllers.hpp"
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/trajectory.hpp"
+
+namespace epc::compiler {
+
+struct ControllerSpec {
+  std::string id;    ///< short unique name (command line: --database ID=PATH)
+  std::string name;  ///< as printed
+  std::string kind;  ///< "mpc" (exact QP every tick), "epc" (database), "pd"
+  ProblemConfig problem;  ///< mpc / epc
+  FeedforwardSwitch feedforward;
+  std::string database;  ///< epc: the artifact (relative paths resolved against the file)
+  bool check_exact = true;  ///< epc: also solve the exact MPC and report the deviation
+  Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< pd
+  PlantConfig plant;  ///< the simulator it flies (the experiment's, or its own override)
+};
+
+struct ReferenceSpec {
+  std::string name;
+  std::shared_ptr<const Trajectory> trajectory;
+  double duration = 0;  ///< flown [s]
+};
+
+struct ExperimentSpec {
+  std::string file;
+  std::string title;
+  VehicleConfig vehicle;
+  std::vector<ReferenceSpec> references;
+  std::vector<ControllerSpec> controllers;
+  double divergence_distance = 5.0;  ///< |p - p_ref| [m] beyond which a flight has diverged
+  std::uint64_t seed = 0;            ///< estimate-noise stream
+};
+
+/// Reads an experiment file. Throws ConfigError naming the file, line and key.
+ExperimentSpec load_experiment(const std::string& path);
+
+struct FlightRecord {
+  std::string controller, reference;
+  long ticks = 0;
+  double flown_s = 0;
+  bool diverged = false;
+  double diverged_at = 0;  ///< s
+  Vec3 mae = Vec3::Zero();  ///< mean |p - p_ref| per axis [m]
+  double max_error = 0;     ///< max |p - p_ref| [m]
+  Vec3 max_abs_velocity = Vec3::Zero();
+  double max_tilt = 0;              ///< rad (NaN for the double integrator)
+  double saturated_fraction = 0;    ///< physics steps with a rotor at its limit
+  double max_abs_acceleration = 0;  ///< of the command, outer-loop controllers [m/s^2]
+  ControllerStats stats;
+  /// Time series (every tick): t, p, p_ref, roll, pitch.
+  std::vector<double> t;
+  std::vector<Vec3> p, p_ref;
+  std::vector<double> roll, pitch;
+};
+
+/// Reads the first database of an artifact into `out`; false with a message in `error`.
+using DatabaseLoader =
+    std::function<bool(const std::string& path, DatabaseData& out, std::string& error)>;
+
+/// Flies every reference with every controller (references outer, controllers inner). A
+/// controller whose database cannot be loaded throws std::runtime_error naming it. Allocates.
+std::vector<FlightRecord> run_experiment(const ExperimentSpec& spec, const DatabaseLoader& load);
+
+/// The experiment's tables (tracking and safety; controller work and timing), plain text.
+std::string format_experiment(const ExperimentSpec& spec, const std::vector<FlightRecord>& r);
+
+}  // namespace epc::compiler

@@ -1,0 +1,49 @@
+#pragma once
+// The QP parameters of one control tick from the state estimate and a reference trajectory,
+// for each model a database can be built for: the outer loop (outer_loop_parameters, eq.
+// 2.25-2.27) and the full-state model (FullStateParameters: yaw-aligned frame, residual in
+// c~). Exploration, evaluation, replay and the experiments form parameters through this one
+// class, so what is explored is what is flown.
+#include <string>
+#include <vector>
+
+#include "epc/compiler/trajectory.hpp"
+#include "epc/control/full_state_parameters.hpp"
+#include "epc/db/database_data.hpp"
+#include "epc/mpc/condensed.hpp"
+
+namespace epc::compiler {
+
+/// The flat output of a reference sample (acceleration, jerk, snap, yaw derivatives).
+FlatOutput flat_output(const ReferenceSample& s);
+
+class TickParameters {
+ public:
+  /// Throws std::invalid_argument for a model other than "outer_loop" or "full_state".
+  /// Keeps a reference to data.problem: `data` must outlive this object. Allocates.
+  TickParameters(const DatabaseData& data, const FeedforwardSwitch& feedforward);
+
+  /// State size of the model: 6 or 12.
+  int state_size() const { return state_size_; }
+  /// Writes `out` (sizes of MpcParameters::nominal) for the estimate x (state_size()) at time
+  /// t along `traj`. Allocates nothing for the full-state model; the outer loop's
+  /// outer_loop_parameters does not either.
+  void form(const Vec& x, const Trajectory& traj, double t, MpcParameters& out);
+  /// The MPC's first input (nu) -> the plant's command, for the state of the last form():
+  /// the full-state model's vertical thrust becomes the thrust along z_B
+  /// (FullStateParameters::to_wrench); the outer loop's acceleration is the command itself.
+  /// Does not allocate.
+  void to_command(VecRef u) const {
+    if (full_state_) full_.to_wrench(u);
+  }
+
+ private:
+  const DatabaseData* data_;
+  FeedforwardSwitch feedforward_;
+  bool full_state_ = false;
+  int state_size_ = 6;
+  FullStateParameters full_;
+  std::vector<StateReference> refs_;
+};
+
+}  // namespace epc::compiler

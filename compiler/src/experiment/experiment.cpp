@@ -1,0 +1,267 @@
+#include "epc/compiler/experiment/experiment.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "../explore/build_yaml.hpp"
+#include "../trajectory_yaml.hpp"
+#include "../yaml_reader.hpp"
+#include "epc/compiler/closed_loop.hpp"
+
+namespace epc::compiler {
+namespace {
+
+std::string resolve(const std::string& dir, const std::string& f) {
+  const std::filesystem::path p(f);
+  return p.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / p).string();
+}
+
+FeedforwardSwitch load_feedforward(const YamlReader& r, FeedforwardSwitch f) {
+  r.allow_only({"input", "state"});
+  if (r.has("input")) f.input = r.at("input").as_bool();
+  if (r.has("state")) f.state = r.at("state").as_bool();
+  return f;
+}
+
+ReferenceSpec load_reference(const YamlReader& r, const std::string& dir) {
+  r.allow_only({"name", "step", "trajectory", "duration"});
+  ReferenceSpec ref;
+  ref.name = r.at("name").as_string();
+  if (r.has("step") == r.has("trajectory")) r.fail("exactly one of 'step' or 'trajectory'");
+  if (r.has("step")) {
+    const YamlReader s = r.at("step");
+    s.allow_only({"from", "to", "at", "yaw"});
+    StepSetpoint a, b;
+    a.p = s.at("from").as_vector(3);
+    b.p = s.at("to").as_vector(3);
+    b.t = s.at("at").as_double();
+    if (!(b.t > 0)) s.at("at").fail("a positive step time [s]");
+    a.yaw = b.yaw = s.has("yaw") ? s.at("yaw").as_double() : 0.0;
+    const double d = r.has("duration") ? r.at("duration").as_double() : b.t + 5.0;
+    ref.trajectory = std::make_shared<StepTrajectory>(std::vector<StepSetpoint>{a, b}, d);
+  } else {
+    const std::vector<TrajectoryFamily> fams = load_trajectory_families(r.at("trajectory"), dir);
+    if (fams.size() != 1 || fams[0].count() != 1)
+      r.at("trajectory").fail("a list of exactly one family with count 1");
+    ref.trajectory = std::shared_ptr<const Trajectory>(fams[0].make(0));
+  }
+  ref.duration = ref.trajectory->duration() + 1.0;
+  if (r.has("duration")) {
+    ref.duration = r.at("duration").as_double();
+    if (!(ref.duration > 0)) r.at("duration").fail("a positive flight time [s]");
+  }
+  return ref;
+}
+
+ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
+                               const PlantConfig& plant) {
+  c.allow_only({"id", "name", "kind", "problem", "feedforward", "database", "check_exact", "kp",
+                "kd", "simulator"});
+  ControllerSpec s;
+  s.id = c.at("id").as_string();
+  s.name = c.has("name") ? c.at("name").as_string() : s.id;
+  s.kind = c.at("kind").as_string();
+  s.plant = c.has("simulator") ? load_plant(c.at("simulator")) : plant;
+  if (s.kind == "mpc" || s.kind == "epc") {
+    s.problem = load_problem_config(resolve(dir, c.at("problem").as_string()));
+    if (s.problem.model != "outer_loop" && s.problem.model != "full_state")
+      c.at("problem").fail("an outer_loop or full_state problem");
+    s.feedforward = s.problem.feedforward;
+    if (s.kind == "epc") {
+      if (c.has("database")) s.database = resolve(dir, c.at("database").as_string());
+      if (c.has("check_exact")) s.check_exact = c.at("check_exact").as_bool();
+    }
+  } else if (s.kind == "pd") {
+    s.kp = c.at("kp").as_vector(3);
+    s.kd = c.at("kd").as_vector(3);
+    if (!(s.kp.array() > 0).all()) c.at("kp").fail("three positive gains [1/s^2]");
+    if (!(s.kd.array() >= 0).all()) c.at("kd").fail("three non-negative gains [1/s]");
+  } else {
+    c.at("kind").fail("'mpc' (exact QP every tick), 'epc' (database) or 'pd'");
+  }
+  if (c.has("feedforward")) s.feedforward = load_feedforward(c.at("feedforward"), s.feedforward);
+  return s;
+}
+
+std::unique_ptr<TrackingController> make_controller(const ControllerSpec& c,
+                                                    const VehicleConfig& vehicle, bool want_plan,
+                                                    const DatabaseLoader& load) {
+  if (c.kind == "pd") return std::make_unique<PdController>(c.kp, c.kd, c.feedforward);
+  DatabaseData base = database_data(vehicle, c.problem);
+  if (c.kind == "mpc") return std::make_unique<MpcController>(std::move(base), c.feedforward);
+  if (c.database.empty())
+    throw std::runtime_error("controller '" + c.id +
+                             "': kind epc needs a database (key 'database' or --database " +
+                             c.id + "=PATH; build one with epc build)");
+  DatabaseData d;
+  std::string error;
+  if (!load || !load(c.database, d, error))
+    throw std::runtime_error("controller '" + c.id + "': " + c.database + ": " + error);
+  if (d.model != c.problem.model)
+    throw std::runtime_error("controller '" + c.id + "': " + c.database + " holds a " + d.model +
+                             " database, the problem is " + c.problem.model);
+  std::shared_ptr<const Database> db = Database::create(std::move(d), &error);
+  if (!db) throw std::runtime_error("controller '" + c.id + "': " + c.database + ": " + error);
+  return std::make_unique<EpcController>(std::move(db), c.feedforward, c.check_exact, want_plan);
+}
+
+FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const ReferenceSpec& ref,
+                 const DatabaseLoader& load) {
+  const std::string model = cs.kind == "pd" ? "outer_loop" : cs.problem.model;
+  const auto plants = make_plants(cs.plant, spec.vehicle, model);
+  const std::unique_ptr<Plant> plant = plants->make(spec.seed);
+  const std::unique_ptr<TrackingController> ctl =
+      make_controller(cs, spec.vehicle, plant->wants_plan(), load);
+  FlightRecord rec;
+  rec.controller = cs.name;
+  rec.reference = ref.name;
+  const Trajectory& traj = *ref.trajectory;
+  const ReferenceSample r0 = traj.sample(0.0);
+  plant->reset(r0.p, r0.v, r0.yaw);
+  const double period = plant->period();
+  const long ticks = std::max(1L, static_cast<long>(std::floor(ref.duration / period + 1e-9)));
+  Vec x(plant->state_size()), truth(plant->state_size()), x12(12), plan;
+  const bool rigid = plant->vehicle_state(x12);
+  rec.max_tilt = rigid ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+  Vec3 abs_sum = Vec3::Zero();
+  for (long k = 0; k < ticks; ++k) {
+    const double t = static_cast<double>(k) * period;
+    const ReferenceSample ref_t = traj.sample(t);
+    plant->truth(truth);
+    const Vec3 e = truth.head<3>() - ref_t.p;
+    double roll = 0, pitch = 0;
+    if (rigid) {
+      plant->vehicle_state(x12);
+      roll = x12(6);
+      pitch = x12(7);
+      const double tilt = std::acos(std::clamp(std::cos(roll) * std::cos(pitch), -1.0, 1.0));
+      rec.max_tilt = std::max(rec.max_tilt, tilt);
+    }
+    rec.t.push_back(t);
+    rec.p.push_back(truth.head<3>());
+    rec.p_ref.push_back(ref_t.p);
+    rec.roll.push_back(roll);
+    rec.pitch.push_back(pitch);
+    if (!truth.allFinite() || e.norm() > spec.divergence_distance ||
+        (rigid && rec.max_tilt > 1.5)) {
+      rec.diverged = true;
+      rec.diverged_at = t;
+      break;
+    }
+    abs_sum += e.cwiseAbs();
+    rec.max_error = std::max(rec.max_error, e.norm());
+    rec.max_abs_velocity = rec.max_abs_velocity.cwiseMax(truth.segment<3>(3).cwiseAbs());
+    ++rec.ticks;
+
+    plant->estimate(x);
+    const int used = ctl->command(x, traj, t, plan);
+    if (model == "outer_loop")
+      rec.max_abs_acceleration = std::max(rec.max_abs_acceleration, plan.head<3>().norm());
+    PlantCommand cmd{plan.head(used), ctl->plan_dt(), &ref_t};
+    cmd.attitude_feedforward = ctl->attitude_feedforward();
+    plant->apply(cmd);
+  }
+  rec.flown_s = static_cast<double>(rec.ticks) * period;
+  if (rec.ticks > 0) rec.mae = abs_sum / static_cast<double>(rec.ticks);
+  const double physics = static_cast<double>(rec.ticks) * period * cs.plant.simulator.physics_rate_hz;
+  rec.saturated_fraction =
+      physics > 0 ? static_cast<double>(plant->saturated_steps()) / physics : 0.0;
+  rec.stats = ctl->stats;
+  return rec;
+}
+
+}  // namespace
+
+ExperimentSpec load_experiment(const std::string& path) {
+  const YamlReader root = YamlReader::load(path);
+  root.allow_only({"title", "vehicle", "simulator", "seed", "divergence_distance", "references",
+                   "controllers"});
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  ExperimentSpec s;
+  s.file = path;
+  s.title = root.has("title") ? root.at("title").as_string() : path;
+  s.vehicle = load_vehicle_config(resolve(dir, root.at("vehicle").as_string()));
+  const PlantConfig plant = root.has("simulator") ? load_plant(root.at("simulator")) : PlantConfig{};
+  if (root.has("seed")) {
+    const int seed = root.at("seed").as_int();
+    if (seed < 0) root.at("seed").fail("an integer >= 0");
+    s.seed = static_cast<std::uint64_t>(seed);
+  }
+  if (root.has("divergence_distance")) {
+    s.divergence_distance = root.at("divergence_distance").as_double();
+    if (!(s.divergence_distance > 0)) root.at("divergence_distance").fail("a positive distance [m]");
+  }
+  const YamlReader refs = root.at("references");
+  if (!refs.is_sequence() || refs.size() == 0) refs.fail("a non-empty list of references");
+  for (std::size_t i = 0; i < refs.size(); ++i) s.references.push_back(load_reference(refs.at(i), dir));
+  const YamlReader ctls = root.at("controllers");
+  if (!ctls.is_sequence() || ctls.size() == 0) ctls.fail("a non-empty list of controllers");
+  for (std::size_t i = 0; i < ctls.size(); ++i) {
+    ControllerSpec c = load_controller(ctls.at(i), dir, plant);
+    for (const ControllerSpec& o : s.controllers)
+      if (o.id == c.id) ctls.at(i).at("id").fail("an id not used by another controller");
+    s.controllers.push_back(std::move(c));
+  }
+  return s;
+}
+
+std::vector<FlightRecord> run_experiment(const ExperimentSpec& spec, const DatabaseLoader& load) {
+  std::vector<FlightRecord> out;
+  for (const ReferenceSpec& ref : spec.references)
+    for (const ControllerSpec& c : spec.controllers) out.push_back(fly(spec, c, ref, load));
+  return out;
+}
+
+std::string format_experiment(const ExperimentSpec& spec, const std::vector<FlightRecord>& recs) {
+  std::ostringstream os;
+  char line[512];
+  os << spec.title << "\n\n";
+  std::snprintf(line, sizeof line, "%-24s %-22s %8s %8s %8s %8s %7s %6s %6s  %s\n", "controller",
+                "reference", "MAE x", "MAE y", "MAE z", "max err", "max|v|", "tilt", "sat",
+                "result");
+  os << line;
+  std::snprintf(line, sizeof line, "%-24s %-22s %8s %8s %8s %8s %7s %6s %6s\n", "", "", "[cm]",
+                "[cm]", "[cm]", "[cm]", "[m/s]", "[rad]", "[%]");
+  os << line;
+  for (const FlightRecord& r : recs) {
+    const double vmax = r.max_abs_velocity.head<2>().norm();
+    std::string result = "tracked";
+    if (r.diverged) {
+      char b[64];
+      std::snprintf(b, sizeof b, "diverged at %.2f s", r.diverged_at);
+      result = b;
+    } else if (r.saturated_fraction > 0.05) {
+      result = "tracked, rotors saturating";
+    }
+    std::snprintf(line, sizeof line, "%-24s %-22s %8.3f %8.3f %8.3f %8.2f %7.2f %6.3f %6.1f  %s\n",
+                  r.controller.c_str(), r.reference.c_str(), 100 * r.mae(0), 100 * r.mae(1),
+                  100 * r.mae(2), 100 * r.max_error, vmax, r.max_tilt,
+                  100 * r.saturated_fraction, result.c_str());
+    os << line;
+  }
+  os << "\n";
+  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s\n", "controller",
+                "reference", "ticks", "QP", "DB hits", "fallback", "tick med", "tick p99",
+                "max|u-u_QP|");
+  os << line;
+  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s\n", "", "", "", "solves",
+                "", "", "[us]", "[us]");
+  os << line;
+  for (const FlightRecord& r : recs) {
+    const ControllerStats& s = r.stats;
+    char dev[32] = "-";
+    if (s.compared > 0) std::snprintf(dev, sizeof dev, "%.1e", s.max_deviation);
+    std::snprintf(line, sizeof line, "%-24s %-22s %7ld %8ld %8ld %9ld %11.2f %11.2f %12s\n",
+                  r.controller.c_str(), r.reference.c_str(), s.ticks, s.qp_solves, s.hits,
+                  s.fallbacks, quantile(s.tick_us, 0.5), quantile(s.tick_us, 0.99), dev);
+    os << line;
+  }
+  return os.str();
+}
+
+}  // namespace epc::compiler

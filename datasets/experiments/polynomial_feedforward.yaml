@@ -1,0 +1,45 @@
+# Experiments 2 and 3 (report section 2.6.1-2.6.2, fig. 2.3): an aggressive 4 m rest-to-rest
+# 7th-order polynomial in 1.5 s, flown by the full-state MPC and by the cascaded MPC (outer
+# position MPC over the attitude PD), each with feedforward off and on. Off: no input
+# reference (uref = hover) and no flatness state references (attitude, body rates; for the
+# cascaded loop no attitude-loop feedforward). On: both.
+title: "4 m in 1.5 s polynomial: full-state vs cascaded MPC, feedforward off / on"
+vehicle: ../vehicles/hexarotor.yaml
+simulator:
+  physics_rate: 1000
+  inner_rate: 200
+  outer_rate: 100
+  max_tilt: 1.3
+  attitude_kp: [900, 900, 100]
+  attitude_kd: [48, 48, 16]
+references:
+  - name: polynomial 4 m 1.5 s
+    trajectory:
+      - family: polynomial
+        count: 1
+        seed: 1
+        waypoints: [[0, 0, 1], [3, 2.4, 2.2]]
+        segment_times: [1.5]
+        duration: 1.5
+    duration: 3
+controllers:
+  - id: fse_off
+    name: full-state, no ff
+    kind: mpc
+    problem: ../problems/full_state.yaml
+    feedforward: {input: false, state: false}
+  - id: cas_off
+    name: cascaded, no ff
+    kind: mpc
+    problem: ../problems/outer_loop_unbounded_velocity.yaml
+    feedforward: {input: false, state: false}
+  - id: fse_on
+    name: full-state, ff
+    kind: mpc
+    problem: ../problems/full_state.yaml
+    feedforward: {input: true, state: true}
+  - id: cas_on
+    name: cascaded, ff
+    kind: mpc
+    problem: ../problems/outer_loop_unbounded_velocity.yaml
+    feedforward: {input: true, state: true}

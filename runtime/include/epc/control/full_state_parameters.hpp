@@ -1,0 +1,96 @@
+#pragma once
+// Run-time QP parameters of the full-state MPC (report sections 2.1.1, 2.3, 2.6.1): one loop,
+// state x = [p v phi theta psi w] (eq. 2.1), input u = [F tau] (eq. 2.2), absolute.
+//
+// The model is nonlinear and its linearization depends on the operating point, yet a database
+// stores controllers of one fixed (A, B). The scheme (docs/full_state.md):
+//   - Yaw-aligned frame. Position, velocity and yaw are expressed in the world frame rotated by
+//     the current yaw psi_0, so the vehicle's own yaw is always 0 there. The dynamics are
+//     invariant under rotations about the vertical, so the hover linearization at yaw 0 is the
+//     hover linearization at every yaw: one (A, B) serves every heading. Roll, pitch and the
+//     body rates do not change under that rotation.
+//   - Vertical thrust as the input. The MPC's first input is the vertical component of the
+//     thrust, F_v = F cos(phi) cos(theta), and the wrench applied is F = F_v / (cos(phi)
+//     cos(theta)) at the estimated attitude (to_wrench). This makes the vertical channel exact
+//     at every tilt, which the hover Jacobian (thrust along z_W) is not: tilted at 1 rad, the
+//     hover model overestimates the vertical effect of a thrust change by 1 / cos(1) = 1.85x.
+//   - Residual in c~. About the current state x_c the model is
+//       x' ~ f(x_c, u_h) + Ac (x - x_c) + Bc (u - u_h),
+//     with Ac, Bc the hover Jacobians (eq. 2.10-2.11) and u_h = [m g 0 0 0] in the vertical-
+//     thrust input (f is evaluated at the true thrust m g / (cos phi cos theta)). In the deviation
+//     coordinates of the QP (x_0 = 0) the exact zero-order-hold step is
+//       xbar_{k+1} = A xbar_k + B u_k + c,   c = Gamma (f(x_c, u_h) - Bc u_h),
+//     Gamma = int_0^dt e^{Ac s} ds. The zeroth-order term is exact at the current state (tilt,
+//     rates, gyroscopic coupling); what is approximated is only how the dynamics respond to
+//     deviations from it. For the linear outer-loop model this is c = (A - I) x, the same
+//     "free motion" term the outer loop uses.
+// Every quantity is a run-time parameter of the fixed QP, so the same database and Markov
+// ordering answer at every operating point.
+#include "epc/control/feedforward.hpp"
+#include "epc/dynamics/full_state.hpp"
+#include "epc/dynamics/vehicle.hpp"
+#include "epc/mpc/condensed.hpp"
+#include "epc/mpc/problem.hpp"
+
+namespace epc {
+
+/// One sample of a position reference: position, velocity and the flat output (acceleration,
+/// jerk, snap, yaw and its derivatives), world frame, z up.
+struct StateReference {
+  Vec3 p = Vec3::Zero();
+  Vec3 v = Vec3::Zero();
+  FlatOutput flat;
+};
+
+/// Which feedforward a controller uses (issue: switchable per controller).
+///   input: uref_k = the flatness wrench [F tau](t_k) (eq. 2.13, 2.24 and Euler's equation);
+///          off: uref_k = the hover input (the weights pull towards hover).
+///   state: attitude and body-rate references from flatness (eq. 2.13-2.19); off: level
+///          attitude at the reference yaw and zero body rates.
+/// Position, velocity and yaw references are the trajectory's in both cases.
+struct FeedforwardSwitch {
+  bool input = true;
+  bool state = true;
+};
+
+class FullStateParameters {
+ public:
+  /// `problem`: the full-state MPC (nx 12, nu 4) discretized about hover at yaw 0 (what
+  /// epc::compiler::build_problem makes for model full_state); `vehicle`: its mass, inertia,
+  /// gravity. Allocates; throws nothing (sizes are the caller's contract: valid() says).
+  FullStateParameters(const MpcProblem& problem, const VehicleParams& vehicle);
+
+  /// True when the problem has the full-state sizes.
+  bool valid() const { return valid_; }
+
+  /// Writes r, c, uref, gx, gu of `out` (sizes of MpcParameters::nominal(problem)) for the
+  /// state estimate x (12, world frame, eq. 2.1 order) and the reference at the tick and at
+  /// the N prediction steps: refs[k] at t + k dt, k = 0..N (N + 1 samples). Does not allocate.
+  void form(ConstVecRef x, const StateReference* refs, const FeedforwardSwitch& feedforward,
+            MpcParameters& out);
+
+  /// Maps the MPC's input u = [F_v tau] (4) to the wrench [F tau] at the attitude of the last
+  /// form(): F = F_v / (cos(phi) cos(theta)), the cosine product floored at kMinVerticalShare so
+  /// that a near-horizontal estimate cannot ask for unbounded thrust. Does not allocate.
+  void to_wrench(VecRef u) const { u(0) *= thrust_scale_; }
+  /// 1 / max(kMinVerticalShare, cos(phi) cos(theta)) of the last form().
+  double thrust_scale() const { return thrust_scale_; }
+  static constexpr double kMinVerticalShare = 0.2;
+
+  /// The aligned current state x_c of the last form() (12): what c was computed from.
+  const Vec& aligned_state() const { return xc_; }
+  /// Gamma = int_0^dt e^{Ac s} ds (12 x 12).
+  const Mat& gamma() const { return gamma_; }
+
+ private:
+  const MpcProblem* problem_;
+  VehicleParams vehicle_;
+  FullStateModel model_;
+  bool valid_ = false;
+  Mat Ac_, Bc_, gamma_, uff_;
+  Vec uh_, gu_, u_true_;
+  double thrust_scale_ = 1.0;
+  Vec xc_, xdot_, d_, xr_, gx_scratch_;
+};
+
+}  // namespace epc

@@ -1,0 +1,118 @@
+#include "epc/control/full_state_parameters.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace epc {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Angle in (-pi, pi].
+double wrap(double a) {
+  a = std::remainder(a, 2.0 * kPi);
+  return a <= -kPi ? a + 2.0 * kPi : a;
+}
+
+// Gamma = int_0^dt e^{Ac s} ds = sum_k Ac^k dt^{k+1} / (k+1)!. The hover Jacobian of the
+// full-state model is nilpotent (integrator chains), so the series is exact after a few
+// terms; the loop also covers a general Ac with |Ac dt| of order one.
+Mat integrated_exponential(const Mat& Ac, double dt) {
+  const Index n = Ac.rows();
+  Mat term = Mat::Identity(n, n) * dt;  // Ac^k dt^{k+1} / (k+1)!
+  Mat sum = term;
+  for (int k = 1; k < 60; ++k) {
+    term = (Ac * term) * (dt / static_cast<double>(k + 1));
+    sum += term;
+    if (term.cwiseAbs().maxCoeff() <= 1e-18 * sum.cwiseAbs().maxCoeff()) break;
+  }
+  return sum;
+}
+
+}  // namespace
+
+FullStateParameters::FullStateParameters(const MpcProblem& problem, const VehicleParams& vehicle)
+    : problem_(&problem), vehicle_(vehicle), model_(vehicle) {
+  valid_ = problem.nx == FullStateModel::kNx && problem.nu == FullStateModel::kNu &&
+           problem.N >= 1 && problem.dt > 0;
+  Ac_ = Mat::Zero(12, 12);
+  Bc_ = Mat::Zero(12, 4);
+  uh_ = model_.hover_input();
+  model_.jacobians(Vec::Zero(12), uh_, Ac_, Bc_);
+  gu_ = problem.stacked_gu();
+  u_true_ = uh_;
+  gamma_ = integrated_exponential(Ac_, problem.dt);
+  xc_ = Vec::Zero(12);
+  xdot_ = Vec::Zero(12);
+  d_ = Vec::Zero(12);
+  xr_ = Vec::Zero(12);
+  uff_ = Mat::Zero(4, problem.N + 1);
+}
+
+void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
+                               const FeedforwardSwitch& feedforward, MpcParameters& out) {
+  const MpcProblem& p = *problem_;
+  const int N = p.N;
+  const double psi0 = x(8);
+  const double c0 = std::cos(psi0), s0 = std::sin(psi0);
+  // World -> yaw-aligned frame: rotation by -psi0 about z.
+  const auto align = [c0, s0](const Vec3& w) {
+    return Vec3(c0 * w.x() + s0 * w.y(), -s0 * w.x() + c0 * w.y(), w.z());
+  };
+  xc_.segment<3>(0) = align(x.segment<3>(0));
+  xc_.segment<3>(3) = align(x.segment<3>(3));
+  xc_(6) = x(6);
+  xc_(7) = x(7);
+  xc_(8) = 0.0;
+  xc_.segment<3>(9) = x.segment<3>(9);
+
+  // c = Gamma (f(x_c, u_h) - Bc u_h): the exact free motion from x_c to first order, with the
+  // hover input in vertical-thrust terms (the true thrust that holds m g vertically).
+  thrust_scale_ = 1.0 / std::max(kMinVerticalShare, std::cos(x(6)) * std::cos(x(7)));
+  u_true_ = uh_;
+  u_true_(0) *= thrust_scale_;
+  model_.f(xc_, u_true_, xdot_);
+  d_.noalias() = xdot_ - Bc_ * uh_;
+  out.c.noalias() = gamma_ * d_;
+
+  // Yaw references relative to psi0, continuous over the horizon even across +-pi.
+  const double yaw_offset = wrap(refs[1].flat.yaw - psi0) - refs[1].flat.yaw;
+  Feedforward ff;
+  for (int k = 0; k <= N; ++k) {
+    const StateReference& ref = refs[k];
+    if (feedforward.state || feedforward.input) flat_feedforward(vehicle_, ref.flat, ff);
+    if (k >= 1) {
+      xr_.segment<3>(0) = align(ref.p);
+      xr_.segment<3>(3) = align(ref.v);
+      if (feedforward.state) {
+        xr_(6) = ff.attitude(0);
+        xr_(7) = ff.attitude(1);
+        xr_.segment<3>(9) = ff.body_rates;
+      } else {
+        xr_(6) = 0.0;
+        xr_(7) = 0.0;
+        xr_.segment<3>(9).setZero();
+      }
+      xr_(8) = ref.flat.yaw + yaw_offset;
+      out.r.segment(static_cast<Index>(k - 1) * 12, 12) = xr_ - xc_;
+    }
+    if (feedforward.input) {
+      uff_(0, k) = ff.thrust * ff.rotation(2, 2);  // vertical component of the flatness thrust
+      uff_.col(k).tail<3>() = feedforward_torque(vehicle_, ff);
+    }
+  }
+  // The input is held over each step: its reference is the flatness input averaged over the
+  // step (trapezoid), not the value at the step's start, which would lag the reference by
+  // half a step.
+  for (int k = 0; k < N; ++k) {
+    auto u = out.uref.segment(static_cast<Index>(k) * 4, 4);
+    if (feedforward.input)
+      u = 0.5 * (uff_.col(k) + uff_.col(k + 1));
+    else
+      u = uh_;
+  }
+  p.deviation_state_bounds(xc_, out.gx);
+  out.gu = gu_;
+}
+
+}  // namespace epc
