@@ -28,5 +28,5 @@ controllers:
   - id: pd
     name: cascaded PD
     kind: pd
-    kp: [4, 4, 4]
-    kd: [3.2, 3.2, 3.2]
+    kp: [6, 6, 6]
+    kd: [4, 4, 4]

@@ -18,7 +18,7 @@ stop:
   target_coverage: 0.99995   # over the last coverage_window ticks
   coverage_window: 200000
   min_trajectories: 400
-max_controllers_per_table: 100   # least visited pruned at the end
+max_controllers_per_table: 1500  # least visited pruned at the end; the x-pitch and y-roll blocks meet 10^4 sets
 checkpoint_interval: 30      # s
 trajectories:
   - family: circle

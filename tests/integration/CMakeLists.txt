@@ -45,3 +45,12 @@ if(TARGET epc)
       ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/report)
   set_tests_properties(Integration.Report PROPERTIES LABELS integration TIMEOUT 600)
 endif()
+
+# epc experiment end to end: the committed experiment files (report chapter 2, section 3.3.1)
+# in short form, their qualitative results, database = exact MPC, and errors.
+if(TARGET epc)
+  add_test(NAME Integration.Experiment
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_experiment.sh $<TARGET_FILE:epc>
+      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/experiment)
+  set_tests_properties(Integration.Experiment PROPERTIES LABELS integration TIMEOUT 600)
+endif()

@@ -34,7 +34,7 @@ struct BuildOptions {
   bool no_evaluation = false;
   std::string checkpoint;
   double checkpoint_interval = 0;
-  std::string name = "outer_loop";
+  std::string name;  // empty: the problem's model name
 };
 
 BuildOptions g_build;
@@ -78,11 +78,12 @@ int run_build(const BuildOptions& o) {
       cfg.digest ^ mix_stream(o.seed, static_cast<std::uint64_t>(shard_index) * 65599u +
                                           static_cast<std::uint64_t>(shard_count));
   DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
-  if (const std::string bad = io::check_database_name(o.name); !bad.empty()) {
+  const std::string name = o.name.empty() ? cfg.project.problem.model : o.name;
+  if (const std::string bad = io::check_database_name(name); !bad.empty()) {
     std::fprintf(stderr, "epc build: --name: %s\n", bad.c_str());
     return 2;
   }
-  base.name = o.name;
+  base.name = name;
   const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
   Exploration ex(base, interleave(cfg.trajectories), plants, settings);
 
@@ -229,8 +230,8 @@ void register_build(CLI::App& app) {
   sub->add_option("--checkpoint-interval", g_build.checkpoint_interval,
                   "Seconds between checkpoints (default: the exploration config's)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--name", g_build.name, "Name of the database inside the artifact")
-      ->capture_default_str();
+  sub->add_option("--name", g_build.name,
+                  "Name of the database inside the artifact (default: the problem's model)");
   sub->add_flag("--no-evaluation", g_build.no_evaluation,
                 "Skip the held-out evaluation after the build");
   sub->add_flag("-q,--quiet", g_build.quiet, "No progress and no summary");

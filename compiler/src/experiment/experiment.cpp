@@ -43,6 +43,11 @@ ReferenceSpec load_reference(const YamlReader& r, const std::string& dir) {
     if (!(b.t > 0)) s.at("at").fail("a positive step time [s]");
     a.yaw = b.yaw = s.has("yaw") ? s.at("yaw").as_double() : 0.0;
     const double d = r.has("duration") ? r.at("duration").as_double() : b.t + 5.0;
+    ref.step = true;
+    ref.from = a.p;
+    ref.to = b.p;
+    ref.step_at = b.t;
+    if ((b.p - a.p).norm() == 0) s.at("to").fail("a setpoint other than 'from'");
     ref.trajectory = std::make_shared<StepTrajectory>(std::vector<StepSetpoint>{a, b}, d);
   } else {
     const std::vector<TrajectoryFamily> fams = load_trajectory_families(r.at("trajectory"), dir);
@@ -172,6 +177,21 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
   rec.saturated_fraction =
       physics > 0 ? static_cast<double>(plant->saturated_steps()) / physics : 0.0;
   rec.stats = ctl->stats;
+  if (ref.step) {
+    // Progress along the step direction: 0 at `from`, 1 at `to`.
+    const Vec3 d = ref.to - ref.from;
+    double t10 = -1, t90 = -1, peak = 0;
+    for (std::size_t k = 0; k < rec.t.size(); ++k) {
+      const double s = (rec.p[k] - ref.from).dot(d) / d.squaredNorm();
+      if (rec.t[k] < ref.step_at) continue;
+      if (t10 < 0 && s >= 0.1) t10 = rec.t[k];
+      if (t90 < 0 && s >= 0.9) t90 = rec.t[k];
+      peak = std::max(peak, s);
+    }
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    rec.rise_time = t10 >= 0 && t90 >= 0 ? t90 - t10 : nan;
+    rec.overshoot = 100.0 * std::max(0.0, peak - 1.0);
+  }
   return rec;
 }
 
@@ -243,6 +263,25 @@ std::string format_experiment(const ExperimentSpec& spec, const std::vector<Flig
                   100 * r.mae(2), 100 * r.max_error, vmax, r.max_tilt,
                   100 * r.saturated_fraction, result.c_str());
     os << line;
+  }
+  bool any_step = false;
+  for (const ReferenceSpec& ref : spec.references) any_step = any_step || ref.step;
+  if (any_step) {
+    os << "\n";
+    std::snprintf(line, sizeof line, "%-24s %-22s %10s %10s\n", "controller", "reference",
+                  "rise [s]", "overshoot");
+    os << line;
+    std::snprintf(line, sizeof line, "%-24s %-22s %10s %10s\n", "", "", "10-90 %", "[%]");
+    os << line;
+    std::size_t i = 0;
+    for (const ReferenceSpec& ref : spec.references)
+      for (std::size_t c = 0; c < spec.controllers.size(); ++c, ++i) {
+        if (!ref.step) continue;
+        const FlightRecord& r = recs[i];
+        std::snprintf(line, sizeof line, "%-24s %-22s %10.3f %10.1f\n", r.controller.c_str(),
+                      r.reference.c_str(), r.rise_time, r.overshoot);
+        os << line;
+      }
   }
   os << "\n";
   std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s\n", "controller",

@@ -33,6 +33,10 @@ struct ReferenceSpec {
   std::string name;
   std::shared_ptr<const Trajectory> trajectory;
   double duration = 0;  ///< flown [s]
+  /// Step references: the setpoints and the step time (for rise time and overshoot).
+  bool step = false;
+  Vec3 from = Vec3::Zero(), to = Vec3::Zero();
+  double step_at = 0;
 };
 
 struct ExperimentSpec {
@@ -60,6 +64,9 @@ struct FlightRecord {
   double max_tilt = 0;              ///< rad (NaN for the double integrator)
   double saturated_fraction = 0;    ///< physics steps with a rotor at its limit
   double max_abs_acceleration = 0;  ///< of the command, outer-loop controllers [m/s^2]
+  /// Step references: 10-90 % rise time [s] and overshoot [% of the step] along the step's
+  /// direction; NaN when not reached.
+  double rise_time = 0, overshoot = 0;
   ControllerStats stats;
   /// Time series (every tick): t, p, p_ref, roll, pitch.
   std::vector<double> t;

@@ -1,0 +1,102 @@
+#!/usr/bin/env bash
+# epc experiment end to end: the committed experiment files fly, their tables carry the
+# report's qualitative results, the database controllers equal the exact MPC wherever they
+# answer, and bad input exits 2 naming the file and key.
+#   test_experiment.sh EPC SOURCE_DIR WORK_DIR
+set -u
+epc="$1"
+src="$2"
+work="$3"
+rm -rf "$work" && mkdir -p "$work"
+export SOURCE_DATE_EPOCH=1700000000
+fail() { echo "FAIL: $*"; exit 1; }
+exp="$src/datasets/experiments"
+
+# Column of a row of the first table: $1 file, $2 controller name, $3 reference prefix,
+# $4 field counted from the end of the name and reference (1 = MAE x).
+field() {
+  /usr/bin/python3 - "$@" <<'PY'
+import sys
+path, ctl, ref, col = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+for line in open(path):
+    if line.startswith(ctl) and line[25:].startswith(ref):
+        print(line[48:].split()[col - 1]); break
+else:
+    sys.exit("no row %s / %s" % (ctl, ref))
+PY
+}
+less_than() { /usr/bin/python3 -c "import sys; sys.exit(0 if float('$1') < float('$2') else 1)"; }
+
+# 1. Step responses: both controllers track, with comparable rise times (within 25 %).
+"$epc" experiment "$exp/step_response.yaml" > "$work/step.txt" || fail "step_response"
+grep -q "diverged" "$work/step.txt" && fail "a step response diverged"
+/usr/bin/python3 - "$work/step.txt" <<'PY' || fail "rise times not comparable"
+import sys
+rise = {}
+for line in open(sys.argv[1]):
+    parts = line.split()
+    if len(parts) >= 2 and "step" in line and line.rstrip().count(" ") and len(line) < 80:
+        try: rise[(line[:25].strip(), line[25:48].strip())] = float(parts[-2])
+        except ValueError: pass
+for axis in "xyz":
+    a, b = rise[("full-state MPC", axis + " step 1 m")], rise[("cascaded PD", axis + " step 1 m")]
+    assert abs(a - b) <= 0.25 * b, (axis, a, b)
+PY
+echo "PASS step responses"
+
+# 2-3. Feedforward at least halves the cascaded controller's error on every axis (3.5x, 4x and
+# 2.4x when this was written), and cuts the full-state controller's vertical error.
+"$epc" experiment "$exp/polynomial_feedforward.yaml" --csv "$work/csv" > "$work/poly.txt" ||
+  fail "polynomial_feedforward"
+for col in 1 2 3; do
+  off=$(field "$work/poly.txt" "cascaded, no ff" polynomial $col)
+  on=$(field "$work/poly.txt" "cascaded, ff" polynomial $col)
+  less_than "$(/usr/bin/python3 -c "print(2 * $on)")" "$off" || fail "cascaded ff $on vs $off (col $col)"
+done
+off=$(field "$work/poly.txt" "full-state, no ff" polynomial 3)
+on=$(field "$work/poly.txt" "full-state, ff" polynomial 3)
+less_than "$on" "$off" || fail "full-state ff z $on vs $off"
+n=$(ls "$work/csv"/*.csv | wc -l)
+[ "$n" -eq 4 ] || fail "expected 4 time series, got $n"
+head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" | grep -q "^t,x,y,z,x_ref" ||
+  fail "time-series header"
+echo "PASS feedforward"
+
+# 4. At 3.3 g, bounding the commanded acceleration keeps the altitude the unconstrained loop
+# loses.
+"$epc" experiment "$exp/aggressive_constraints.yaml" > "$work/agg.txt" || fail "aggressive"
+zu=$(field "$work/agg.txt" "cascaded, unconstrained" "11.2 m/1.6 s" 3)
+zc=$(field "$work/agg.txt" "cascaded, outer 14.6" "11.2 m/1.6 s" 3)
+less_than "$(/usr/bin/python3 -c "print(2 * $zc)")" "$zu" || fail "constrained z $zc vs $zu"
+echo "PASS constraints"
+
+# 5. The database controllers answer as the exact MPC (compared on every hit).
+"$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/outer.h5" -q --threads 2 ||
+  fail "epc build outer"
+"$epc" build "$src/datasets/configs/full_state_ci.yaml" -o "$work/fs.h5" -q --threads 2 ||
+  fail "epc build full state"
+"$epc" experiment "$exp/step_6m.yaml" --database fse_db="$work/fs.h5" \
+  --database cascaded_db="$work/outer.h5" > "$work/step6.txt" || fail "step_6m"
+for ctl in "full-state EPC" "cascaded EPC"; do
+  dev=$(grep "^$ctl " "$work/step6.txt" | tail -1 | awk '{print $NF}')
+  hits=$(grep "^$ctl " "$work/step6.txt" | tail -1 | awk '{print $(NF-4)}')
+  [ "$hits" -gt 0 ] || fail "$ctl: no database hits"
+  less_than "$dev" 1e-8 || fail "$ctl deviates from the exact MPC by $dev"
+done
+echo "PASS database = exact MPC"
+
+# Errors: exit 2, naming what is wrong.
+expect_error() {  # $1 expected text, rest: command
+  local want="$1"; shift
+  "$@" > "$work/err.out" 2>&1
+  local rc=$?
+  [ $rc -eq 2 ] || { cat "$work/err.out"; fail "exit $rc, expected 2: $*"; }
+  grep -q -- "$want" "$work/err.out" || { cat "$work/err.out"; fail "message lacks '$want'"; }
+}
+sed "s/kind: pd/kind: lqr/; s#\.\./#$src/datasets/#" "$exp/step_response.yaml" > "$work/bad_kind.yaml"
+expect_error "bad_kind.yaml:" "$epc" experiment "$work/bad_kind.yaml"
+expect_error "names no controller" "$epc" experiment "$exp/step_6m.yaml" --database nope=x.h5
+expect_error "ID=PATH" "$epc" experiment "$exp/step_6m.yaml" --database fse_db
+expect_error "needs a database" "$epc" experiment "$exp/step_6m.yaml"
+expect_error "not epc" "$epc" experiment "$exp/step_6m.yaml" --database pd="$work/fs.h5"
+echo "PASS errors"
