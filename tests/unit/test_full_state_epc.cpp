@@ -80,7 +80,8 @@ TEST(FullStateParameters, GammaIsTheIntegratedExponentialOfTheProblem) {
 }
 
 // The one-step prediction of the QP's model, x_c + B u + c, against an RK4 integration of the
-// nonlinear model (eq. 2.4-2.9) from the same state under the same wrench: the error is the
+// nonlinear model (eq. 2.4-2.9) from the same state under the same wrench, with the residual
+// evaluated at the applied thrust (the operating thrust, as in closed loop): the error is the
 // linearization's, second order in the step, so halving dt divides it by about four.
 TEST(FullStateParameters, OneStepPredictionConvergesAtSecondOrder) {
   const compiler::ProjectConfig cfg = full_state_config();
@@ -90,6 +91,8 @@ TEST(FullStateParameters, OneStepPredictionConvergesAtSecondOrder) {
   int checked = 0;
   for (int c = 0; c < cases; ++c) {
     const Vec x = random_state(rng, 0.5);
+    const double mg = cfg.vehicle.params.mass * cfg.vehicle.params.gravity;
+    const double thrust = mg * std::uniform_real_distribution<double>(0.6, 1.6)(rng);
     double err[2];
     for (int h = 0; h < 2; ++h) {
       const double dt = h == 0 ? 0.02 : 0.01;
@@ -97,10 +100,11 @@ TEST(FullStateParameters, OneStepPredictionConvergesAtSecondOrder) {
       FullStateParameters f(p, cfg.vehicle.params);
       const auto refs = random_refs(rng, p.N + 1);
       MpcParameters th = MpcParameters::nominal(p);
+      f.set_operating_thrust(thrust);
       f.form(x, refs.data(), FeedforwardSwitch{}, th);
-      // The hover input in the MPC's terms: vertical thrust m g.
+      // The input in the MPC's terms: vertical thrust, no torque.
       Vec u = Vec::Zero(4);
-      u(0) = cfg.vehicle.params.mass * cfg.vehicle.params.gravity;
+      u(0) = thrust;
       const Vec predicted = f.aligned_state() + p.B * u + th.c;
       Vec wrench = u;
       f.to_wrench(wrench);

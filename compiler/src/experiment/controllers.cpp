@@ -82,6 +82,7 @@ EpcController::EpcController(std::shared_ptr<const Database> db,
 
 int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& plan) {
   const MpcProblem& p = db_->data().problem;
+  const double thrust_op = former_.operating_thrust();
   const auto t0 = Clock::now();
   former_.form(x, traj, t, theta_);
   const QueryResult r = ws_.query(theta_, query_, u_);
@@ -96,6 +97,7 @@ int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
     ++stats.fallbacks;
   if (exact_ && hit) {
     const long failures = exact_->stats.qp_failures;
+    exact_->set_operating_thrust(thrust_op);
     exact_->command(x, traj, t, plan_exact_);
     if (exact_->stats.qp_failures == failures) {
       stats.max_deviation = std::max(

@@ -41,6 +41,8 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   model_.jacobians(Vec::Zero(12), uh_, Ac_, Bc_);
   gu_ = problem.stacked_gu();
   u_true_ = uh_;
+  u_op_ = uh_;
+  thrust_op_ = uh_(0);
   gamma_ = integrated_exponential(Ac_, problem.dt);
   xc_ = Vec::Zero(12);
   xdot_ = Vec::Zero(12);
@@ -69,10 +71,16 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
   // c = Gamma (f(x_c, u_h) - Bc u_h): the exact free motion from x_c to first order, with the
   // hover input in vertical-thrust terms (the true thrust that holds m g vertically).
   thrust_scale_ = 1.0 / std::max(kMinVerticalShare, std::cos(x(6)) * std::cos(x(7)));
-  u_true_ = uh_;
+  // The thrust it is evaluated at is the operating thrust (the last command's, see
+  // set_operating_thrust): the horizontal push of the thrust at the current tilt,
+  // F_v tan(theta) / m, is then exact at the thrust the vehicle is about to use, where the
+  // hover Jacobian would leave a bilinear error (F_v - m g) tan(theta) / m in every step.
+  u_op_ = uh_;
+  u_op_(0) = thrust_op_;
+  u_true_ = u_op_;
   u_true_(0) *= thrust_scale_;
   model_.f(xc_, u_true_, xdot_);
-  d_.noalias() = xdot_ - Bc_ * uh_;
+  d_.noalias() = xdot_ - Bc_ * u_op_;
   out.c.noalias() = gamma_ * d_;
 
   // Yaw references relative to psi0, continuous over the horizon even across +-pi.

@@ -73,6 +73,12 @@ class FullStateParameters {
   /// form(): F = F_v / (cos(phi) cos(theta)), the cosine product floored at kMinVerticalShare so
   /// that a near-horizontal estimate cannot ask for unbounded thrust. Does not allocate.
   void to_wrench(VecRef u) const { u(0) *= thrust_scale_; }
+  /// The vertical thrust [N] the residual c is evaluated at: the previous tick's command
+  /// (u(0) of the MPC's input, before to_wrench) in closed loop. Starts at m g (hover);
+  /// reset_operating_thrust() returns to it. Does not allocate.
+  void set_operating_thrust(double vertical_thrust) { thrust_op_ = vertical_thrust; }
+  void reset_operating_thrust() { thrust_op_ = uh_(0); }
+  double operating_thrust() const { return thrust_op_; }
   /// 1 / max(kMinVerticalShare, cos(phi) cos(theta)) of the last form().
   double thrust_scale() const { return thrust_scale_; }
   static constexpr double kMinVerticalShare = 0.2;
@@ -88,7 +94,8 @@ class FullStateParameters {
   FullStateModel model_;
   bool valid_ = false;
   Mat Ac_, Bc_, gamma_, uff_;
-  Vec uh_, gu_, u_true_;
+  Vec uh_, gu_, u_true_, u_op_;
+  double thrust_op_ = 0.0;
   double thrust_scale_ = 1.0;
   Vec xc_, xdot_, d_, xr_, gx_scratch_;
 };

@@ -63,6 +63,11 @@ class MpcController final : public TrackingController {
   bool attitude_feedforward() const override { return feedforward_.state; }
   /// The parameters of the last command().
   const MpcParameters& parameters() const { return theta_; }
+  /// Forms the next tick's parameters about this operating thrust (full-state model), so that
+  /// a comparison flies the same parameters as the controller it checks.
+  void set_operating_thrust(double vertical_thrust) {
+    former_.set_operating_thrust(vertical_thrust);
+  }
 
  private:
   DatabaseData data_;

@@ -4,6 +4,7 @@
 // 2.25-2.27) and the full-state model (FullStateParameters: yaw-aligned frame, residual in
 // c~). Exploration, evaluation, replay and the experiments form parameters through this one
 // class, so what is explored is what is flown.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -33,8 +34,17 @@ class TickParameters {
   /// the full-state model's vertical thrust becomes the thrust along z_B
   /// (FullStateParameters::to_wrench); the outer loop's acceleration is the command itself.
   /// Does not allocate.
-  void to_command(VecRef u) const {
-    if (full_state_) full_.to_wrench(u);
+  /// The full-state residual is evaluated at this input's thrust on the next tick
+  /// (FullStateParameters::set_operating_thrust).
+  void to_command(VecRef u) {
+    if (!full_state_) return;
+    if (std::isfinite(u(0))) full_.set_operating_thrust(u(0));
+    full_.to_wrench(u);
+  }
+  /// The operating thrust the next form() uses (full-state model; unused otherwise).
+  double operating_thrust() const { return full_.operating_thrust(); }
+  void set_operating_thrust(double vertical_thrust) {
+    full_.set_operating_thrust(vertical_thrust);
   }
 
  private:
