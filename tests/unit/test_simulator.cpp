@@ -587,6 +587,125 @@ TEST(Simulator, StepOuterDoesNotAllocate) {
   EXPECT_EQ(counter.stop(), 0u);
 }
 
+// --- the richer outer command ------------------------------------------------------------------
+
+// step_outer(a, yaw, rate) is step_outer(OuterCommand) with only those three set, bit for bit,
+// noise, tilt limit and saturation included.
+TEST(Simulator, OuterCommandWithoutExtrasFliesLikeTheThreeArgumentCall) {
+  SimulatorOptions o = noisy(17);
+  o.max_tilt = 1.0;
+  Simulator a(hexarotor(), o), b(hexarotor(), o);
+  for (int k = 0; k < 400; ++k) {
+    const Vec est = a.outer_estimate();
+    Vec3 acc = 2.0 * (Vec3(1.0, -0.5, 0.5) - est.head<3>()) - 2.5 * est.tail<3>();
+    if (k % 100 > 80) acc = Vec3(40.0, -30.0, 20.0 * (k % 2));
+    const double yaw = 0.2 + 0.004 * k, rate = k > 200 ? 0.4 : 0.0;
+    a.step_outer(acc, yaw, rate);
+    OuterCommand cmd;
+    cmd.acceleration = acc;
+    cmd.yaw = yaw;
+    cmd.yaw_rate = rate;
+    b.step_outer(cmd);
+    ASSERT_TRUE(bitwise_equal(a.state(), b.state())) << "outer step " << k;
+  }
+  EXPECT_TRUE(bitwise_equal(a.rotor_thrusts(), b.rotor_thrusts()));
+  EXPECT_EQ(a.saturated_physics_steps(), b.saturated_physics_steps());
+  EXPECT_GT(a.saturated_physics_steps(), 0);
+  // The PD asks for no horizon: the reference's view holds the current target only.
+  EXPECT_EQ(a.attitude_reference().horizon_size, 1);
+  EXPECT_EQ(a.attitude_reference().horizon[0].attitude, a.attitude_reference().attitude);
+}
+
+// A controller that asks for a reference horizon and flies the PD.
+class HorizonPd final : public AttitudeController {
+ public:
+  HorizonPd(const VehicleParams& v, int steps) : pd_(v, AttitudeGains{}), steps_(steps) {}
+  Vec3 torque(ConstVecRef state, const AttitudeReference& reference) override {
+    last_size = reference.horizon_size;
+    return pd_.torque(state, reference);
+  }
+  int reference_horizon() const override { return steps_; }
+  double reference_step() const override { return 0.005; }
+  int last_size = 0;
+
+ private:
+  PdAttitudeController pd_;
+  int steps_;
+};
+
+TEST(Simulator, StepOuterWithPlanAndFeedforwardDoesNotAllocate) {
+  EPC_REQUIRE_ALLOCATION_COUNTER();
+  Simulator sim(hexarotor(), noisy(9));
+  auto ctrl = std::make_shared<HorizonPd>(sim.vehicle().params, Simulator::kMaxReferenceHorizon);
+  sim.set_attitude_controller(ctrl);
+  double plan[3 * 10];
+  for (int i = 0; i < 30; ++i) plan[i] = 0.1 * (i % 7) - 0.3;
+  OuterCommand cmd;
+  cmd.plan = plan;
+  cmd.plan_steps = 10;
+  cmd.plan_dt = 0.1;
+  cmd.attitude_feedforward = true;
+  cmd.jerk = Vec3(1.0, -0.5, 0.2);
+  cmd.snap = Vec3(-2.0, 1.0, 0.0);
+  cmd.yaw_acc = 0.3;
+  sim.step_outer(cmd);
+  test::AllocationCounter counter;
+  for (int k = 0; k < 50; ++k) {
+    cmd.acceleration = Vec3(plan[0], plan[1], plan[2]);
+    cmd.yaw = 0.01 * k;
+    cmd.yaw_rate = 0.2;
+    sim.step_outer(cmd);
+  }
+  EXPECT_EQ(counter.stop(), 0u);
+  EXPECT_EQ(ctrl->last_size, Simulator::kMaxReferenceHorizon + 1);
+  EXPECT_TRUE(sim.state().allFinite());
+}
+
+TEST(Simulator, CopyKeepsItsOwnReferenceHorizon) {
+  Simulator sim(hexarotor(), SimulatorOptions{});
+  sim.set_attitude_controller(std::make_shared<HorizonPd>(sim.vehicle().params, 8));
+  sim.step_outer(Vec3(1.0, 0.5, 0.0), 0.2, 0.3);
+  const Simulator copy = sim;
+  const AttitudeReference& a = sim.attitude_reference();
+  const AttitudeReference& b = copy.attitude_reference();
+  ASSERT_EQ(b.horizon_size, 9);
+  EXPECT_NE(a.horizon, b.horizon);
+  for (int j = 0; j < 9; ++j) EXPECT_EQ(a.horizon[j].attitude, b.horizon[j].attitude);
+  sim.step_outer(Vec3(-3.0, 0.0, 0.0), 0.0);  // the copy's view does not follow
+  EXPECT_NE(a.horizon[3].attitude, b.horizon[3].attitude);
+}
+
+TEST(Simulator, BadOuterCommandsAreRejected) {
+  Simulator sim(hexarotor(), SimulatorOptions{});
+  OuterCommand cmd;
+  cmd.jerk = Vec3(NAN, 0, 0);
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);
+  cmd = OuterCommand{};
+  cmd.yaw_acc = INFINITY;
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);
+  cmd = OuterCommand{};
+  cmd.plan_steps = 2;  // no plan
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);
+  const double plan[] = {0, 0, 0, 1, NAN, 0};
+  cmd.plan = plan;
+  cmd.plan_dt = 0.1;
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);  // non-finite entry
+  cmd.plan_steps = 1;
+  cmd.plan_dt = 0.0;
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);
+  cmd.plan_dt = 0.1;
+  cmd.plan_steps = -1;
+  EXPECT_THROW(sim.step_outer(cmd), std::invalid_argument);
+  EXPECT_NEAR(sim.time(), 0.0, 0.0);  // nothing was flown
+  cmd.plan_steps = 1;
+  sim.step_outer(cmd);
+  EXPECT_NEAR(sim.time(), 0.01, 1e-15);
+  // A controller whose horizon does not fit the simulator's storage.
+  EXPECT_THROW(sim.set_attitude_controller(std::make_shared<HorizonPd>(
+                   sim.vehicle().params, Simulator::kMaxReferenceHorizon + 1)),
+               std::invalid_argument);
+}
+
 // --- options ----------------------------------------------------------------------------------
 
 void expect_bad_options(const SimulatorOptions& o, const std::string& fragment) {

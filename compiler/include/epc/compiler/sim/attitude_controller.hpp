@@ -1,5 +1,8 @@
 #pragma once
 // The simulator's inner (attitude) loop: desired attitude and body rates -> body torques.
+#include <string>
+
+#include "epc/control/attitude_parameters.hpp"
 #include "epc/dynamics/vehicle.hpp"
 #include "epc/types.hpp"
 
@@ -23,6 +26,22 @@ struct AttitudeReference {
   Vec3 attitude = Vec3::Zero();              ///< desired [roll pitch yaw], rad (ZYX, eq. 2.3)
   Vec3 body_rates = Vec3::Zero();            ///< desired body rates of the desired frame, rad/s
   Vec3 angular_acceleration = Vec3::Zero();  ///< feedforward body angular acceleration, rad/s^2
+  /// Feedforward torque I angular_acceleration + body_rates x I body_rates [N m] (eq. 2.7-2.8).
+  Vec3 torque = Vec3::Zero();
+
+  /// The reference over a predictive controller's horizon (not owned; valid until the next
+  /// inner tick): horizon[j] is the target at t + j horizon_dt, j = 0..horizon_size-1, where t
+  /// is this tick's time. horizon[0] repeats attitude, body_rates and torque above.
+  /// Simulator::step_outer fills it with AttitudeController::reference_horizon() + 1 samples
+  /// at AttitudeController::reference_step() (just horizon[0] for a controller that asks for
+  /// none; docs/cascaded.md). A reference built by hand may leave it empty (nullptr, 0): a
+  /// predictive controller then holds the current reference.
+  const AttitudeTarget* horizon = nullptr;
+  int horizon_size = 0;
+  double horizon_dt = 0.0;  ///< s
+
+  /// attitude, body_rates and torque as one target. Does not allocate.
+  AttitudeTarget current() const { return AttitudeTarget{attitude, body_rates, torque}; }
 };
 
 /// The inner loop's interface, so that another law (an attitude MPC, say) can replace the PD.
@@ -38,6 +57,13 @@ class AttitudeController {
 
   /// Forget internal state; `inner_period` [s] is the interval between torque() calls.
   virtual void reset(double inner_period) { static_cast<void>(inner_period); }
+
+  /// Prediction steps N of the reference horizon this controller wants in
+  /// AttitudeReference::horizon (N + 1 samples, j = 0..N); 0 (the default, the PD) = none.
+  virtual int reference_horizon() const { return 0; }
+  /// Interval [s] between the horizon's samples (the controller's prediction step); read only
+  /// when reference_horizon() > 0.
+  virtual double reference_step() const { return 0.0; }
 };
 
 /// Geometric PD on SO(3) with rigid-body compensation. With R and R_d the world-from-body

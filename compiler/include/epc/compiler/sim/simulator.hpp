@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "epc/compiler/config.hpp"
 #include "epc/compiler/sim/actuators.hpp"
@@ -42,6 +43,38 @@ struct SimulatorOptions {
   std::string validate() const;
 };
 
+/// What the outer (position) loop hands the simulator for one outer period: the command to hold
+/// and, optionally, its own predicted plan and the reference's derivatives, from which the
+/// simulator builds the attitude loop's reference horizon (docs/cascaded.md).
+struct OuterCommand {
+  /// Desired acceleration [m/s^2], world frame, gravity compensated (0 = hover), held for the
+  /// outer period: it sets the thrust and the attitude reference of every inner tick.
+  Vec3 acceleration = Vec3::Zero();
+  double yaw = 0;       ///< heading psi at the start of the period [rad]
+  double yaw_rate = 0;  ///< psi' [rad/s]; the heading is integrated within the period
+  double yaw_acc = 0;   ///< psi'' [rad/s^2]; integrated too (twice) when non-zero
+
+  /// The outer MPC's plan (optional): accelerations a_0..a_{plan_steps-1}, 3 doubles each
+  /// (world frame, as `acceleration`), a_i held over [i plan_dt, (i + 1) plan_dt) from the start
+  /// of this outer period (the zero-order hold of the outer model; a time within 1e-9 steps of
+  /// a boundary belongs to the later step); past the end the last one is held. It shapes the
+  /// attitude controller's reference horizon only: thrust and the current reference come from
+  /// `acceleration` (normally a_0). Not owned; read during step_outer only. nullptr / 0 = no
+  /// plan: the horizon holds `acceleration`.
+  const double* plan = nullptr;
+  int plan_steps = 0;
+  double plan_dt = 0;  ///< s, the outer MPC's prediction step
+
+  /// With attitude_feedforward the desired body rates and angular acceleration are those of
+  /// differential flatness (flat_feedforward, eq. 2.12-2.24) for the acceleration, `jerk`,
+  /// `snap` and the yaw derivatives; without it they are zero apart from the yaw rate,
+  /// r = yaw_rate (z_d . z_W) (eq. 2.19 as printed), which is what step_outer(a, yaw, rate)
+  /// does.
+  bool attitude_feedforward = false;
+  Vec3 jerk = Vec3::Zero();  ///< of the position reference [m/s^3]
+  Vec3 snap = Vec3::Zero();  ///< [m/s^4]
+};
+
 /// One simulated vehicle (state, noise stream, controller). Not thread-safe; use one per
 /// thread.
 ///
@@ -57,7 +90,9 @@ struct SimulatorOptions {
 ///   - torques from the attitude controller; the mixer allocates [F tau] to the rotors and
 ///     saturates (Mixer); the realised wrench is held for the inner period's physics steps,
 ///     each one RK4 step of FullStateModel (eq. 2.4-2.9).
-/// After the period a new outer estimate [p; v] + noise is drawn.
+/// After the period a new outer estimate [p; v] + noise is drawn. step_outer(OuterCommand) adds
+/// the attitude feedforward of differential flatness and, for a predictive attitude controller,
+/// the reference horizon built from the outer loop's plan (docs/cascaded.md).
 class Simulator {
  public:
   /// Throws std::invalid_argument when the vehicle (VehicleParams::validate,
@@ -78,6 +113,28 @@ class Simulator {
   /// Throws std::invalid_argument for non-finite inputs. Does not allocate (the default
   /// controller does not either).
   void step_outer(const Vec3& a_cmd, double yaw_ref, double yaw_rate_ref = 0.0);
+
+  /// The same outer period under a richer command (OuterCommand). step_outer(a, yaw, rate) is
+  /// this with only acceleration, yaw and yaw_rate set, bit for bit. Per inner tick at time
+  /// tau (s = tau - t_outer into the period):
+  ///   - thrust and desired attitude from `acceleration` as above (tilt limited to max_tilt,
+  ///     heading yaw + yaw_rate s + yaw_acc s^2 / 2);
+  ///   - desired body rates and angular acceleration: with attitude_feedforward, those of
+  ///     flat_feedforward for (acceleration, jerk, snap, heading and its rates) expressed in
+  ///     the desired frame, unless the tilt limit cut the thrust axis or the reference is
+  ///     singular (the flatness rates then belong to another attitude; the yaw-rate-only
+  ///     rates are used); else r = yaw_rate (z_d . z_W) and zero angular acceleration;
+  ///     the feedforward torque by Euler's equation;
+  ///   - when the controller asks for a horizon (AttitudeController::reference_horizon() = N
+  ///     > 0, step dt_in = reference_step()): targets j = 0..N at tau + j dt_in, each built as
+  ///     above from the plan's acceleration at s + j dt_in (`acceleration` without a plan), the
+  ///     heading and the yaw rate extrapolated to that time, jerk and snap held. horizon[0] is
+  ///     the tick's own reference. This is where the 100 Hz / 200 Hz rate mismatch is
+  ///     resolved: the plan is sampled in time, not by index (docs/cascaded.md).
+  /// Throws std::invalid_argument for a non-finite command, a plan with plan_steps < 0, a
+  /// null plan with plan_steps > 0, a non-positive plan_dt or a non-finite plan entry. Does
+  /// not allocate (nor does the default controller).
+  void step_outer(const OuterCommand& command);
 
   /// One RK4 step of length dt [s] of the bare rigid body under `wrench` [F tau] (eq. 2.2),
   /// bypassing controller, mixer and rotor limits (any wrench, zero thrust included).
@@ -102,7 +159,7 @@ class Simulator {
   long saturated_physics_steps() const { return saturated_steps_; }
 
   /// The last inner tick's reference, rotor thrusts (n) and realised wrench.
-  const AttitudeReference& attitude_reference() const { return reference_; }
+  const AttitudeReference& attitude_reference() const { return store_.reference; }
   const Vec& rotor_thrusts() const { return thrusts_; }
   const Wrench& applied_wrench() const { return applied_; }
 
@@ -111,14 +168,30 @@ class Simulator {
   const SimulatorOptions& options() const { return options_; }
 
   /// Replaces the attitude loop (kept until replaced again); nullptr restores the PD of the
-  /// options' gains. The controller is reset with the inner period. Allocates.
+  /// options' gains. The controller is reset with the inner period. Throws
+  /// std::invalid_argument when the controller asks for a reference horizon longer than
+  /// kMaxReferenceHorizon steps or with a step that is not positive and finite (the horizon's
+  /// storage is fixed at construction). Allocates.
   void set_attitude_controller(std::shared_ptr<AttitudeController> controller);
+
+  /// Longest reference horizon (prediction steps) an attitude controller may ask for.
+  static constexpr int kMaxReferenceHorizon = 64;
 
  private:
   void draw_outer_estimate();
   void draw_inner_estimate();
   // Desired thrust axis (unit) for f_des, tilt limited.
   Vec3 thrust_axis(const Vec3& f_des) const;
+  // True when f_des lies inside the tilt cone (thrust_axis returns its direction).
+  bool inside_tilt_cone(const Vec3& f_des) const;
+  // The target at s [s] into the outer period for acceleration a (f_des = m (a + g e_z), z_d
+  // its thrust axis): attitude, body rates, torque and the angular acceleration.
+  void desired_target(const OuterCommand& command, const Vec3& a, const Vec3& f_des,
+                      const Vec3& z_d, double s, AttitudeTarget& target,
+                      Vec3& angular_acceleration) const;
+  // The plan's acceleration at s [s] into the outer period (command.acceleration without one).
+  Vec3 plan_acceleration(const OuterCommand& command, double s) const;
+  static void check_controller(const AttitudeController& controller);
 
   VehicleConfig vehicle_;
   SimulatorOptions options_;
@@ -136,7 +209,17 @@ class Simulator {
   Vec inner_estimate_;
   Vec thrusts_;
   Wrench applied_ = Wrench::Zero();
-  AttitudeReference reference_;
+  // The last tick's reference and the storage (kMaxReferenceHorizon + 1 targets) its horizon
+  // view points into. A copy points its view at its own storage, so that a copied Simulator
+  // never reads another's.
+  struct ReferenceStore {
+    ReferenceStore();
+    ReferenceStore(const ReferenceStore& other);
+    ReferenceStore& operator=(const ReferenceStore& other);
+    AttitudeReference reference;
+    std::vector<AttitudeTarget> horizon;
+  };
+  ReferenceStore store_;
   double time_ = 0.0;
   long saturated_steps_ = 0;
 };
