@@ -2,7 +2,9 @@
 # 20 m/s^2 (2 g), rest to rest, 11.2 m in 2.05 s, flown by the cascaded controller
 # unconstrained, with only the outer loop constrained (14.6 m/s^2 on the commanded
 # acceleration) and with the outer and inner loops constrained (plus 1.3 rad on roll and
-# pitch), and by the unconstrained PD; and the same path in 1.6 s, which asks for 3.3 g. The simulator's own tilt limit is lifted to 1.5 rad so
+# pitch, body rates and torques: the inner attitude MPC of datasets/problems/inner_loop.yaml
+# in place of the attitude PD), and by the unconstrained PD; and the same path in 1.6 s,
+# which asks for 3.3 g. The simulator's own tilt limit is lifted to 1.5 rad so
 # that only the controllers' constraints act.
 title: "12 m/s, 2 g trajectory: which constraints make it flyable"
 vehicle: ../vehicles/hexarotor.yaml
@@ -48,16 +50,10 @@ controllers:
     kind: mpc
     problem: ../problems/outer_loop_unbounded_velocity.yaml
   - id: outer_inner
-    name: cascaded, outer+tilt 1.3
+    name: cascaded, outer+inner
     kind: mpc
     problem: ../problems/outer_loop_unbounded_velocity.yaml
-    simulator:
-      physics_rate: 1000
-      inner_rate: 200
-      outer_rate: 100
-      max_tilt: 1.3
-      attitude_kp: [900, 900, 100]
-      attitude_kd: [48, 48, 16]
+    inner: {problem: ../problems/inner_loop.yaml}   # attitude MPC: 1.3 rad, rates, torques
   - id: fse
     name: full-state, tilt 1.3
     kind: mpc

@@ -82,14 +82,20 @@ int run_experiment_command(const ExperimentOptions& o) {
       return 2;
     }
   }
-  const DatabaseLoader load = [](const std::string& path, DatabaseData& out, std::string& error) {
+  const DatabaseLoader load = [](const std::string& path, const std::string& model,
+                                  DatabaseData& out, std::string& error) {
     io::LoadResult r = io::read_artifact(path);
-    if (!r.ok || r.databases.empty()) {
-      error = r.ok ? "no database in the artifact" : r.error;
+    if (!r.ok) {
+      error = r.error;
       return false;
     }
-    out = std::move(r.databases.front());
-    return true;
+    for (DatabaseData& d : r.databases)
+      if (d.model == model) {
+        out = std::move(d);
+        return true;
+      }
+    error = "no " + model + " database in the artifact";
+    return false;
   };
   std::vector<FlightRecord> records;
   try {

@@ -12,6 +12,7 @@
 #include "../trajectory_yaml.hpp"
 #include "../yaml_reader.hpp"
 #include "epc/compiler/closed_loop.hpp"
+#include "epc/compiler/control/attitude_mpc.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -66,7 +67,7 @@ ReferenceSpec load_reference(const YamlReader& r, const std::string& dir) {
 ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
                                const PlantConfig& plant) {
   c.allow_only({"id", "name", "kind", "problem", "feedforward", "database", "check_exact", "kp",
-                "kd", "simulator"});
+                "kd", "simulator", "inner"});
   ControllerSpec s;
   s.id = c.at("id").as_string();
   s.name = c.has("name") ? c.at("name").as_string() : s.id;
@@ -90,6 +91,16 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
     c.at("kind").fail("'mpc' (exact QP every tick), 'epc' (database) or 'pd'");
   }
   if (c.has("feedforward")) s.feedforward = load_feedforward(c.at("feedforward"), s.feedforward);
+  if (c.has("inner")) {
+    const YamlReader in = c.at("inner");
+    in.allow_only({"problem", "database"});
+    if (s.kind == "mpc" || s.kind == "epc" ? s.problem.model != "outer_loop" : false)
+      in.fail("no inner loop: the full-state controller has none");
+    s.has_inner = true;
+    s.inner_problem = load_problem_config(resolve(dir, in.at("problem").as_string()));
+    if (s.inner_problem.model != "inner_loop") in.at("problem").fail("an inner_loop problem");
+    if (in.has("database")) s.inner_database = resolve(dir, in.at("database").as_string());
+  }
   return s;
 }
 
@@ -105,7 +116,7 @@ std::unique_ptr<TrackingController> make_controller(const ControllerSpec& c,
                              c.id + "=PATH; build one with epc build)");
   DatabaseData d;
   std::string error;
-  if (!load || !load(c.database, d, error))
+  if (!load || !load(c.database, c.problem.model, d, error))
     throw std::runtime_error("controller '" + c.id + "': " + c.database + ": " + error);
   if (d.model != c.problem.model)
     throw std::runtime_error("controller '" + c.id + "': " + c.database + " holds a " + d.model +
@@ -118,7 +129,36 @@ std::unique_ptr<TrackingController> make_controller(const ControllerSpec& c,
 FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const ReferenceSpec& ref,
                  const DatabaseLoader& load) {
   const std::string model = cs.kind == "pd" ? "outer_loop" : cs.problem.model;
-  const auto plants = make_plants(cs.plant, spec.vehicle, model);
+  AttitudeFactory attitude;
+  std::shared_ptr<AttitudeMpcController> inner;
+  if (cs.has_inner) {
+    AttitudeMpcOptions ao;
+    ao.record = false;
+    ao.record_capacity = 0;
+    ao.parameters.input_feedforward = cs.feedforward.input;
+    ao.parameters.rate_reference = cs.feedforward.state;
+    if (cs.inner_database.empty()) {
+      const DatabaseData base = database_data(spec.vehicle, cs.inner_problem);
+      attitude = [&inner, base, ao] {
+        inner = std::make_shared<AttitudeMpcController>(base, ao);
+        return inner;
+      };
+    } else {
+      DatabaseData d;
+      std::string error;
+      if (!load || !load(cs.inner_database, "inner_loop", d, error))
+        throw std::runtime_error("controller '" + cs.id + "': inner database " +
+                                 cs.inner_database + ": " + error);
+      std::shared_ptr<const Database> db = Database::create(std::move(d), &error);
+      if (!db)
+        throw std::runtime_error("controller '" + cs.id + "': " + cs.inner_database + ": " + error);
+      attitude = [&inner, db, ao] {
+        inner = std::make_shared<AttitudeMpcController>(db, ao);
+        return inner;
+      };
+    }
+  }
+  const auto plants = make_plants(cs.plant, spec.vehicle, model, attitude);
   const std::unique_ptr<Plant> plant = plants->make(spec.seed);
   const std::unique_ptr<TrackingController> ctl =
       make_controller(cs, spec.vehicle, plant->wants_plan(), load);
@@ -177,6 +217,13 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
   rec.saturated_fraction =
       physics > 0 ? static_cast<double>(plant->saturated_steps()) / physics : 0.0;
   rec.stats = ctl->stats;
+  if (inner) {
+    const AttitudeMpcCounters& ic = inner->counters();
+    rec.inner_ticks = ic.ticks;
+    rec.inner_qp_failures = ic.qp_failures;
+    rec.inner_hits = ic.hits;
+    rec.inner_fallbacks = ic.fallbacks;
+  }
   if (ref.step) {
     // Progress along the step direction: 0 at `from`, 1 at `to`.
     const Vec3 d = ref.to - ref.from;
@@ -284,9 +331,9 @@ std::string format_experiment(const ExperimentSpec& spec, const std::vector<Flig
       }
   }
   os << "\n";
-  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s\n", "controller",
-                "reference", "ticks", "QP", "DB hits", "fallback", "tick med", "tick p99",
-                "max|u-u_QP|");
+  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s  %s\n",
+                "controller", "reference", "ticks", "QP", "DB hits", "fallback", "tick med",
+                "tick p99", "max|u-u_QP|", "inner attitude MPC");
   os << line;
   std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s\n", "", "", "", "solves",
                 "", "", "[us]", "[us]");
@@ -295,9 +342,16 @@ std::string format_experiment(const ExperimentSpec& spec, const std::vector<Flig
     const ControllerStats& s = r.stats;
     char dev[32] = "-";
     if (s.compared > 0) std::snprintf(dev, sizeof dev, "%.1e", s.max_deviation);
-    std::snprintf(line, sizeof line, "%-24s %-22s %7ld %8ld %8ld %9ld %11.2f %11.2f %12s\n",
+    char inner[96] = "";
+    if (r.inner_ticks > 0 && r.inner_hits + r.inner_fallbacks > 0)
+      std::snprintf(inner, sizeof inner, "%ld ticks, %ld hits, %ld fallback", r.inner_ticks,
+                    r.inner_hits, r.inner_fallbacks);
+    else if (r.inner_ticks > 0)
+      std::snprintf(inner, sizeof inner, "%ld ticks, %ld QP failures", r.inner_ticks,
+                    r.inner_qp_failures);
+    std::snprintf(line, sizeof line, "%-24s %-22s %7ld %8ld %8ld %9ld %11.2f %11.2f %12s  %s\n",
                   r.controller.c_str(), r.reference.c_str(), s.ticks, s.qp_solves, s.hits,
-                  s.fallbacks, quantile(s.tick_us, 0.5), quantile(s.tick_us, 0.99), dev);
+                  s.fallbacks, quantile(s.tick_us, 0.5), quantile(s.tick_us, 0.99), dev, inner);
     os << line;
   }
   return os.str();

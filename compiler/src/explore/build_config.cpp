@@ -228,7 +228,7 @@ TrajectorySource interleave(const std::vector<TrajectoryFamily>& families) {
 }
 
 std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle,
-                                          const std::string& model) {
+                                          const std::string& model, AttitudeFactory attitude) {
   if (model == "full_state") {
     if (plant.kind != "rigid_body")
       throw std::invalid_argument("the full-state model is flown on the rigid body only");
@@ -236,7 +236,9 @@ std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const Vehicl
   }
   if (plant.kind == "double_integrator")
     return double_integrator_plants(1.0 / plant.simulator.outer_rate_hz);
-  return rigid_body_plants(vehicle, plant.simulator);
+  if (attitude && plant.kind != "rigid_body")
+    throw std::invalid_argument("an attitude controller needs the rigid body plant");
+  return rigid_body_plants(vehicle, plant.simulator, std::move(attitude));
 }
 
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config) {

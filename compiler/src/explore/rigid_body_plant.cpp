@@ -8,8 +8,11 @@ namespace {
 
 class RigidBodyPlant final : public Plant {
  public:
-  RigidBodyPlant(const VehicleConfig& vehicle, const SimulatorOptions& options)
-      : sim_(vehicle, options), x12_(Vec::Zero(12)) {}
+  RigidBodyPlant(const VehicleConfig& vehicle, const SimulatorOptions& options,
+                 std::shared_ptr<AttitudeController> attitude)
+      : sim_(vehicle, options), x12_(Vec::Zero(12)), attitude_(std::move(attitude)) {
+    if (attitude_) sim_.set_attitude_controller(attitude_);
+  }
   void reset(const Vec3& p, const Vec3& v, double yaw) override {
     x12_.setZero();
     x12_.head<3>() = p;
@@ -23,8 +26,30 @@ class RigidBodyPlant final : public Plant {
   void truth(VecRef x) const override { x = sim_.state().head<6>(); }
   void apply(const PlantCommand& command) override {
     const ReferenceSample& ref = *command.reference;
-    sim_.step_outer(command.plan.head<3>(), ref.yaw, ref.yaw_rate);
+    if (!attitude_ && !command.attitude_feedforward) {
+      // The simulator's own attitude PD and no feedforward: the plain outer command.
+      sim_.step_outer(command.plan.head<3>(), ref.yaw, ref.yaw_rate);
+      return;
+    }
+    OuterCommand c;
+    c.acceleration = command.plan.head<3>();
+    c.yaw = ref.yaw;
+    c.yaw_rate = ref.yaw_rate;
+    if (command.plan.size() > 3 && command.plan_dt > 0) {
+      // The outer plan shapes the inner MPC's reference horizon (docs/cascaded.md).
+      c.plan = command.plan.data();
+      c.plan_steps = static_cast<int>(command.plan.size() / 3);
+      c.plan_dt = command.plan_dt;
+    }
+    c.attitude_feedforward = command.attitude_feedforward;
+    if (c.attitude_feedforward) {
+      c.yaw_acc = ref.yaw_acc;
+      c.jerk = ref.j;
+      c.snap = ref.s;
+    }
+    sim_.step_outer(c);
   }
+  bool wants_plan() const override { return attitude_ && attitude_->reference_horizon() > 0; }
   double period() const override { return sim_.outer_period(); }
   bool vehicle_state(VecRef x12) const override {
     x12 = sim_.state();
@@ -35,18 +60,21 @@ class RigidBodyPlant final : public Plant {
  private:
   Simulator sim_;
   Vec x12_;
+  std::shared_ptr<AttitudeController> attitude_;
 };
 
 class RigidBodyFactory final : public PlantFactory {
  public:
-  RigidBodyFactory(const VehicleConfig& vehicle, const SimulatorOptions& options)
-      : vehicle_(vehicle), options_(options) {
+  RigidBodyFactory(const VehicleConfig& vehicle, const SimulatorOptions& options,
+                   AttitudeFactory attitude)
+      : vehicle_(vehicle), options_(options), attitude_(std::move(attitude)) {
     Simulator probe(vehicle_, options_);  // throws for unusable options, before any flight
   }
   std::unique_ptr<Plant> make(std::uint64_t stream) const override {
     SimulatorOptions o = options_;
     o.seed = stream;
-    return std::make_unique<RigidBodyPlant>(vehicle_, o);
+    return std::make_unique<RigidBodyPlant>(vehicle_, o,
+                                            attitude_ ? attitude_() : nullptr);
   }
   double period() const override { return 1.0 / options_.outer_rate_hz; }
   const char* model() const override { return "outer_loop"; }
@@ -61,13 +89,15 @@ class RigidBodyFactory final : public PlantFactory {
  private:
   VehicleConfig vehicle_;
   SimulatorOptions options_;
+  AttitudeFactory attitude_;
 };
 
 }  // namespace
 
 std::unique_ptr<PlantFactory> rigid_body_plants(const VehicleConfig& vehicle,
-                                                const SimulatorOptions& options) {
-  return std::make_unique<RigidBodyFactory>(vehicle, options);
+                                                const SimulatorOptions& options,
+                                                AttitudeFactory attitude) {
+  return std::make_unique<RigidBodyFactory>(vehicle, options, std::move(attitude));
 }
 
 }  // namespace epc::compiler

@@ -27,6 +27,11 @@ struct ControllerSpec {
   bool check_exact = true;  ///< epc: also solve the exact MPC and report the deviation
   Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< pd
   PlantConfig plant;  ///< the simulator it flies (the experiment's, or its own override)
+  /// Cascaded (outer_loop) controllers: an inner attitude MPC instead of the simulator's PD
+  /// (`inner: {problem: ..., database: ...}`): exact QP every tick, or a database when given.
+  bool has_inner = false;
+  ProblemConfig inner_problem;
+  std::string inner_database;
 };
 
 struct ReferenceSpec {
@@ -63,6 +68,8 @@ struct FlightRecord {
   Vec3 max_abs_velocity = Vec3::Zero();
   double max_tilt = 0;              ///< rad (NaN for the double integrator)
   double saturated_fraction = 0;    ///< physics steps with a rotor at its limit
+  /// Inner attitude MPC (has_inner): ticks, QP failures (exact) or hits / fallbacks (database).
+  long inner_ticks = 0, inner_qp_failures = 0, inner_hits = 0, inner_fallbacks = 0;
   double max_abs_acceleration = 0;  ///< of the command, outer-loop controllers [m/s^2]
   /// Step references: 10-90 % rise time [s] and overshoot [% of the step] along the step's
   /// direction; NaN when not reached.
@@ -74,9 +81,10 @@ struct FlightRecord {
   std::vector<double> roll, pitch;
 };
 
-/// Reads the first database of an artifact into `out`; false with a message in `error`.
-using DatabaseLoader =
-    std::function<bool(const std::string& path, DatabaseData& out, std::string& error)>;
+/// Reads the first database of `model` in an artifact into `out`; false with a message in
+/// `error`.
+using DatabaseLoader = std::function<bool(const std::string& path, const std::string& model,
+                                          DatabaseData& out, std::string& error)>;
 
 /// Flies every reference with every controller (references outer, controllers inner). A
 /// controller whose database cannot be loaded throws std::runtime_error naming it. Allocates.

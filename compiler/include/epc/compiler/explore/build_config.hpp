@@ -67,9 +67,11 @@ FeedforwardSwitch recorded_feedforward(const DatabaseData& data);
 
 /// The plants a build config flies.
 std::shared_ptr<PlantFactory> make_plants(const BuildConfig& config);
-/// The plants for `model`: "outer_loop" (the plant kind's) or "full_state" (rigid body,
-/// wrench commands; plant.kind must be rigid_body, else std::invalid_argument).
+/// The plants for `model`: "outer_loop" (the plant kind's; with `attitude`, the rigid body
+/// flying those attitude controllers) or "full_state" (rigid body, wrench commands;
+/// plant.kind must be rigid_body, else std::invalid_argument).
 std::shared_ptr<PlantFactory> make_plants(const PlantConfig& plant, const VehicleConfig& vehicle,
-                                          const std::string& model = "outer_loop");
+                                          const std::string& model = "outer_loop",
+                                          AttitudeFactory attitude = {});
 
 }  // namespace epc::compiler

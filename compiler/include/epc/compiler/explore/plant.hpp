@@ -8,6 +8,7 @@
 // state is the 12-vector of eq. 2.1 and the command the wrench [F tau] (eq. 2.2), flown
 // through the mixer and its rotor limits on the same rigid body.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -76,11 +77,17 @@ class PlantFactory {
 /// The exact discretization of the 3-axis double integrator at `period`.
 std::unique_ptr<PlantFactory> double_integrator_plants(double period);
 
+/// Makes each plant's attitude controller (e.g. an inner-loop MPC); empty = the simulator's PD.
+using AttitudeFactory = std::function<std::shared_ptr<AttitudeController>()>;
+
 /// The simulator's nonlinear rigid body with its attitude loop and actuator limits; the
 /// control period is 1 / options.outer_rate_hz. Each plant's estimate noise is seeded from
-/// its stream (options.seed is replaced). Throws std::invalid_argument for unusable options.
+/// its stream (options.seed is replaced). With `attitude`, every plant flies its own
+/// controller from it as the attitude loop, and hands it the outer plan (wants_plan()) when
+/// the controller has a reference horizon. Throws std::invalid_argument for unusable options.
 std::unique_ptr<PlantFactory> rigid_body_plants(const VehicleConfig& vehicle,
-                                                const SimulatorOptions& options);
+                                                const SimulatorOptions& options,
+                                                AttitudeFactory attitude = {});
 
 /// The same rigid body flown by the full-state MPC: the command is the wrench [F tau],
 /// allocated to the rotors by the mixer (with its saturation) and held for one control period
