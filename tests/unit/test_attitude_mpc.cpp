@@ -268,11 +268,35 @@ TEST(AttitudeParameters, OneStepPredictionMatchesTheNonlinearModelToSecondOrder)
   EXPECT_GT(worst_ratio, 3.5);  // second order: ~4
 }
 
+// With the tilt decomposed at the vehicle's heading, the referenced roll and pitch at the current
+// yaw give the target's thrust axis exactly, whatever the yaw error (random cases).
+TEST(AttitudeParameters, TiltReferenceKeepsTheTargetThrustAxis) {
+  const DatabaseData base = inner_base();
+  const MpcProblem& pr = base.problem;
+  AttitudeParameters former(pr, base.vehicle);
+  MpcParameters p = MpcParameters::nominal(pr);
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int c = 0; c < 200; ++c) {
+    const Vec3 angles(0.3 * u(rng), 0.3 * u(rng), 3.0 * u(rng));
+    const Vec x12 = attitude_state(angles, Vec3::Zero());
+    AttitudeTarget t;
+    t.attitude = Vec3(1.0 * u(rng), 1.0 * u(rng), 3.0 * u(rng));
+    ASSERT_TRUE(former.form(x12, &t, 1, p));
+    const double roll = angles(0) + p.r(0), pitch = angles(1) + p.r(1);
+    const Vec3 want = rotation_world_from_body(t.attitude(0), t.attitude(1), t.attitude(2)).col(2);
+    const Vec3 got = rotation_world_from_body(roll, pitch, angles(2)).col(2);
+    EXPECT_LT((want - got).norm(), 1e-12) << c;
+  }
+}
+
 TEST(AttitudeParameters, ReferencesFeedforwardAndBounds) {
   const DatabaseData base = inner_base();
   const MpcProblem& pr = base.problem;
   const int N = pr.N;
-  AttitudeParameters former(pr, base.vehicle);
+  AttitudeParameterOptions raw;
+  raw.tilt_at_current_yaw = false;  // the targets' Euler angles as given
+  AttitudeParameters former(pr, base.vehicle, raw);
   MpcParameters p = MpcParameters::nominal(pr);
   // The current yaw near +pi, the targets' yaw sweeping through +-pi as atan2 reports it.
   const Vec3 angles(0.1, -0.2, 3.1), rates(0.3, -0.4, 1.0);

@@ -8,13 +8,18 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <string>
+#include <vector>
 #include <thread>
 
 #include "commands.hpp"
+#include "epc/compiler/control/attitude_mpc.hpp"
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/checkpoint.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
+#include "epc/compiler/explore/inner_exploration.hpp"
 #include "epc/io/artifact.hpp"
 #include "progress.hpp"
 #include "summary.hpp"
@@ -22,6 +27,24 @@
 
 namespace epc::cli {
 namespace {
+
+// The inner controllers an evaluation made (one per flight), for their counters afterwards.
+struct InnerCounts {
+  std::mutex mutex;
+  std::vector<std::shared_ptr<compiler::AttitudeMpcController>> controllers;
+  void add(std::shared_ptr<compiler::AttitudeMpcController> c) {
+    std::lock_guard<std::mutex> lock(mutex);
+    controllers.push_back(std::move(c));
+  }
+  void sum(long& ticks, long& hits, long& fallbacks) {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& c : controllers) {
+      ticks += c->counters().ticks;
+      hits += c->counters().hits;
+      fallbacks += c->counters().fallbacks;
+    }
+  }
+};
 
 struct BuildOptions {
   std::string config;
@@ -165,10 +188,45 @@ int run_build(const BuildOptions& o) {
   DatabaseData data = ex.finish();
   record_plant(cfg.plant, data);
   record_feedforward(cfg.project.problem.feedforward, data);
+  std::vector<DatabaseData> databases{data};
+  InnerExplorationResult inner;
+  double inner_s = 0.0;
+  if (cfg.has_inner) {
+    // The inner (attitude) database: the exploration's trajectories flown again by the
+    // exact outer MPC over the exact inner MPC (section 2.2), into the same artifact.
+    DatabaseData inner_base = database_data(cfg.project.vehicle, cfg.inner_problem);
+    inner_base.name = "inner_loop";
+    InnerExplorationSettings is;
+    is.flights = cfg.inner_flights;
+    is.max_per_table = cfg.inner_max_per_table;
+    is.seed = o.seed;
+    is.flight = settings.flight;
+    const TrajectorySource src = interleave(cfg.trajectories);
+    if (!o.quiet)
+      std::fprintf(stderr, "epc build: inner loop: %d trajectories under the exact MPCs\n",
+                   is.flights > 0 ? std::min(is.flights, src.count) : src.count);
+    const auto i0 = std::chrono::steady_clock::now();
+    DatabaseData outer_base = base;
+    outer_base.tables.clear();
+    inner = explore_inner(outer_base, inner_base, src, cfg.plant, cfg.project.vehicle, is,
+                          threads, &g_cancel);
+    inner_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - i0).count();
+    if (g_cancel.load()) {
+      save();
+      std::fprintf(stderr,
+                   "epc build: interrupted (signal %d) in the inner-loop exploration; checkpoint "
+                   "%s; continue with --resume\n",
+                   static_cast<int>(g_signal), ckpt.c_str());
+      return 128 + static_cast<int>(g_signal);
+    }
+    record_plant(cfg.plant, inner.database);
+    record_feedforward(cfg.project.problem.feedforward, inner.database);
+    databases.push_back(inner.database);
+  }
   io::WriteOptions wo;
   wo.created_utc = fixed_timestamp();
   std::string error;
-  if (!io::write_artifact(o.output, {data}, &error, wo)) {
+  if (!io::write_artifact(o.output, databases, &error, wo)) {
     std::fprintf(stderr, "epc build: %s\n", error.c_str());
     return 1;
   }
@@ -186,6 +244,17 @@ int run_build(const BuildOptions& o) {
   fig.total_seconds = total_s;
   fig.threads = threads;
   print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
+  if (cfg.has_inner) {
+    std::printf("  inner database      '%s': %d trajectories, %ld inner ticks, %ld QP failures, "
+                "%.1f s\n",
+                inner.database.name.c_str(), inner.flights, inner.ticks, inner.qp_failures,
+                inner_s);
+    std::printf("  inner controllers  ");
+    for (std::size_t t = 0; t < inner.database.tables.size(); ++t)
+      std::printf(" table %zu: %lld", t,
+                  static_cast<long long>(inner.database.tables[t].entries()));
+    std::printf("   pruned %ld\n", inner.pruned);
+  }
   if (cfg.has_evaluation && !o.no_evaluation) {
     std::string e;
     const auto db = Database::create(data, &e);
@@ -198,10 +267,42 @@ int run_build(const BuildOptions& o) {
     eo.seed = cfg.evaluation.seed;
     eo.threads = threads;
     const auto e0 = std::chrono::steady_clock::now();
+    // A cascaded build is evaluated as it flies: the outer database over the inner one.
+    std::shared_ptr<const Database> inner_db;
+    if (cfg.has_inner) {
+      inner_db = Database::create(inner.database, &e);
+      if (!inner_db) {
+        std::fprintf(stderr, "epc build: the inner database does not load: %s\n", e.c_str());
+        return 1;
+      }
+    }
+    auto inner_counts = std::make_shared<InnerCounts>();
+    std::shared_ptr<PlantFactory> eval_plants = plants;
+    if (inner_db) {
+      AttitudeMpcOptions ao;
+      ao.record = false;
+      ao.record_capacity = 0;
+      ao.parameters.input_feedforward = cfg.project.problem.feedforward.input;
+      ao.parameters.rate_reference = cfg.project.problem.feedforward.state;
+      eval_plants = make_plants(cfg.plant, cfg.project.vehicle, "outer_loop",
+                                [inner_db, ao, inner_counts] {
+                                  auto c = std::make_shared<AttitudeMpcController>(inner_db, ao);
+                                  inner_counts->add(c);
+                                  return c;
+                                });
+    }
     const EvaluationResult r =
-        evaluate_database(*db, interleave(cfg.evaluation.trajectories), *plants, eo);
+        evaluate_database(*db, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
     const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
     print_evaluation(stdout, cfg.evaluation.file, r, es);
+    if (inner_db) {
+      long ticks = 0, hits = 0, fallbacks = 0;
+      inner_counts->sum(ticks, hits, fallbacks);
+      std::printf("  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
+                  "%ld fallback)\n",
+                  ticks ? 100.0 * static_cast<double>(hits) / static_cast<double>(ticks) : 0.0,
+                  hits, ticks, fallbacks);
+    }
   }
   return 0;
 }

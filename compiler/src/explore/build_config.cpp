@@ -108,7 +108,7 @@ void digest_families(std::uint64_t& h, const std::vector<TrajectoryFamily>& fams
 
 BuildConfig load_build_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
-  root.allow_only({"vehicle", "problem", "exploration", "evaluation"});
+  root.allow_only({"vehicle", "problem", "exploration", "evaluation", "inner_problem"});
   const std::string dir = folder(path);
   BuildConfig c;
   c.file = path;
@@ -122,13 +122,39 @@ BuildConfig load_build_config(const std::string& path) {
     root.at("problem").fail("an outer_loop or full_state problem (exploration flies one of "
                             "them; " + c.project.problem_file + " has model '" + model + "')");
   c.exploration_file = resolve(dir, root.at("exploration").as_string());
+  if (root.has("inner_problem")) {
+    if (model != "outer_loop")
+      root.at("inner_problem").fail("no inner problem: only an outer_loop problem is cascaded");
+    c.has_inner = true;
+    c.inner_problem_file = resolve(dir, root.at("inner_problem").as_string());
+    c.inner_problem = load_problem_config(c.inner_problem_file);
+    if (c.inner_problem.model != "inner_loop")
+      root.at("inner_problem").fail("an inner_loop problem (" + c.inner_problem_file +
+                                    " has model '" + c.inner_problem.model + "')");
+  }
 
   const YamlReader ex = YamlReader::load(c.exploration_file);
   ex.allow_only({"simulator", "flight", "stop", "max_controllers_per_table", "checkpoint_interval",
-                 "trajectories"});
+                 "trajectories", "inner"});
+  if (ex.has("inner")) {
+    const YamlReader in = ex.at("inner");
+    if (!c.has_inner) in.fail("no 'inner' block: the build config names no inner_problem");
+    in.allow_only({"flights", "max_controllers_per_table"});
+    if (in.has("flights")) {
+      c.inner_flights = in.at("flights").as_int();
+      if (c.inner_flights < 0) in.at("flights").fail("an integer >= 0 (0 = every trajectory)");
+    }
+    if (in.has("max_controllers_per_table")) {
+      c.inner_max_per_table = in.at("max_controllers_per_table").as_int();
+      if (c.inner_max_per_table < 0) in.at("max_controllers_per_table").fail("an integer >= 0");
+    }
+  }
   if (ex.has("simulator")) c.plant = load_plant(ex.at("simulator"));
   if (ex.has("flight")) c.settings.flight = load_flight(ex.at("flight"), c.settings.flight);
   c.settings.flight.feedforward = c.project.problem.feedforward;
+  if (c.has_inner && c.plant.kind != "rigid_body")
+    ex.at("simulator").at("plant").fail(
+        "'rigid_body' (the inner attitude loop is flown on the rigid body only)");
   if (model == "full_state" && c.plant.kind != "rigid_body")
     ex.at("simulator").at("plant").fail(
         "'rigid_body' (the full-state model is flown on the rigid body only)");
@@ -170,6 +196,7 @@ BuildConfig load_build_config(const std::string& path) {
   digest_file(h, c.project.problem_file);
   digest_file(h, c.exploration_file);
   digest_families(h, c.trajectories);
+  if (c.has_inner) digest_file(h, c.inner_problem_file);
 
   if (root.has("evaluation")) {
     c.has_evaluation = true;

@@ -104,8 +104,26 @@ bool AttitudeParameters::form(ConstVecRef state, const AttitudeTarget* targets, 
       yaw_dev += wrap_angle(t.attitude(2) - yaw_prev);
       yaw_prev = t.attitude(2);
     }
-    rk(0) = t.attitude(0) - xc_(0);
-    rk(1) = t.attitude(1) - xc_(1);
+    // Roll and pitch of the target's thrust axis at the vehicle's own heading: Euler roll and
+    // pitch point the thrust relative to the heading, so the target's angles, which are
+    // relative to the target's heading, would tilt the thrust the wrong way by the yaw error
+    // (by 90 degrees swap roll and pitch). The thrust axis z_d = R(target) e3 is decomposed
+    // again about psi_c: z' = Rz(-psi_c) z_d = [cos(phi) sin(theta), -sin(phi), cos(phi)
+    // cos(theta)] (eq. 2.3).
+    double roll = t.attitude(0), pitch = t.attitude(1);
+    if (options_.tilt_at_current_yaw) {
+      const double cf = std::cos(roll), sf = std::sin(roll);
+      const double ct = std::cos(pitch), st = std::sin(pitch);
+      const double dpsi = t.attitude(2) - xc_(2);
+      const double cp = std::cos(dpsi), sp = std::sin(dpsi);
+      // z_d in the frame of the target heading, rotated by the heading difference.
+      const double zx = cf * st, zy = -sf, zz = cf * ct;
+      const double zx_c = cp * zx - sp * zy, zy_c = sp * zx + cp * zy;
+      pitch = std::atan2(zx_c, zz);
+      roll = std::atan2(-zy_c, std::sqrt(zx_c * zx_c + zz * zz));
+    }
+    rk(0) = roll - xc_(0);
+    rk(1) = pitch - xc_(1);
     rk(2) = yaw_dev;
     if (options_.rate_reference)
       rk.tail<3>() = t.body_rates - xc_.tail<3>();

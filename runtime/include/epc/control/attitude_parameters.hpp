@@ -48,6 +48,10 @@ struct AttitudeParameterOptions {
   /// Body-rate references r_k from the target rates; false: zero rate references (the rate
   /// weight then damps every rotation, the yaw rate included).
   bool rate_reference = true;
+  /// Roll and pitch references of the target's thrust axis decomposed at the vehicle's current
+  /// yaw instead of the target's: the thrust points where the target asks even while the yaw
+  /// lags its reference (false: the target's Euler angles as given).
+  bool tilt_at_current_yaw = true;
 };
 
 /// Gamma_d = int_0^dt e^{Ac s} ds (n x n) for a square Ac (n x n) and dt > 0, from the block

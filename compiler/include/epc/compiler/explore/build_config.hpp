@@ -39,6 +39,13 @@ struct BuildConfig {
   double checkpoint_interval_s = 30.0;
   bool has_evaluation = false;
   EvaluationConfig evaluation;
+  /// Cascaded builds: `inner_problem` (top level) names the inner-loop problem; the
+  /// exploration's `inner: {flights, max_controllers_per_table}` sizes its exploration.
+  bool has_inner = false;
+  std::string inner_problem_file;
+  ProblemConfig inner_problem;
+  int inner_flights = 0;        ///< 0 = every exploration trajectory
+  int inner_max_per_table = 0;  ///< 0 = no bound
   /// FNV-1a-64 of the bytes of every file the build reads (configs, CSV trajectories): a
   /// checkpoint resumes only the build it was written for.
   std::uint64_t digest = 0;
