@@ -71,8 +71,12 @@ less_than "$(/usr/bin/python3 -c "print(2 * $zc)")" "$zu" || fail "constrained z
 echo "PASS constraints"
 
 # 5. The database controllers answer as the exact MPC (compared on every hit).
-"$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/outer.h5" -q --threads 2 ||
-  fail "epc build outer"
+# The cascaded build writes the outer and the inner database into one artifact.
+"$epc" build "$src/datasets/configs/cascaded_ci.yaml" -o "$work/outer.h5" -q --threads 2 ||
+  fail "epc build cascaded"
+"$epc" inspect "$work/outer.h5" > "$work/inspect.txt" || fail "epc inspect"
+grep -q "2 databases" "$work/inspect.txt" || fail "the cascaded artifact should hold 2 databases"
+grep -q "database 'inner_loop': model inner_loop" "$work/inspect.txt" || fail "no inner database"
 "$epc" build "$src/datasets/configs/full_state_ci.yaml" -o "$work/fs.h5" -q --threads 2 ||
   fail "epc build full state"
 "$epc" experiment "$exp/step_6m.yaml" --database fse_db="$work/fs.h5" \
@@ -84,6 +88,29 @@ for ctl in "full-state EPC" "cascaded EPC"; do
   less_than "$dev" 1e-8 || fail "$ctl deviates from the exact MPC by $dev"
 done
 echo "PASS database = exact MPC"
+
+# The cascaded EPC as onboard: both databases of the artifact, inner loop included.
+cat > "$work/cascaded.yaml" <<YAML
+title: cascaded EPC
+vehicle: $src/datasets/vehicles/hexarotor.yaml
+simulator: {physics_rate: 1000, inner_rate: 200, outer_rate: 100, max_tilt: 1.0}
+references:
+  - name: circle
+    trajectory:
+      - {family: circle, count: 1, seed: 1, radius: 1.5, speed: 1.5, height: 1, duration: 6}
+controllers:
+  - id: cas
+    name: cascaded EPC
+    kind: epc
+    problem: $src/datasets/problems/outer_loop.yaml
+    database: $work/outer.h5
+    inner: {problem: $src/datasets/problems/inner_loop.yaml, database: $work/outer.h5}
+YAML
+"$epc" experiment "$work/cascaded.yaml" > "$work/cascaded.txt" || fail "cascaded EPC experiment"
+grep "^cascaded EPC  *circle" "$work/cascaded.txt" | head -1 | grep -q "tracked" || fail "cascaded EPC did not track"
+inner_hits=$(grep "^cascaded EPC  *circle" "$work/cascaded.txt" | tail -1 | sed -n 's/.*ticks, \([0-9]*\) hits.*/\1/p')
+[ "${inner_hits:-0}" -gt 0 ] || fail "the inner database answered nothing"
+echo "PASS cascaded EPC"
 
 # Errors: exit 2, naming what is wrong.
 expect_error() {  # $1 expected text, rest: command
