@@ -2,8 +2,9 @@
 # 7th-order polynomial in 1.5 s, flown by the full-state MPC and by the cascaded MPC (outer
 # position MPC over the attitude PD), each with feedforward off and on. Off: no input
 # reference (uref = hover) and no flatness state references (attitude, body rates; for the
-# cascaded loop no attitude-loop feedforward). On: both.
-title: "4 m in 1.5 s polynomial: full-state vs cascaded MPC, feedforward off / on"
+# cascaded loop no attitude-loop feedforward). On: both. The 1.5 s flight asks for 63 N of
+# the rotors' 78 N, so they saturate; the same path in 2 s stays within them.
+title: "4 m polynomial in 1.5 s and 2 s: full-state vs cascaded MPC, feedforward off / on"
 vehicle: ../vehicles/hexarotor.yaml
 simulator:
   physics_rate: 1000
@@ -22,6 +23,15 @@ references:
         segment_times: [1.5]
         duration: 1.5
     duration: 3
+  - name: polynomial 4 m 2 s   # the same path within the rotors' thrust
+    trajectory:
+      - family: polynomial
+        count: 1
+        seed: 1
+        waypoints: [[0, 0, 1], [3, 2.4, 2.2]]
+        segment_times: [2.0]
+        duration: 2.0
+    duration: 3.5
 controllers:
   - id: fse_off
     name: full-state, no ff
