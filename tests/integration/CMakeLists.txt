@@ -54,3 +54,13 @@ if(TARGET epc)
       ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/experiment)
   set_tests_properties(Integration.Experiment PROPERTIES LABELS integration TIMEOUT 600)
 endif()
+
+# epc tune end to end: PD gains on the default config, the written problem config against an
+# independent recomputation of its LQR gain and through epc simulate, bad options, the
+# inner-loop and full-state models.
+if(TARGET epc)
+  add_test(NAME Integration.TuneCli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_tune_cli.sh $<TARGET_FILE:epc>
+      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/tune_cli)
+  set_tests_properties(Integration.TuneCli PROPERTIES LABELS integration TIMEOUT 300)
+endif()

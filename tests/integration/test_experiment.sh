@@ -57,7 +57,7 @@ off=$(field "$work/poly.txt" "full-state, no ff" polynomial 3)
 on=$(field "$work/poly.txt" "full-state, ff" polynomial 3)
 less_than "$on" "$off" || fail "full-state ff z $on vs $off"
 n=$(ls "$work/csv"/*.csv | wc -l)
-[ "$n" -eq 4 ] || fail "expected 4 time series, got $n"
+[ "$n" -eq 8 ] || fail "expected 8 time series (2 references x 4 controllers), got $n"
 head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" | grep -q "^t,x,y,z,x_ref" ||
   fail "time-series header"
 echo "PASS feedforward"

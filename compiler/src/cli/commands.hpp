@@ -19,6 +19,8 @@ void register_inspect(CLI::App& app);
 
 /// `epc experiment FILE.yaml`: fly references with several controllers, print the tables.
 void register_experiment(CLI::App& app);
+/// `epc tune CONFIG.yaml --kp KP --kd KD`: fit the MPC weights to PD gains (eq. 2.45).
+void register_tune(CLI::App& app);
 
 /// Called by a subcommand's parse callback: the work to run once parsing succeeded.
 void set_command(std::function<int()> run);

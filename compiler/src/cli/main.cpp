@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   epc::cli::register_validate(app);
   epc::cli::register_inspect(app);
   epc::cli::register_experiment(app);
+  epc::cli::register_tune(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

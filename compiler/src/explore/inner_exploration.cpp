@@ -40,7 +40,8 @@ InnerExplorationResult explore_inner(const DatabaseData& outer, const DatabaseDa
     ao.parameters.input_feedforward = settings.flight.feedforward.input;
     ao.parameters.rate_reference = settings.flight.feedforward.state;
     const long outer_ticks = flight_ticks(*traj, settings.flight, 1.0 / plant.simulator.outer_rate_hz);
-    ao.record_capacity = static_cast<int>(std::ceil(outer_ticks * inner_per_outer)) + 8;
+    ao.record_capacity =
+        static_cast<int>(std::ceil(static_cast<double>(outer_ticks) * inner_per_outer)) + 8;
     auto ctl = std::make_shared<AttitudeMpcController>(inner, ao);
     const auto plants = rigid_body_plants(vehicle, plant.simulator, [ctl] { return ctl; });
     const auto pl = plants->make(stream);
