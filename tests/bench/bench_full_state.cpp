@@ -3,10 +3,13 @@
 // either querying a compiled database (full-state EPC, as onboard) or solving the QP exactly
 // (the plain linear MPC). Ticks are the recorded estimates of held-out closed-loop flights on
 // the rigid body, replayed in order so that the Markov state evolves as in flight. Reports the
-// per-tick median, p99 and max in microseconds.
+// per-tick median, p99 and max in microseconds. EPC_FULL_STATE_DB=ARTIFACT queries a built
+// database instead of the small one explored at start-up.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "epc/compiler/closed_loop.hpp"
@@ -15,6 +18,7 @@
 #include "epc/compiler/explore/flight.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/db/query.hpp"
+#include "epc/io/artifact.hpp"
 #include "epc/qp/dual_active_set.hpp"
 
 namespace {
@@ -47,19 +51,39 @@ const Case& full_state_case() {
     DatabaseBuilder b(out.base);
     FlightOptions fo;
     fo.settle_time = 1.0;
-    // Exploration: circles and lines of several sizes and speeds.
-    for (int i = 0; i < 8; ++i) {
+    // Exploration: circles, lines and steps of several sizes and speeds.
+    for (int i = 0; i < 36; ++i) {
       std::unique_ptr<Trajectory> t;
-      if (i % 2 == 0)
-        t = std::make_unique<CircleTrajectory>(1.0 + 0.5 * i, 1.0 + 0.4 * i, 1.0, 8.0);
+      const double f = 0.1 * (i / 3);
+      if (i % 3 == 0)
+        t = std::make_unique<CircleTrajectory>(0.8 + 2.0 * f, 0.8 + 2.0 * f, 1.0, 8.0);
+      else if (i % 3 == 1)
+        t = std::make_unique<BackAndForthLine>(Vec3(0, 0, 1), Vec3(1.0 + 4 * f, 3 * f - 1, 0.3),
+                                               1.0 + f, 8.0);
       else
-        t = std::make_unique<BackAndForthLine>(Vec3(0, 0, 1), Vec3(1.0 + 0.6 * i, 0.4 * i, 0.3),
-                                               1.0 + 0.1 * i, 8.0);
+        t = std::make_unique<StepTrajectory>(
+            std::vector<StepSetpoint>{{0.0, Vec3(0, 0, 1), 0.0},
+                                      {2.0, Vec3(1 + 3 * f, 2 * f - 0.5, 1 + f), 0.0},
+                                      {5.0, Vec3(-2 * f, 1 - f, 1.5), 0.0}},
+            8.0);
       const auto pl = plants->make(static_cast<std::uint64_t>(i));
       b.absorb(flier.fly(*t, *pl, fo, static_cast<std::uint64_t>(i)).content);
     }
     std::string err;
-    out.db = Database::create(b.finish(), &err);
+    // EPC_FULL_STATE_DB names a built artifact (e.g. out/full_state.h5 of
+    // scripts/experiments.sh) to query instead of the small database explored here.
+    if (const char* path = std::getenv("EPC_FULL_STATE_DB")) {
+      io::LoadResult r = io::read_artifact(path);
+      for (DatabaseData& d : r.databases)
+        if (r.ok && d.model == "full_state") out.db = Database::create(std::move(d), &err);
+      if (!out.db) {
+        std::fprintf(stderr, "bench_full_state: %s: no usable full_state database (%s)\n", path,
+                     r.ok ? err.c_str() : r.error.c_str());
+        std::exit(2);
+      }
+    } else {
+      out.db = Database::create(b.finish(), &err);
+    }
     // Held out: other sizes, flown under the exact MPC; the estimates are recorded.
     out.trajs.push_back(std::make_unique<CircleTrajectory>(2.2, 2.3, 1.5, 10.0, 0.3, 0.2));
     out.trajs.push_back(
@@ -99,13 +123,15 @@ void report(benchmark::State& state, std::vector<double>& us) {
   state.counters["max_us"] = quantile(us, 1.0);
 }
 
-// Full-state EPC: parameters + Markov-ordered database query.
+// Full-state EPC: parameters + Markov-ordered database query; the argument caps the candidate
+// checks per tick (0 = none), which bounds what a miss costs before the fallback QP.
 void BM_FullStateEpcTick(benchmark::State& state) {
   const Case& c = full_state_case();
   TickParameters former(c.db->data(), FeedforwardSwitch{});
   MpcParameters th = MpcParameters::nominal(c.db->data().problem);
   QueryWorkspace ws(*c.db);
   QueryOptions q;
+  q.max_candidates = static_cast<int>(state.range(0));
   Vec u(4);
   std::vector<double> us;
   us.reserve(1 << 18);
@@ -132,7 +158,7 @@ void BM_FullStateEpcTick(benchmark::State& state) {
   state.counters["hit_rate"] = n ? static_cast<double>(hits) / static_cast<double>(n) : 0;
   state.counters["controllers"] = static_cast<double>(c.db->controllers());
 }
-BENCHMARK(BM_FullStateEpcTick);
+BENCHMARK(BM_FullStateEpcTick)->Arg(0)->Arg(64);
 
 // The plain full-state MPC: parameters + a warm-started exact QP solve.
 void BM_FullStateQpTick(benchmark::State& state) {
