@@ -217,7 +217,8 @@ TEST(FullStateDatabase, ExploredDatabaseAnswersAsTheExactMpc) {
   const compiler::Trajectory* trajs[2] = {&circle, &line};
   for (int i = 0; i < 2; ++i) {
     const auto pl = plants->make(static_cast<std::uint64_t>(i));
-    const compiler::FlightExperience fx = flier.fly(*trajs[i], *pl, fo, static_cast<std::uint64_t>(i));
+    const compiler::FlightExperience fx =
+        flier.fly(*trajs[i], *pl, fo, static_cast<std::uint64_t>(i));
     EXPECT_EQ(fx.qp_failures, 0);
     EXPECT_GT(fx.ticks, 300);
     ASSERT_EQ(builder.absorb(fx.content), "");

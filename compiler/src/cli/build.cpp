@@ -11,8 +11,8 @@
 #include <memory>
 #include <mutex>
 #include <string>
-#include <vector>
 #include <thread>
+#include <vector>
 
 #include "commands.hpp"
 #include "epc/compiler/control/attitude_mpc.hpp"
@@ -208,8 +208,8 @@ int run_build(const BuildOptions& o) {
     const auto i0 = std::chrono::steady_clock::now();
     DatabaseData outer_base = base;
     outer_base.tables.clear();
-    inner = explore_inner(outer_base, inner_base, src, cfg.plant, cfg.project.vehicle, is,
-                          threads, &g_cancel);
+    inner = explore_inner(outer_base, inner_base, src, cfg.plant, cfg.project.vehicle, is, threads,
+                          &g_cancel);
     inner_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - i0).count();
     if (g_cancel.load()) {
       save();
@@ -245,10 +245,10 @@ int run_build(const BuildOptions& o) {
   fig.threads = threads;
   print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
   if (cfg.has_inner) {
-    std::printf("  inner database      '%s': %d trajectories, %ld inner ticks, %ld QP failures, "
-                "%.1f s\n",
-                inner.database.name.c_str(), inner.flights, inner.ticks, inner.qp_failures,
-                inner_s);
+    std::printf(
+        "  inner database      '%s': %d trajectories, %ld inner ticks, %ld QP failures, "
+        "%.1f s\n",
+        inner.database.name.c_str(), inner.flights, inner.ticks, inner.qp_failures, inner_s);
     std::printf("  inner controllers  ");
     for (std::size_t t = 0; t < inner.database.tables.size(); ++t)
       std::printf(" table %zu: %lld", t,
@@ -284,12 +284,12 @@ int run_build(const BuildOptions& o) {
       ao.record_capacity = 0;
       ao.parameters.input_feedforward = cfg.project.problem.feedforward.input;
       ao.parameters.rate_reference = cfg.project.problem.feedforward.state;
-      eval_plants = make_plants(cfg.plant, cfg.project.vehicle, "outer_loop",
-                                [inner_db, ao, inner_counts] {
-                                  auto c = std::make_shared<AttitudeMpcController>(inner_db, ao);
-                                  inner_counts->add(c);
-                                  return c;
-                                });
+      eval_plants =
+          make_plants(cfg.plant, cfg.project.vehicle, "outer_loop", [inner_db, ao, inner_counts] {
+            auto c = std::make_shared<AttitudeMpcController>(inner_db, ao);
+            inner_counts->add(c);
+            return c;
+          });
     }
     const EvaluationResult r =
         evaluate_database(*db, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
@@ -298,10 +298,11 @@ int run_build(const BuildOptions& o) {
     if (inner_db) {
       long ticks = 0, hits = 0, fallbacks = 0;
       inner_counts->sum(ticks, hits, fallbacks);
-      std::printf("  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
-                  "%ld fallback)\n",
-                  ticks ? 100.0 * static_cast<double>(hits) / static_cast<double>(ticks) : 0.0,
-                  hits, ticks, fallbacks);
+      std::printf(
+          "  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
+          "%ld fallback)\n",
+          ticks ? 100.0 * static_cast<double>(hits) / static_cast<double>(ticks) : 0.0, hits, ticks,
+          fallbacks);
     }
   }
   return 0;

@@ -39,8 +39,8 @@ bool write_csv(const std::string& dir, const compiler::FlightRecord& r) {
     char line[256];
     for (std::size_t k = 0; k < r.t.size(); ++k) {
       std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", r.t[k],
-                    r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1),
-                    r.p_ref[k](2), r.roll[k], r.pitch[k]);
+                    r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1), r.p_ref[k](2),
+                    r.roll[k], r.pitch[k]);
       f << line;
     }
     if (!f) return false;
@@ -69,7 +69,8 @@ int run_experiment_command(const ExperimentOptions& o) {
     for (ControllerSpec& c : spec.controllers)
       if (c.id == id) {
         if (c.kind != "epc") {
-          std::fprintf(stderr, "epc experiment: --database %s: controller '%s' is kind %s, not epc\n",
+          std::fprintf(stderr,
+                       "epc experiment: --database %s: controller '%s' is kind %s, not epc\n",
                        d.c_str(), id.c_str(), c.kind.c_str());
           return 2;
         }
@@ -77,13 +78,13 @@ int run_experiment_command(const ExperimentOptions& o) {
         found = true;
       }
     if (!found) {
-      std::fprintf(stderr, "epc experiment: --database: %s names no controller of %s\n",
-                   id.c_str(), o.file.c_str());
+      std::fprintf(stderr, "epc experiment: --database: %s names no controller of %s\n", id.c_str(),
+                   o.file.c_str());
       return 2;
     }
   }
   const DatabaseLoader load = [](const std::string& path, const std::string& model,
-                                  DatabaseData& out, std::string& error) {
+                                 DatabaseData& out, std::string& error) {
     io::LoadResult r = io::read_artifact(path);
     if (!r.ok) {
       error = r.error;

@@ -67,12 +67,8 @@ int MpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
 }
 
 EpcController::EpcController(std::shared_ptr<const Database> db,
-                             const FeedforwardSwitch& feedforward, bool check_exact,
-                             bool want_plan)
-    : db_(std::move(db)),
-      feedforward_(feedforward),
-      ws_(*db_),
-      former_(db_->data(), feedforward) {
+                             const FeedforwardSwitch& feedforward, bool check_exact, bool want_plan)
+    : db_(std::move(db)), feedforward_(feedforward), ws_(*db_), former_(db_->data(), feedforward) {
   theta_ = MpcParameters::nominal(db_->data().problem);
   u_.resize(db_->data().problem.nu);
   query_.want_plan = want_plan;
@@ -100,8 +96,8 @@ int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
     exact_->set_operating_thrust(thrust_op);
     exact_->command(x, traj, t, plan_exact_);
     if (exact_->stats.qp_failures == failures) {
-      stats.max_deviation = std::max(
-          stats.max_deviation, (plan_exact_.head(p.nu) - u_).cwiseAbs().maxCoeff());
+      stats.max_deviation =
+          std::max(stats.max_deviation, (plan_exact_.head(p.nu) - u_).cwiseAbs().maxCoeff());
       ++stats.compared;
     }
   }

@@ -112,8 +112,8 @@ std::unique_ptr<TrackingController> make_controller(const ControllerSpec& c,
   if (c.kind == "mpc") return std::make_unique<MpcController>(std::move(base), c.feedforward);
   if (c.database.empty())
     throw std::runtime_error("controller '" + c.id +
-                             "': kind epc needs a database (key 'database' or --database " +
-                             c.id + "=PATH; build one with epc build)");
+                             "': kind epc needs a database (key 'database' or --database " + c.id +
+                             "=PATH; build one with epc build)");
   DatabaseData d;
   std::string error;
   if (!load || !load(c.database, c.problem.model, d, error))
@@ -147,8 +147,8 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
       DatabaseData d;
       std::string error;
       if (!load || !load(cs.inner_database, "inner_loop", d, error))
-        throw std::runtime_error("controller '" + cs.id + "': inner database " +
-                                 cs.inner_database + ": " + error);
+        throw std::runtime_error("controller '" + cs.id + "': inner database " + cs.inner_database +
+                                 ": " + error);
       std::shared_ptr<const Database> db = Database::create(std::move(d), &error);
       if (!db)
         throw std::runtime_error("controller '" + cs.id + "': " + cs.inner_database + ": " + error);
@@ -213,7 +213,8 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
   }
   rec.flown_s = static_cast<double>(rec.ticks) * period;
   if (rec.ticks > 0) rec.mae = abs_sum / static_cast<double>(rec.ticks);
-  const double physics = static_cast<double>(rec.ticks) * period * cs.plant.simulator.physics_rate_hz;
+  const double physics =
+      static_cast<double>(rec.ticks) * period * cs.plant.simulator.physics_rate_hz;
   rec.saturated_fraction =
       physics > 0 ? static_cast<double>(plant->saturated_steps()) / physics : 0.0;
   rec.stats = ctl->stats;
@@ -253,7 +254,8 @@ ExperimentSpec load_experiment(const std::string& path) {
   s.file = path;
   s.title = root.has("title") ? root.at("title").as_string() : path;
   s.vehicle = load_vehicle_config(resolve(dir, root.at("vehicle").as_string()));
-  const PlantConfig plant = root.has("simulator") ? load_plant(root.at("simulator")) : PlantConfig{};
+  const PlantConfig plant =
+      root.has("simulator") ? load_plant(root.at("simulator")) : PlantConfig{};
   if (root.has("seed")) {
     const int seed = root.at("seed").as_int();
     if (seed < 0) root.at("seed").fail("an integer >= 0");
@@ -261,11 +263,13 @@ ExperimentSpec load_experiment(const std::string& path) {
   }
   if (root.has("divergence_distance")) {
     s.divergence_distance = root.at("divergence_distance").as_double();
-    if (!(s.divergence_distance > 0)) root.at("divergence_distance").fail("a positive distance [m]");
+    if (!(s.divergence_distance > 0))
+      root.at("divergence_distance").fail("a positive distance [m]");
   }
   const YamlReader refs = root.at("references");
   if (!refs.is_sequence() || refs.size() == 0) refs.fail("a non-empty list of references");
-  for (std::size_t i = 0; i < refs.size(); ++i) s.references.push_back(load_reference(refs.at(i), dir));
+  for (std::size_t i = 0; i < refs.size(); ++i)
+    s.references.push_back(load_reference(refs.at(i), dir));
   const YamlReader ctls = root.at("controllers");
   if (!ctls.is_sequence() || ctls.size() == 0) ctls.fail("a non-empty list of controllers");
   for (std::size_t i = 0; i < ctls.size(); ++i) {
@@ -307,8 +311,8 @@ std::string format_experiment(const ExperimentSpec& spec, const std::vector<Flig
     }
     std::snprintf(line, sizeof line, "%-24s %-22s %8.3f %8.3f %8.3f %8.2f %7.2f %6.3f %6.1f  %s\n",
                   r.controller.c_str(), r.reference.c_str(), 100 * r.mae(0), 100 * r.mae(1),
-                  100 * r.mae(2), 100 * r.max_error, vmax, r.max_tilt,
-                  100 * r.saturated_fraction, result.c_str());
+                  100 * r.mae(2), 100 * r.max_error, vmax, r.max_tilt, 100 * r.saturated_fraction,
+                  result.c_str());
     os << line;
   }
   bool any_step = false;
@@ -331,9 +335,9 @@ std::string format_experiment(const ExperimentSpec& spec, const std::vector<Flig
       }
   }
   os << "\n";
-  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s  %s\n",
-                "controller", "reference", "ticks", "QP", "DB hits", "fallback", "tick med",
-                "tick p99", "max|u-u_QP|", "inner attitude MPC");
+  std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s %12s  %s\n", "controller",
+                "reference", "ticks", "QP", "DB hits", "fallback", "tick med", "tick p99",
+                "max|u-u_QP|", "inner attitude MPC");
   os << line;
   std::snprintf(line, sizeof line, "%-24s %-22s %7s %8s %8s %9s %11s %11s\n", "", "", "", "solves",
                 "", "", "[us]", "[us]");

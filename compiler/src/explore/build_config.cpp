@@ -119,8 +119,10 @@ BuildConfig load_build_config(const std::string& path) {
   c.project.problem = load_problem_config(c.project.problem_file);
   const std::string& model = c.project.problem.model;
   if (model != "outer_loop" && model != "full_state")
-    root.at("problem").fail("an outer_loop or full_state problem (exploration flies one of "
-                            "them; " + c.project.problem_file + " has model '" + model + "')");
+    root.at("problem").fail(
+        "an outer_loop or full_state problem (exploration flies one of "
+        "them; " +
+        c.project.problem_file + " has model '" + model + "')");
   c.exploration_file = resolve(dir, root.at("exploration").as_string());
   if (root.has("inner_problem")) {
     if (model != "outer_loop")
@@ -129,8 +131,9 @@ BuildConfig load_build_config(const std::string& path) {
     c.inner_problem_file = resolve(dir, root.at("inner_problem").as_string());
     c.inner_problem = load_problem_config(c.inner_problem_file);
     if (c.inner_problem.model != "inner_loop")
-      root.at("inner_problem").fail("an inner_loop problem (" + c.inner_problem_file +
-                                    " has model '" + c.inner_problem.model + "')");
+      root.at("inner_problem")
+          .fail("an inner_loop problem (" + c.inner_problem_file + " has model '" +
+                c.inner_problem.model + "')");
   }
 
   const YamlReader ex = YamlReader::load(c.exploration_file);
@@ -153,11 +156,13 @@ BuildConfig load_build_config(const std::string& path) {
   if (ex.has("flight")) c.settings.flight = load_flight(ex.at("flight"), c.settings.flight);
   c.settings.flight.feedforward = c.project.problem.feedforward;
   if (c.has_inner && c.plant.kind != "rigid_body")
-    ex.at("simulator").at("plant").fail(
-        "'rigid_body' (the inner attitude loop is flown on the rigid body only)");
+    ex.at("simulator")
+        .at("plant")
+        .fail("'rigid_body' (the inner attitude loop is flown on the rigid body only)");
   if (model == "full_state" && c.plant.kind != "rigid_body")
-    ex.at("simulator").at("plant").fail(
-        "'rigid_body' (the full-state model is flown on the rigid body only)");
+    ex.at("simulator")
+        .at("plant")
+        .fail("'rigid_body' (the full-state model is flown on the rigid body only)");
   if (ex.has("stop")) {
     const YamlReader s = ex.at("stop");
     s.allow_only({"target_coverage", "coverage_window", "min_trajectories", "max_controllers"});

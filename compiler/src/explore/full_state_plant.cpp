@@ -52,8 +52,7 @@ class FullStatePlant final : public Plant {
 
  private:
   void draw() {
-    const double stds[4] = {std_.position_std, std_.velocity_std, std_.attitude_std,
-                            std_.rate_std};
+    const double stds[4] = {std_.position_std, std_.velocity_std, std_.attitude_std, std_.rate_std};
     const Vec& x = sim_.state();
     for (int i = 0; i < 12; ++i) estimate_(i) = x(i) + noise_.sample(stds[i / 3]);
   }

@@ -26,30 +26,33 @@ InnerExplorationResult explore_inner(const DatabaseData& outer, const DatabaseDa
   for (int w = 0; w < workers; ++w) fliers.push_back(std::make_unique<ExperienceFlier>(outer));
 
   // Inner ticks per flight: the log holds the whole flight, so nothing is dropped.
-  const double inner_per_outer =
-      plant.simulator.inner_rate_hz / plant.simulator.outer_rate_hz;
+  const double inner_per_outer = plant.simulator.inner_rate_hz / plant.simulator.outer_rate_hz;
   struct Flown {
     DatabaseData content;
     AttitudeMpcCounters counters;
   };
   std::vector<Flown> flown(static_cast<std::size_t>(n));
-  parallel_for(n, workers, [&](int i, int w) {
-    const auto traj = source.make(i);
-    const std::uint64_t stream = mix_stream(settings.seed, static_cast<std::uint64_t>(i));
-    AttitudeMpcOptions ao;
-    ao.parameters.input_feedforward = settings.flight.feedforward.input;
-    ao.parameters.rate_reference = settings.flight.feedforward.state;
-    const long outer_ticks = flight_ticks(*traj, settings.flight, 1.0 / plant.simulator.outer_rate_hz);
-    ao.record_capacity =
-        static_cast<int>(std::ceil(static_cast<double>(outer_ticks) * inner_per_outer)) + 8;
-    auto ctl = std::make_shared<AttitudeMpcController>(inner, ao);
-    const auto plants = rigid_body_plants(vehicle, plant.simulator, [ctl] { return ctl; });
-    const auto pl = plants->make(stream);
-    fliers[static_cast<std::size_t>(w)]->fly(*traj, *pl, settings.flight, stream);
-    Flown& f = flown[static_cast<std::size_t>(i)];
-    f.content = ctl->experience();
-    f.counters = ctl->counters();
-  }, cancel);
+  parallel_for(
+      n, workers,
+      [&](int i, int w) {
+        const auto traj = source.make(i);
+        const std::uint64_t stream = mix_stream(settings.seed, static_cast<std::uint64_t>(i));
+        AttitudeMpcOptions ao;
+        ao.parameters.input_feedforward = settings.flight.feedforward.input;
+        ao.parameters.rate_reference = settings.flight.feedforward.state;
+        const long outer_ticks =
+            flight_ticks(*traj, settings.flight, 1.0 / plant.simulator.outer_rate_hz);
+        ao.record_capacity =
+            static_cast<int>(std::ceil(static_cast<double>(outer_ticks) * inner_per_outer)) + 8;
+        auto ctl = std::make_shared<AttitudeMpcController>(inner, ao);
+        const auto plants = rigid_body_plants(vehicle, plant.simulator, [ctl] { return ctl; });
+        const auto pl = plants->make(stream);
+        fliers[static_cast<std::size_t>(w)]->fly(*traj, *pl, settings.flight, stream);
+        Flown& f = flown[static_cast<std::size_t>(i)];
+        f.content = ctl->experience();
+        f.counters = ctl->counters();
+      },
+      cancel);
   if (cancel && cancel->load()) return {};
 
   InnerExplorationResult out;
@@ -65,8 +68,8 @@ InnerExplorationResult explore_inner(const DatabaseData& outer, const DatabaseDa
   DatabaseData d = builder.finish();
   if (settings.max_per_table > 0) {
     DatabaseBuilder pruner(d, true);
-    out.pruned = static_cast<long>(
-        pruner.evict_to(static_cast<std::size_t>(settings.max_per_table), false));
+    out.pruned =
+        static_cast<long>(pruner.evict_to(static_cast<std::size_t>(settings.max_per_table), false));
     d = pruner.finish();
   }
   auto stat = [&](const std::string& k, double v) { d.statistics.emplace_back(k, v); };

@@ -73,8 +73,7 @@ class RigidBodyFactory final : public PlantFactory {
   std::unique_ptr<Plant> make(std::uint64_t stream) const override {
     SimulatorOptions o = options_;
     o.seed = stream;
-    return std::make_unique<RigidBodyPlant>(vehicle_, o,
-                                            attitude_ ? attitude_() : nullptr);
+    return std::make_unique<RigidBodyPlant>(vehicle_, o, attitude_ ? attitude_() : nullptr);
   }
   double period() const override { return 1.0 / options_.outer_rate_hz; }
   const char* model() const override { return "outer_loop"; }

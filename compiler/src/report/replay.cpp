@@ -6,8 +6,8 @@
 #include <stdexcept>
 
 #include "epc/compiler/closed_loop.hpp"
-#include "epc/compiler/explore/tick_parameters.hpp"
 #include "epc/compiler/explore/parallel.hpp"
+#include "epc/compiler/explore/tick_parameters.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -18,15 +18,14 @@ double excess(const Mat& G, const Vec& g, const Vec& z) {
   return worst;
 }
 
-TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant,
-                  const ReplayOptions& o, std::uint64_t stream) {
+TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, const ReplayOptions& o,
+                  std::uint64_t stream) {
   TrajectoryLog log;
   QueryWorkspace ws(db);
   const MpcProblem& p = db.data().problem;
   TickParameters former(db.data(), o.flight.feedforward);
   if (plant.state_size() != former.state_size() || plant.input_size() != p.nu)
-    throw std::invalid_argument("replay: the plant does not fly the " + db.data().model +
-                                " model");
+    throw std::invalid_argument("replay: the plant does not fly the " + db.data().model + " model");
   MpcParameters th = MpcParameters::nominal(p);
   QueryOptions query = o.query;
   query.want_plan = plant.wants_plan();

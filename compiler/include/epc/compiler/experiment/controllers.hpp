@@ -29,7 +29,7 @@ struct ControllerStats {
   long fallbacks = 0;    ///< database missed (fallback or last resort)
   /// EpcController with the exact check: the largest |u_db - u_qp| (inf-norm) on hits.
   double max_deviation = 0.0;
-  long compared = 0;  ///< hits compared with the exact MPC
+  long compared = 0;            ///< hits compared with the exact MPC
   std::vector<double> tick_us;  ///< wall time of each command() [us]
 };
 

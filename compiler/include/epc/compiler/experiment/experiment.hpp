@@ -18,12 +18,12 @@
 namespace epc::compiler {
 
 struct ControllerSpec {
-  std::string id;    ///< short unique name (command line: --database ID=PATH)
-  std::string name;  ///< as printed
-  std::string kind;  ///< "mpc" (exact QP every tick), "epc" (database), "pd"
+  std::string id;         ///< short unique name (command line: --database ID=PATH)
+  std::string name;       ///< as printed
+  std::string kind;       ///< "mpc" (exact QP every tick), "epc" (database), "pd"
   ProblemConfig problem;  ///< mpc / epc
   FeedforwardSwitch feedforward;
-  std::string database;  ///< epc: the artifact (relative paths resolved against the file)
+  std::string database;     ///< epc: the artifact (relative paths resolved against the file)
   bool check_exact = true;  ///< epc: also solve the exact MPC and report the deviation
   Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< pd
   PlantConfig plant;  ///< the simulator it flies (the experiment's, or its own override)
@@ -62,12 +62,12 @@ struct FlightRecord {
   long ticks = 0;
   double flown_s = 0;
   bool diverged = false;
-  double diverged_at = 0;  ///< s
+  double diverged_at = 0;   ///< s
   Vec3 mae = Vec3::Zero();  ///< mean |p - p_ref| per axis [m]
   double max_error = 0;     ///< max |p - p_ref| [m]
   Vec3 max_abs_velocity = Vec3::Zero();
-  double max_tilt = 0;              ///< rad (NaN for the double integrator)
-  double saturated_fraction = 0;    ///< physics steps with a rotor at its limit
+  double max_tilt = 0;            ///< rad (NaN for the double integrator)
+  double saturated_fraction = 0;  ///< physics steps with a rotor at its limit
   /// Inner attitude MPC (has_inner): ticks, QP failures (exact) or hits / fallbacks (database).
   long inner_ticks = 0, inner_qp_failures = 0, inner_hits = 0, inner_fallbacks = 0;
   double max_abs_acceleration = 0;  ///< of the command, outer-loop controllers [m/s^2]

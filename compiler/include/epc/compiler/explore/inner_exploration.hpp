@@ -24,9 +24,9 @@ struct InnerExplorationSettings {
 struct InnerExplorationResult {
   DatabaseData database;  ///< the inner database (tables pruned, statistics "inner.*")
   int flights = 0;
-  long ticks = 0;         ///< inner ticks flown
-  long qp_failures = 0;   ///< inner ticks flown by the fallback
-  long dropped_ticks = 0; ///< optimal ticks not recorded (log full)
+  long ticks = 0;          ///< inner ticks flown
+  long qp_failures = 0;    ///< inner ticks flown by the fallback
+  long dropped_ticks = 0;  ///< optimal ticks not recorded (log full)
   long pruned = 0;
 };
 

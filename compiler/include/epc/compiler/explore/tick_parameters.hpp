@@ -43,9 +43,7 @@ class TickParameters {
   }
   /// The operating thrust the next form() uses (full-state model; unused otherwise).
   double operating_thrust() const { return full_.operating_thrust(); }
-  void set_operating_thrust(double vertical_thrust) {
-    full_.set_operating_thrust(vertical_thrust);
-  }
+  void set_operating_thrust(double vertical_thrust) { full_.set_operating_thrust(vertical_thrust); }
 
  private:
   const DatabaseData* data_;
