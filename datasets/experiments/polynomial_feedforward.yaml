@@ -1,6 +1,7 @@
 # Experiments 2 and 3 (report section 2.6.1-2.6.2, fig. 2.3): an aggressive 4 m rest-to-rest
 # 7th-order polynomial in 1.5 s, flown by the full-state MPC and by the cascaded MPC (outer
-# position MPC over the attitude PD), each with feedforward off and on. Off: no input
+# position MPC over the inner attitude MPC), each with feedforward off and on; and, for
+# comparison, the outer MPC over the simulator's attitude PD with feedforward. Off: no input
 # reference (uref = hover) and no flatness state references (attitude, body rates; for the
 # cascaded loop no attitude-loop feedforward). On: both. The 1.5 s flight asks for 63 N of
 # the rotors' 78 N, so they saturate; the same path in 2 s stays within them.
@@ -43,6 +44,7 @@ controllers:
     kind: mpc
     problem: ../problems/outer_loop_unbounded_velocity.yaml
     feedforward: {input: false, state: false}
+    inner: {problem: ../problems/inner_loop.yaml}   # the attitude MPC, as in the report
   - id: fse_on
     name: full-state, ff
     kind: mpc
@@ -50,6 +52,12 @@ controllers:
     feedforward: {input: true, state: true}
   - id: cas_on
     name: cascaded, ff
+    kind: mpc
+    problem: ../problems/outer_loop_unbounded_velocity.yaml
+    feedforward: {input: true, state: true}
+    inner: {problem: ../problems/inner_loop.yaml}
+  - id: pd_att_on
+    name: outer MPC + PD att., ff
     kind: mpc
     problem: ../problems/outer_loop_unbounded_velocity.yaml
     feedforward: {input: true, state: true}

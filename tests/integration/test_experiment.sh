@@ -44,20 +44,21 @@ for axis in "xyz":
 PY
 echo "PASS step responses"
 
-# 2-3. Feedforward at least halves the cascaded controller's error on every axis (3.5x, 4x and
-# 2.4x when this was written), and cuts the full-state controller's vertical error.
+# 2-3. Feedforward cuts the cascaded EPC's error (outer MPC over the attitude MPC) at least
+# threefold on every axis (4.8x, 3.4x and 3.7x when this was written), and the full-state
+# controller's vertical error.
 "$epc" experiment "$exp/polynomial_feedforward.yaml" --csv "$work/csv" > "$work/poly.txt" ||
   fail "polynomial_feedforward"
 for col in 1 2 3; do
   off=$(field "$work/poly.txt" "cascaded, no ff" polynomial $col)
   on=$(field "$work/poly.txt" "cascaded, ff" polynomial $col)
-  less_than "$(/usr/bin/python3 -c "print(2 * $on)")" "$off" || fail "cascaded ff $on vs $off (col $col)"
+  less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "cascaded ff $on vs $off (col $col)"
 done
 off=$(field "$work/poly.txt" "full-state, no ff" polynomial 3)
 on=$(field "$work/poly.txt" "full-state, ff" polynomial 3)
 less_than "$on" "$off" || fail "full-state ff z $on vs $off"
 n=$(ls "$work/csv"/*.csv | wc -l)
-[ "$n" -eq 8 ] || fail "expected 8 time series (2 references x 4 controllers), got $n"
+[ "$n" -eq 10 ] || fail "expected 10 time series (2 references x 5 controllers), got $n"
 head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" | grep -q "^t,x,y,z,x_ref" ||
   fail "time-series header"
 echo "PASS feedforward"
