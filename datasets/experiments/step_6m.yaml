@@ -1,7 +1,8 @@
 # Experiment 5 (report fig. 3.3a): a 6 m step in x flown by the full-state controller, the
 # cascaded controller and the PD. The epc rows query compiled databases (pass them with
-# --database fse_db=PATH --database cascaded_db=PATH) and check every tick against the
-# exact MPC; the mpc rows solve the QP every tick.
+# --database fse_db=PATH --database cascaded_db=PATH, the latter a cascaded build holding the
+# outer and the inner database: datasets/configs/cascaded.yaml) and check every tick against
+# the exact MPC; the mpc rows solve the QPs every tick (the cascaded one both loops').
 title: "6 m step: full-state vs cascaded vs PD"
 vehicle: ../vehicles/hexarotor.yaml
 simulator:
@@ -29,10 +30,12 @@ controllers:
     name: cascaded MPC
     kind: mpc
     problem: ../problems/outer_loop.yaml
+    inner: {problem: ../problems/inner_loop.yaml}
   - id: cascaded_db
     name: cascaded EPC
     kind: epc
     problem: ../problems/outer_loop.yaml
+    inner: {problem: ../problems/inner_loop.yaml, database: same}   # both of a cascaded build
   - id: pd
     name: cascaded PD
     kind: pd

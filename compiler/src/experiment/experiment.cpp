@@ -99,7 +99,12 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
     s.has_inner = true;
     s.inner_problem = load_problem_config(resolve(dir, in.at("problem").as_string()));
     if (s.inner_problem.model != "inner_loop") in.at("problem").fail("an inner_loop problem");
-    if (in.has("database")) s.inner_database = resolve(dir, in.at("database").as_string());
+    if (in.has("database")) {
+      const std::string d = in.at("database").as_string();
+      if (d == "same" && s.kind != "epc")
+        in.at("database").fail("a path ('same' is for epc controllers: their own artifact)");
+      s.inner_database = d == "same" ? d : resolve(dir, d);
+    }
   }
   return s;
 }
@@ -137,6 +142,8 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
     ao.record_capacity = 0;
     ao.parameters.input_feedforward = cs.feedforward.input;
     ao.parameters.rate_reference = cs.feedforward.state;
+    // 'same': the inner_loop database of the controller's own artifact (a cascaded build).
+    const std::string inner_path = cs.inner_database == "same" ? cs.database : cs.inner_database;
     if (cs.inner_database.empty()) {
       const DatabaseData base = database_data(spec.vehicle, cs.inner_problem);
       attitude = [&inner, base, ao] {
@@ -146,12 +153,12 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
     } else {
       DatabaseData d;
       std::string error;
-      if (!load || !load(cs.inner_database, "inner_loop", d, error))
-        throw std::runtime_error("controller '" + cs.id + "': inner database " + cs.inner_database +
+      if (!load || !load(inner_path, "inner_loop", d, error))
+        throw std::runtime_error("controller '" + cs.id + "': inner database " + inner_path +
                                  ": " + error);
       std::shared_ptr<const Database> db = Database::create(std::move(d), &error);
       if (!db)
-        throw std::runtime_error("controller '" + cs.id + "': " + cs.inner_database + ": " + error);
+        throw std::runtime_error("controller '" + cs.id + "': " + inner_path + ": " + error);
       attitude = [&inner, db, ao] {
         inner = std::make_shared<AttitudeMpcController>(db, ao);
         return inner;

@@ -28,7 +28,8 @@ struct ControllerSpec {
   Vec3 kp = Vec3::Zero(), kd = Vec3::Zero();  ///< pd
   PlantConfig plant;  ///< the simulator it flies (the experiment's, or its own override)
   /// Cascaded (outer_loop) controllers: an inner attitude MPC instead of the simulator's PD
-  /// (`inner: {problem: ..., database: ...}`): exact QP every tick, or a database when given.
+  /// (`inner: {problem: ..., database: ...}`): exact QP every tick, or a database when given
+  /// ("same": an epc controller's own artifact, which a cascaded build fills with both).
   bool has_inner = false;
   ProblemConfig inner_problem;
   std::string inner_database;
