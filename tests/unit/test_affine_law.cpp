@@ -2,6 +2,7 @@
 // its two forms (compact, E matrices) against each other.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <map>
 #include <random>
@@ -334,8 +335,8 @@ void expect_lazy_equals_eager(const MpcProblem& p, unsigned seed) {
       // s_q = -s_p - gamma_p - gamma_q for a mirror pair (derived, not computed).
       const int q = qp.mirror_row(i);
       if (q < 0) continue;
-      const double scale = 1.0 + std::abs(eager.s(i)) + std::abs(eager.gamma(i)) +
-                           std::abs(eager.gamma(q));
+      const double scale =
+          1.0 + std::abs(eager.s(i)) + std::abs(eager.gamma(i)) + std::abs(eager.gamma(q));
       EXPECT_NEAR(eager.s(q), -eager.s(i) - eager.gamma(i) - eager.gamma(q), 1e-14 * scale);
       ++mirrored_checked;
     }
@@ -366,8 +367,7 @@ void expect_lazy_equals_eager(const MpcProblem& p, unsigned seed) {
       const bool ref = dual <= tol.dual && primal <= tol.primal;
       // Away from ties (a margin well above rounding) the verdicts must agree.
       if (std::abs(dual - tol.dual) > 1e-10 && std::abs(primal - tol.primal) > 1e-10) {
-        EXPECT_EQ(ce.applies, ref) << "trial " << trial << " dual " << dual << " primal "
-                                   << primal;
+        EXPECT_EQ(ce.applies, ref) << "trial " << trial << " dual " << dual << " primal " << primal;
         ++agree;
       }
       if (ce.applies) {
@@ -399,7 +399,7 @@ TEST_P(AffineLaw, LazyPathOnGeneralPolytopicRows) {
   for (int k = 1; k <= p.N; k += 3) {
     Vec a(6);
     for (Index i = 0; i < 6; ++i) a(i) = u(rng);
-    a.head(3) *= 0.1;           // mostly on velocities: reachable, sometimes binding
+    a.head(3) *= 0.1;             // mostly on velocities: reachable, sometimes binding
     p.add_state_row(k, a, 1.5);   // no structure
     p.add_state_row(k, -a, 1.5);  // its exact negation: a mirror pair of general rows
     Vec b = Vec::Zero(6);
@@ -415,6 +415,34 @@ TEST_P(AffineLaw, LazyPathOnGeneralPolytopicRows) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Horizon, AffineLaw, ::testing::Values(10, 20));
+
+// A problem without constraints: the blocks have no rows, the unconstrained law is the whole
+// answer and equals -H^-1 h of the condensed problem (a direct Cholesky solve).
+TEST(AffineLawBuild, BlocksWithoutRowsGiveTheUnconstrainedOptimum) {
+  const MpcProblem full = outer_loop_problem(10);
+  MpcProblem p = MpcProblem::create(full.A, full.B, full.N, full.dt);
+  p.Q = full.Q;
+  p.R = full.R;
+  ASSERT_EQ(p.validate(), "");
+  const CondensedMpc mpc(p);
+  ASSERT_EQ(mpc.m(), 0);
+  const ParametricQp qp(mpc);
+  EXPECT_EQ(qp.m(), 0);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> nd;
+  MpcParameters th = MpcParameters::nominal(p);
+  for (Index i = 0; i < th.r.size(); ++i) th.r(i) = nd(rng);
+  for (Index i = 0; i < th.c.size(); ++i) th.c(i) = 0.1 * nd(rng);
+  for (Index i = 0; i < th.uref.size(); ++i) th.uref(i) = nd(rng);
+  Vec h(mpc.n());
+  mpc.linear_term(th, h);
+  const Vec expect = -mpc.H().llt().solve(h);
+  LawWorkspace ws(qp);
+  qp.prepare(th, ws);
+  EXPECT_LT((ws.U_unc - expect).cwiseAbs().maxCoeff(), 1e-10 * (1 + expect.cwiseAbs().maxCoeff()));
+  CompactLaw law;
+  EXPECT_TRUE(law.build(qp, {}));
+}
 
 TEST(AffineLawBuild, RejectsDependentOrMalformedSets) {
   const MpcProblem p = outer_loop_problem(10);
@@ -477,8 +505,9 @@ TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
         laws[j].plan(qp, ws);
         ++applied;
       }
-      compact_check_lazy(qp, IndexSpan{laws[j].active().data(), static_cast<int>(laws[j].active().size())},
-                         laws[j].M().data(), tol, ws);
+      compact_check_lazy(
+          qp, IndexSpan{laws[j].active().data(), static_cast<int>(laws[j].active().size())},
+          laws[j].M().data(), tol, ws);
       elaws[j].check(qp, tol, ws);
       const auto& a = laws[j].active();
       uncached_check(qp, IndexSpan{a.data(), static_cast<int>(a.size())}, tol, ws);

@@ -154,11 +154,10 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
       DatabaseData d;
       std::string error;
       if (!load || !load(inner_path, "inner_loop", d, error))
-        throw std::runtime_error("controller '" + cs.id + "': inner database " + inner_path +
-                                 ": " + error);
+        throw std::runtime_error("controller '" + cs.id + "': inner database " + inner_path + ": " +
+                                 error);
       std::shared_ptr<const Database> db = Database::create(std::move(d), &error);
-      if (!db)
-        throw std::runtime_error("controller '" + cs.id + "': " + inner_path + ": " + error);
+      if (!db) throw std::runtime_error("controller '" + cs.id + "': " + inner_path + ": " + error);
       attitude = [&inner, db, ao] {
         inner = std::make_shared<AttitudeMpcController>(db, ao);
         return inner;

@@ -90,7 +90,12 @@ void ParametricQp::finish(const CondensedMpc& mpc) {
   const Eigen::LLT<Mat> llt(H_);
   Hinv_ = llt.solve(Mat::Identity(n, n));
   Hinv_ = 0.5 * (Hinv_ + Hinv_.transpose()).eval();
-  W_ = llt.solve(Gamma_.transpose());
+  // A block without constraint rows (an unconstrained problem) has an empty W and G; Eigen's
+  // triangular solve would bind a reference to the empty right-hand side's null data.
+  if (m > 0)
+    W_ = llt.solve(Gamma_.transpose());
+  else
+    W_.resize(n, 0);
   G_ = Gamma_ * W_;
   G_ = 0.5 * (G_ + G_.transpose()).eval();
   K_ = -(Hinv_ * Htheta_);
@@ -207,9 +212,10 @@ void ParametricQp::build_lazy_structure() {
       const int kq = gt_row_ptr_[static_cast<std::size_t>(q)];
       paired = gt_row_ptr_[static_cast<std::size_t>(q) + 1] - kq == ni;
       for (int k = 0; k < ni && paired; ++k)
-        paired = gt_theta_[static_cast<std::size_t>(kq + k)] ==
-                     gt_theta_[static_cast<std::size_t>(ki + k)] &&
-                 gt_val_[static_cast<std::size_t>(kq + k)] == -gt_val_[static_cast<std::size_t>(ki + k)];
+        paired =
+            gt_theta_[static_cast<std::size_t>(kq + k)] ==
+                gt_theta_[static_cast<std::size_t>(ki + k)] &&
+            gt_val_[static_cast<std::size_t>(kq + k)] == -gt_val_[static_cast<std::size_t>(ki + k)];
     }
     if (!paired) {
       own_terms(i);
