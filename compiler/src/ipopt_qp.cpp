@@ -1,5 +1,7 @@
 #include "epc/compiler/ipopt_qp.hpp"
 
+#include "ipopt_status.hpp"
+
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
@@ -129,7 +131,9 @@ class QpNlp : public Ipopt::TNLP {
   std::vector<std::pair<Index, Index>> hess_;
 };
 
-const char* describe(Ipopt::ApplicationReturnStatus s) {
+}  // namespace
+
+const char* ipopt_status_text(Ipopt::ApplicationReturnStatus s) {
   switch (s) {
     case Ipopt::Solve_Succeeded:
       return "solve succeeded";
@@ -159,8 +163,6 @@ const char* describe(Ipopt::ApplicationReturnStatus s) {
       return "ipopt failed";
   }
 }
-
-}  // namespace
 
 IpoptQpResult solve_qp_ipopt(const Mat& H, const Vec& h, const Mat& Gamma, const Vec& gamma,
                              double tol) {
@@ -198,7 +200,7 @@ IpoptQpResult solve_qp_ipopt(const Mat& H, const Vec& h, const Mat& Gamma, const
     Ipopt::SmartPtr<Ipopt::TNLP> nlp = new QpNlp(H, h, Gamma, gamma, result);
     const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(nlp);
     result.converged = status == Ipopt::Solve_Succeeded;
-    result.message = describe(status);
+    result.message = ipopt_status_text(status);
     if (Ipopt::IsValid(app->Statistics()))
       result.iterations = static_cast<int>(app->Statistics()->IterationCount());
   } catch (const std::exception& e) {

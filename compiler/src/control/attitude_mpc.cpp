@@ -1,5 +1,7 @@
 #include "epc/compiler/control/attitude_mpc.hpp"
 
+#include "epc/compiler/explore/flight.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -30,12 +32,10 @@ AttitudeMpcController::AttitudeMpcController(const DatabaseData& base,
   solver_ = std::make_unique<DualActiveSetQp>(mpc_->n(), mpc_->m(), options.qp);
   if (!solver_->setup(mpc_->H(), mpc_->Gamma()))
     throw std::invalid_argument("AttitudeMpcController: the condensed QP is not convex");
-  // As the outer loop's exploration (explore/flight.cpp): the fallback of a failed tick is the
-  // runtime's soft QP of a database without controllers.
+  // As the outer loop's exploration: the fallback of a failed tick is the runtime's soft QP of
+  // a database without controllers.
   builder_ = std::make_unique<DatabaseBuilder>(base_);
-  std::string error;
-  empty_db_ = Database::create(builder_->finish(), &error);
-  if (!empty_db_) throw std::invalid_argument("AttitudeMpcController: " + error);
+  empty_db_ = fallback_database(base_, "AttitudeMpcController");
   workspace_ = std::make_unique<QueryWorkspace>(*empty_db_);
   h_ = Vec::Zero(mpc_->n());
   gamma_ = Vec::Zero(mpc_->m());

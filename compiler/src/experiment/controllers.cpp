@@ -3,7 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
-#include "epc/db/builder.hpp"
+#include "epc/compiler/explore/flight.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -23,14 +23,7 @@ MpcController::MpcController(DatabaseData data, const FeedforwardSwitch& feedfor
   solver_ = std::make_unique<DualActiveSetQp>(mpc_->n(), mpc_->m());
   if (!solver_->setup(mpc_->H(), mpc_->Gamma()))
     throw std::invalid_argument("MPC: the condensed QP of the problem is not convex");
-  DatabaseData empty = data_;
-  {
-    DatabaseBuilder b(empty);
-    empty = b.finish();
-  }
-  std::string error;
-  empty_ = Database::create(std::move(empty), &error);
-  if (!empty_) throw std::invalid_argument("MPC: " + error);
+  empty_ = fallback_database(data_, "MPC");
   fallback_ = std::make_unique<QueryWorkspace>(*empty_);
   theta_ = MpcParameters::nominal(data_.problem);
   h_.resize(mpc_->n());

@@ -94,7 +94,7 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
   if (c.has("inner")) {
     const YamlReader in = c.at("inner");
     in.allow_only({"problem", "database"});
-    if (s.kind == "mpc" || s.kind == "epc" ? s.problem.model != "outer_loop" : false)
+    if (s.kind != "pd" && s.problem.model != "outer_loop")
       in.fail("no inner loop: the full-state controller has none");
     s.has_inner = true;
     s.inner_problem = load_problem_config(resolve(dir, in.at("problem").as_string()));
@@ -211,8 +211,6 @@ FlightRecord fly(const ExperimentSpec& spec, const ControllerSpec& cs, const Ref
 
     plant->estimate(x);
     const int used = ctl->command(x, traj, t, plan);
-    if (model == "outer_loop")
-      rec.max_abs_acceleration = std::max(rec.max_abs_acceleration, plan.head<3>().norm());
     PlantCommand cmd{plan.head(used), ctl->plan_dt(), &ref_t};
     cmd.attitude_feedforward = ctl->attitude_feedforward();
     plant->apply(cmd);

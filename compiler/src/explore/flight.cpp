@@ -49,14 +49,20 @@ ExperienceFlier::ExperienceFlier(const DatabaseData& base)
   base_.tables.clear();
   if (!solver_.setup(mpc_->H(), mpc_->Gamma()))
     throw std::invalid_argument("exploration: the condensed QP of the problem is not convex");
-  DatabaseData empty = base_;
-  std::string error;
+  empty_db_ = fallback_database(base_, "exploration");
+}
+
+std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std::string& who) {
+  DatabaseData empty = base;
+  empty.tables.clear();
   {
     DatabaseBuilder b(empty);
     empty = b.finish();
   }
-  empty_db_ = Database::create(std::move(empty), &error);
-  if (!empty_db_) throw std::invalid_argument("exploration: " + error);
+  std::string error;
+  std::unique_ptr<Database> db = Database::create(std::move(empty), &error);
+  if (!db) throw std::invalid_argument(who + ": " + error);
+  return db;
 }
 
 FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,

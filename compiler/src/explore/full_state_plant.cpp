@@ -20,10 +20,7 @@ class FullStatePlant final : public Plant {
         thrusts_(Vec::Zero(sim_.mixer().rotor_count())) {}
 
   void reset(const Vec3& p, const Vec3& v, double yaw) override {
-    x12_.setZero();
-    x12_.head<3>() = p;
-    x12_.segment<3>(3) = v;
-    x12_(8) = yaw;
+    level_state(p, v, yaw, x12_);
     sim_.reset(x12_);
     noise_.reseed(sim_.options().seed);
     saturated_ = 0;

@@ -14,10 +14,7 @@ class RigidBodyPlant final : public Plant {
     if (attitude_) sim_.set_attitude_controller(attitude_);
   }
   void reset(const Vec3& p, const Vec3& v, double yaw) override {
-    x12_.setZero();
-    x12_.head<3>() = p;
-    x12_.segment<3>(3) = v;
-    x12_(8) = yaw;
+    level_state(p, v, yaw, x12_);
     sim_.reset(x12_);
   }
   int state_size() const override { return 6; }

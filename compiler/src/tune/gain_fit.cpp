@@ -1,5 +1,7 @@
 #include "epc/compiler/tune/gain_fit.hpp"
 
+#include "../ipopt_status.hpp"
+
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
@@ -519,31 +521,6 @@ class FitNlp : public Ipopt::TNLP {
   Vec& out_;
 };
 
-const char* describe(Ipopt::ApplicationReturnStatus s) {
-  switch (s) {
-    case Ipopt::Solve_Succeeded:
-      return "solve succeeded";
-    case Ipopt::Solved_To_Acceptable_Level:
-      return "solved to acceptable level only";
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-      return "search direction became too small";
-    case Ipopt::Diverging_Iterates:
-      return "diverging iterates";
-    case Ipopt::Maximum_Iterations_Exceeded:
-      return "maximum iterations exceeded";
-    case Ipopt::Restoration_Failed:
-      return "restoration failed";
-    case Ipopt::Error_In_Step_Computation:
-      return "error in step computation";
-    case Ipopt::Invalid_Number_Detected:
-      return "invalid number detected";
-    case Ipopt::Invalid_Option:
-      return "invalid option";
-    default:
-      return "ipopt failed";
-  }
-}
-
 // splitmix64: a fixed, platform-independent stream for the perturbed starts (the standard
 // library's distributions differ between implementations).
 std::uint64_t splitmix64(std::uint64_t& state) {
@@ -639,7 +616,7 @@ GainFitResult fit_gains(const Mat& A, const Mat& B, int N, const Mat& K_des,
               f.max_abs_error(K) <= options.stop_relative * f.scale())
             break;
         }
-        start.message = describe(status);
+        start.message = ipopt_status_text(status);
       } catch (const std::exception& e) {
         status = Ipopt::Internal_Error;
         start.message = std::string("ipopt threw: ") + e.what();

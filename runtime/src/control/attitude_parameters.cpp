@@ -3,18 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include <unsupported/Eigen/MatrixFunctions>
+#include "epc/dynamics/rotation.hpp"
 
 namespace epc {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-// Angle in (-pi, pi].
-double wrap_angle(double a) {
-  a = std::remainder(a, 2.0 * kPi);
-  return a <= -kPi ? a + 2.0 * kPi : a;
-}
 
 bool close(const Mat& a, const Mat& b, double rel) {
   if (a.rows() != b.rows() || a.cols() != b.cols()) return false;
@@ -22,19 +14,6 @@ bool close(const Mat& a, const Mat& b, double rel) {
 }
 
 }  // namespace
-
-Mat zoh_integral(ConstMatRef Ac, double dt) {
-  const Index n = Ac.rows();
-  if (Ac.cols() != n || n == 0 || !(dt > 0.0) || !std::isfinite(dt)) return Mat();
-  // d/ds [Phi(s) Gamma(s)] = [[Ac, I]; [0, 0]] [Phi Gamma; 0 I] with Phi = e^{Ac s} and
-  // Gamma(s) = int_0^s e^{Ac t} dt, so the block exponential carries Gamma_d in its upper right
-  // block without inverting Ac (the hover Jacobian is singular: integrators).
-  Mat M = Mat::Zero(2 * n, 2 * n);
-  M.topLeftCorner(n, n) = Ac * dt;
-  M.topRightCorner(n, n) = Mat::Identity(n, n) * dt;
-  const Mat E = M.exp();
-  return E.topRightCorner(n, n);
-}
 
 AttitudeParameters::AttitudeParameters(const MpcProblem& problem, const VehicleParams& vehicle,
                                        const AttitudeParameterOptions& options)

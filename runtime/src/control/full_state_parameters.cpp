@@ -3,33 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "epc/dynamics/discretize.hpp"
+#include "epc/dynamics/rotation.hpp"
+
 namespace epc {
-namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-// Angle in (-pi, pi].
-double wrap(double a) {
-  a = std::remainder(a, 2.0 * kPi);
-  return a <= -kPi ? a + 2.0 * kPi : a;
-}
-
-// Gamma = int_0^dt e^{Ac s} ds = sum_k Ac^k dt^{k+1} / (k+1)!. The hover Jacobian of the
-// full-state model is nilpotent (integrator chains), so the series is exact after a few
-// terms; the loop also covers a general Ac with |Ac dt| of order one.
-Mat integrated_exponential(const Mat& Ac, double dt) {
-  const Index n = Ac.rows();
-  Mat term = Mat::Identity(n, n) * dt;  // Ac^k dt^{k+1} / (k+1)!
-  Mat sum = term;
-  for (int k = 1; k < 60; ++k) {
-    term = (Ac * term) * (dt / static_cast<double>(k + 1));
-    sum += term;
-    if (term.cwiseAbs().maxCoeff() <= 1e-18 * sum.cwiseAbs().maxCoeff()) break;
-  }
-  return sum;
-}
-
-}  // namespace
 
 FullStateParameters::FullStateParameters(const MpcProblem& problem, const VehicleParams& vehicle)
     : problem_(&problem), vehicle_(vehicle), model_(vehicle) {
@@ -43,7 +20,7 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   u_true_ = uh_;
   u_op_ = uh_;
   thrust_op_ = uh_(0);
-  gamma_ = integrated_exponential(Ac_, problem.dt);
+  gamma_ = zoh_integral(Ac_, problem.dt);
   xc_ = Vec::Zero(12);
   xdot_ = Vec::Zero(12);
   d_ = Vec::Zero(12);
@@ -84,7 +61,7 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
   out.c.noalias() = gamma_ * d_;
 
   // Yaw references relative to psi0, continuous over the horizon even across +-pi.
-  const double yaw_offset = wrap(refs[1].flat.yaw - psi0) - refs[1].flat.yaw;
+  const double yaw_offset = wrap_angle(refs[1].flat.yaw - psi0) - refs[1].flat.yaw;
   Feedforward ff;
   for (int k = 0; k <= N; ++k) {
     const StateReference& ref = refs[k];

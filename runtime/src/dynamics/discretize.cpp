@@ -38,4 +38,17 @@ DiscreteAffineModel discretize(const DynamicsModel& model, ConstVecRef x_nom, Co
   return out;
 }
 
+Mat zoh_integral(ConstMatRef Ac, double dt) {
+  const Index n = Ac.rows();
+  if (Ac.cols() != n || n == 0 || !(dt > 0.0) || !std::isfinite(dt)) return Mat();
+  // d/ds [Phi(s) Gamma(s)] = [[Ac, I]; [0, 0]] [Phi Gamma; 0 I] with Phi = e^{Ac s} and
+  // Gamma(s) = int_0^s e^{Ac t} dt, so the block exponential carries Gamma_d in its upper right
+  // block without inverting Ac (the hover Jacobian is singular: integrators).
+  Mat M = Mat::Zero(2 * n, 2 * n);
+  M.topLeftCorner(n, n) = Ac * dt;
+  M.topRightCorner(n, n) = Mat::Identity(n, n) * dt;
+  const Mat E = M.exp();
+  return E.topRightCorner(n, n);
+}
+
 }  // namespace epc

@@ -24,6 +24,7 @@
 //           body rates and angular acceleration), or zero without input feedforward;
 //   gx    = the problem's state bounds shifted to deviation coordinates (gx - Gx x_c,
 //           MpcProblem::deviation_state_bounds); gu = the nominal torque bounds.
+#include "epc/dynamics/discretize.hpp"  // zoh_integral
 #include "epc/dynamics/inner_loop.hpp"
 #include "epc/dynamics/vehicle.hpp"
 #include "epc/mpc/condensed.hpp"
@@ -53,12 +54,6 @@ struct AttitudeParameterOptions {
   /// lags its reference (false: the target's Euler angles as given).
   bool tilt_at_current_yaw = true;
 };
-
-/// Gamma_d = int_0^dt e^{Ac s} ds (n x n) for a square Ac (n x n) and dt > 0, from the block
-/// exponential exp([[Ac, I]; [0, 0]] dt) (Van Loan), whose upper right block is Gamma_d. Then
-/// e^{Ac dt} = I + Ac Gamma_d and the zero-order-hold input matrix is Gamma_d Bc. Returns an
-/// empty matrix for a non-square Ac or a dt that is not positive and finite. Allocates.
-Mat zoh_integral(ConstMatRef Ac, double dt);
 
 /// Forms MpcParameters of the inner-loop problem; one instance per control thread.
 class AttitudeParameters {

@@ -25,4 +25,10 @@ struct DiscreteAffineModel {
 DiscreteAffineModel discretize(const DynamicsModel& model, ConstVecRef x_nom, ConstVecRef u_nom,
                                double dt);
 
+/// Gamma_d = int_0^dt e^{Ac s} ds (n x n) for a square Ac (n x n) and dt > 0, from the block
+/// exponential exp([[Ac, I]; [0, 0]] dt) (Van Loan), whose upper right block is Gamma_d. Then
+/// e^{Ac dt} = I + Ac Gamma_d and the zero-order-hold input matrix is Gamma_d Bc. Returns an
+/// empty matrix for a non-square Ac or a dt that is not positive and finite. Allocates.
+Mat zoh_integral(ConstMatRef Ac, double dt);
+
 }  // namespace epc

@@ -18,4 +18,8 @@ Mat3 euler_rates_from_body_rates(double phi, double theta);
 /// regular for every angle (it loses rank at cos(theta) = 0). Does not allocate.
 Mat3 body_rates_from_euler_rates(double phi, double theta);
 
+/// The angle a [rad] mapped to (-pi, pi] (the same direction, the short way round). Does not
+/// allocate.
+double wrap_angle(double a);
+
 }  // namespace epc

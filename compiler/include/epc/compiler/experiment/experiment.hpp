@@ -71,7 +71,6 @@ struct FlightRecord {
   double saturated_fraction = 0;  ///< physics steps with a rotor at its limit
   /// Inner attitude MPC (has_inner): ticks, QP failures (exact) or hits / fallbacks (database).
   long inner_ticks = 0, inner_qp_failures = 0, inner_hits = 0, inner_fallbacks = 0;
-  double max_abs_acceleration = 0;  ///< of the command, outer-loop controllers [m/s^2]
   /// Step references: 10-90 % rise time [s] and overshoot [% of the step] along the step's
   /// direction; NaN when not reached.
   double rise_time = 0, overshoot = 0;

@@ -8,6 +8,7 @@
 // (DatabaseBuilder::absorb) into exactly the database a sequential Alg. 3 would build.
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "epc/compiler/explore/plant.hpp"
@@ -74,6 +75,12 @@ class ExperienceFlier {
   DualActiveSetQp solver_;
   std::unique_ptr<Database> empty_db_;  // the fallback for ticks whose QP fails
 };
+
+/// A database of `base`'s problem with no controllers: its query is the runtime's
+/// soft-constrained fallback (eq. 2.36-2.37), which flies the ticks an exact QP could not
+/// solve. Throws std::invalid_argument, prefixed by `who`, when the problem does not load.
+/// Allocates.
+std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std::string& who);
 
 /// splitmix64: the stream of the i-th flight from the build seed.
 std::uint64_t mix_stream(std::uint64_t seed, std::uint64_t i);

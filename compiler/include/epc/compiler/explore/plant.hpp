@@ -62,6 +62,15 @@ class Plant {
   virtual bool wants_plan() const { return false; }
 };
 
+/// The 12-state (eq. 2.1) of a level vehicle at rest in attitude: position p, velocity v,
+/// heading yaw, zero roll, pitch and body rates, written into x12 (12). Does not allocate.
+inline void level_state(const Vec3& p, const Vec3& v, double yaw, VecRef x12) {
+  x12.setZero();
+  x12.head<3>() = p;
+  x12.segment<3>(3) = v;
+  x12(8) = yaw;
+}
+
 /// Builds fresh plants; each flight (possibly on its own thread) gets its own, seeded by
 /// `stream`, a value derived from the build seed and the trajectory's index.
 class PlantFactory {
