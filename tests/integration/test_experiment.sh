@@ -129,4 +129,17 @@ expect_error "names no controller" "$epc" experiment "$exp/step_6m.yaml" --datab
 expect_error "ID=PATH" "$epc" experiment "$exp/step_6m.yaml" --database fse_db
 expect_error "needs a database" "$epc" experiment "$exp/step_6m.yaml"
 expect_error "not epc" "$epc" experiment "$exp/step_6m.yaml" --database pd="$work/fs.h5"
+# Cascaded build configs: an inner problem of the wrong model, an inner block without one.
+cat > "$work/bad_inner.yaml" <<YAML
+vehicle: $src/datasets/vehicles/hexarotor.yaml
+problem: $src/datasets/problems/outer_loop.yaml
+inner_problem: $src/datasets/problems/outer_loop.yaml
+exploration: $src/datasets/explorations/cascaded_ci.yaml
+YAML
+expect_error "bad_inner.yaml:" "$epc" build "$work/bad_inner.yaml" -o "$work/bad.h5"
+grep -q "an inner_loop problem" "$work/err.out" || fail "inner problem message"
+sed "s#\.\./#$src/datasets/#" "$src/datasets/configs/cascaded_ci.yaml" | grep -v inner_problem \
+  > "$work/no_inner.yaml"
+expect_error "no inner_problem" "$epc" build "$work/no_inner.yaml" -o "$work/bad.h5"
+[ ! -e "$work/bad.h5" ] || fail "a failed build left an artifact"
 echo "PASS errors"
