@@ -10,6 +10,11 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(EPC_BUILD_COMPILER "Build the offline compiler and the epc CLI" ON)
 option(EPC_BUILD_TESTS "Build the unit and integration tests" ON)
 option(EPC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+# Batches of sources per compiler invocation for the libraries and the CLI: the headers
+# (Eigen, CLI11, yaml-cpp) are parsed and their inline code generated once per batch, not
+# once per file, which cuts a full build by about a third. Turn off for quick incremental
+# rebuilds of a single file.
+option(EPC_UNITY_BUILD "Compile the libraries and the CLI in unity batches" ON)
 set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address,undefined or thread")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

@@ -26,6 +26,7 @@ file(GLOB_RECURSE EPC_COMPILER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_
 list(FILTER EPC_COMPILER_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
 add_library(epc_compiler ${EPC_COMPILER_SOURCES})
 add_library(epc::compiler ALIAS epc_compiler)
+set_target_properties(epc_compiler PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 12)
 target_include_directories(epc_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # yaml-cpp's config names its target yaml-cpp (0.7) or yaml-cpp::yaml-cpp (newer).
@@ -40,6 +41,9 @@ target_link_libraries(epc_compiler PUBLIC epc::runtime epc::snapshot PkgConfig::
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(epc ${EPC_CLI_SOURCES})
 target_link_libraries(epc PRIVATE epc_compiler epc::io CLI11::CLI11 epc_warnings)
+# One translation unit for the command-line front end (EPC_UNITY_BUILD): every file of it
+# includes the header-only CLI11, whose inline code is otherwise compiled once per file.
+set_target_properties(epc PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 0)
 target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}"
   EPC_SOURCE_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
   EPC_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/epc/scripts")

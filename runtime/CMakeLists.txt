@@ -3,6 +3,7 @@
 file(GLOB_RECURSE EPC_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(epc_runtime ${EPC_RUNTIME_SOURCES})
 add_library(epc::runtime ALIAS epc_runtime)
+set_target_properties(epc_runtime PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 12)
 set_target_properties(epc_runtime PROPERTIES EXPORT_NAME runtime POSITION_INDEPENDENT_CODE ON)
 target_include_directories(epc_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

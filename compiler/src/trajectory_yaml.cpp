@@ -81,10 +81,8 @@ YawMode read_yaw_mode(const YamlReader& r) {
   v.fail("'constant' or 'velocity'");
 }
 
-std::string resolve(const std::string& base_dir, const std::string& file) {
-  const std::filesystem::path p(file);
-  if (p.is_absolute() || base_dir.empty()) return p.lexically_normal().string();
-  return (std::filesystem::path(base_dir) / p).lexically_normal().string();
+std::string normalized_path_from(const std::string& base_dir, const std::string& file) {
+  return std::filesystem::path(path_from(base_dir, file)).lexically_normal().string();
 }
 
 TrajectoryKind read_kind(const YamlReader& f) {
@@ -136,7 +134,7 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
     if (!files.is_sequence() || files.size() == 0) files.fail("a non-empty list of CSV files");
     for (std::size_t k = 0; k < files.size(); ++k) {
       const YamlReader name = files.at(k);
-      const std::string path = resolve(base_dir, name.as_string());
+      const std::string path = normalized_path_from(base_dir, name.as_string());
       if (!std::ifstream(path)) name.fail("a readable CSV file (looked for '" + path + "')");
       s.files.push_back(path);
     }

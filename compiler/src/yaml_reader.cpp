@@ -1,10 +1,16 @@
 #include "yaml_reader.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 namespace epc::compiler {
+
+std::string path_from(const std::string& dir, const std::string& file) {
+  const std::filesystem::path p(file);
+  return p.is_absolute() || dir.empty() ? file : (std::filesystem::path(dir) / p).string();
+}
 
 YamlReader YamlReader::load(const std::string& path) {
   std::ifstream in(path);

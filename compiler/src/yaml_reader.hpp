@@ -56,4 +56,8 @@ class YamlReader {
   std::string key_;
 };
 
+/// `file` as written in a config file of folder `dir`: relative paths are taken from `dir`,
+/// absolute ones (and any path when `dir` is empty) as they are.
+std::string path_from(const std::string& dir, const std::string& file);
+
 }  // namespace epc::compiler

@@ -54,12 +54,22 @@ for col in 1 2 3; do
   on=$(field "$work/poly.txt" "cascaded, ff" polynomial $col)
   less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "cascaded ff $on vs $off (col $col)"
 done
-off=$(field "$work/poly.txt" "full-state, no ff" polynomial 3)
-on=$(field "$work/poly.txt" "full-state, ff" polynomial 3)
-less_than "$on" "$off" || fail "full-state ff z $on vs $off"
+# The full-state controller: within the rotors' thrust (the 2 s flight) at least threefold on
+# every axis (9.4x, 15x, 19x when this was written); on the 1.5 s flight, where a fifth of the
+# steps saturate the rotors, at least 1.5x horizontally (2.8x, 1.9x) and threefold in z (16x).
+for col in 1 2 3; do
+  off=$(field "$work/poly.txt" "full-state, no ff" "polynomial 4 m 2 s" $col)
+  on=$(field "$work/poly.txt" "full-state, ff" "polynomial 4 m 2 s" $col)
+  less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "full-state ff 2 s $on vs $off (col $col)"
+  k=$([ $col -eq 3 ] && echo 3 || echo 1.5)
+  off=$(field "$work/poly.txt" "full-state, no ff" "polynomial 4 m 1.5 s" $col)
+  on=$(field "$work/poly.txt" "full-state, ff" "polynomial 4 m 1.5 s" $col)
+  less_than "$(/usr/bin/python3 -c "print($k * $on)")" "$off" || fail "full-state ff 1.5 s $on vs $off (col $col)"
+done
 n=$(ls "$work/csv"/*.csv | wc -l)
 [ "$n" -eq 10 ] || fail "expected 10 time series (2 references x 5 controllers), got $n"
-head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" | grep -q "^t,x,y,z,x_ref" ||
+head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" |
+  grep -qx "t,x,y,z,x_ref,y_ref,z_ref,roll,pitch,yaw" ||
   fail "time-series header"
 echo "PASS feedforward"
 

@@ -184,6 +184,112 @@ TEST(FullStateParameters, FeedforwardSwitchOffGivesHoverReferences) {
   EXPECT_NEAR(th.uref(0), expect, 1e-9 * expect);
 }
 
+// A circle flown at 12.5 m/s^2 (about 0.9 rad of tilt), sampled as the MPC samples it: the
+// flat outputs of p(t) = (R cos wt, R sin wt, 1) and the yaw psi(t) = yaw0 + yaw_rate t.
+std::vector<StateReference> circle_refs(double dt, int n, double yaw0, double yaw_rate) {
+  const double R = 2.0, w = 2.5;
+  std::vector<StateReference> refs(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const double t = dt * k, c = std::cos(w * t), s = std::sin(w * t);
+    StateReference& r = refs[static_cast<std::size_t>(k)];
+    r.p = Vec3(R * c, R * s, 1.0);
+    r.v = R * w * Vec3(-s, c, 0);
+    r.flat.a = R * w * w * Vec3(-c, -s, 0);
+    r.flat.j = R * w * w * w * Vec3(s, -c, 0);
+    r.flat.s = R * w * w * w * w * Vec3(c, s, 0);
+    r.flat.yaw = yaw0 + yaw_rate * t;
+    r.flat.yaw_rate = yaw_rate;
+  }
+  return refs;
+}
+
+// The vehicle exactly on the reference at t = 0 (flatness attitude and rates, the flatness
+// thrust as the operating thrust).
+Vec state_on(const VehicleParams& v, const StateReference& r, FullStateParameters& f) {
+  Feedforward ff;
+  flat_feedforward(v, r.flat, ff);
+  Vec x(12);
+  x << r.p, r.v, ff.attitude, ff.body_rates;
+  f.set_operating_thrust(ff.thrust * ff.rotation(2, 2));
+  return x;
+}
+
+// With feedforward the residual is taken along the reference, so the QP's model flies the
+// reference itself: from a state on it, the flatness inputs (uref) predict the reference
+// positions to a few millimetres over the 0.6 s horizon at 0.9 rad of tilt. A single residual
+// at the current state (the folded offsets left out, which is what r - r_folded measures)
+// misses by decimetres: the hover Jacobian about the current tilt gets the horizontal push of
+// the later tilts wrong.
+TEST(FullStateParameters, ResidualAlongTheReferencePredictsTheReference) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  double folded[2] = {0, 0};
+  for (int h = 0; h < 2; ++h) {
+    const double dt = h == 0 ? 0.025 : 0.0125;
+    compiler::ProjectConfig c2 = full_state_config();
+    c2.problem.dt = dt;
+    c2.problem.horizon *= h + 1;  // the same 0.6 s
+    const MpcProblem p = compiler::build_problem(c2.problem, v);
+    FullStateParameters f(p, v);
+    const CondensedMpc cm(p);
+    const auto refs = circle_refs(p.dt, p.N + 1, 0.3, 0.0);
+    const Vec x = state_on(v, refs[0], f);
+    MpcParameters th = MpcParameters::nominal(p);
+    f.form(x, refs.data(), FeedforwardSwitch{true, true}, th);
+    Vec pred(p.N * 12);
+    cm.predict(th.uref, th.c, pred);
+    double plain = 0;
+    const double c0 = std::cos(x(8)), s0 = std::sin(x(8));
+    for (int k = 1; k <= p.N; ++k) {
+      const Vec3 d = refs[static_cast<std::size_t>(k)].p - x.head<3>();
+      const Vec3 aligned(c0 * d.x() + s0 * d.y(), -s0 * d.x() + c0 * d.y(), d.z());
+      const auto pk = pred.segment<3>(12 * (k - 1));
+      // The folded reference is the reference less the offsets; the model plus the offsets
+      // is pred + (r - r_folded).
+      const Vec3 with_offsets = pk + (aligned - th.r.segment<3>(12 * (k - 1)));
+      folded[h] = std::max(folded[h], (with_offsets - aligned).norm());
+      plain = std::max(plain, (pk - aligned).norm());
+    }
+    EXPECT_LT(folded[h], 5e-3) << "dt " << dt;
+    EXPECT_GT(plain, 30.0 * folded[h]) << "dt " << dt;
+  }
+  // The remaining error is the step's: halving dt divides it by about four.
+  EXPECT_GT(folded[0] / folded[1], 3.0) << folded[0] << " " << folded[1];
+}
+
+// The tilt references are decomposed at the vehicle's own heading: with the vehicle yawed away
+// from the reference, roll and pitch still point the thrust along a + g e_z, the direction the
+// position needs.
+TEST(FullStateParameters, TiltReferencePointsTheThrustAtTheVehicleHeading) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  const MpcProblem p = compiler::build_problem(cfg.problem, v);
+  FullStateParameters f(p, v);
+  std::mt19937_64 rng(15);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int c = 0; c < test::trials(20); ++c) {
+    const auto refs = circle_refs(p.dt, p.N + 1, 3.0 * u(rng), 0.5 * u(rng));
+    Vec x = state_on(v, refs[0], f);
+    x(8) += 0.6 * u(rng);  // yawed away from the reference
+    MpcParameters th = MpcParameters::nominal(p);
+    f.form(x, refs.data(), FeedforwardSwitch{true, true}, th);
+    // The shifted heading of step k, relative to the vehicle's, is yaw_k - yaw_1.
+    for (int k = 1; k <= p.N; ++k) {
+      const StateReference& r = refs[static_cast<std::size_t>(k)];
+      const auto xr = f.reference_states().col(k);
+      const double roll = xr(6), pitch = xr(7), heading = x(8) + xr(8);
+      EXPECT_NEAR(xr(8), r.flat.yaw - refs[1].flat.yaw, 1e-12);
+      const Vec3 body_z(std::cos(roll) * std::sin(pitch) * std::cos(heading) +
+                            std::sin(roll) * std::sin(heading),
+                        std::cos(roll) * std::sin(pitch) * std::sin(heading) -
+                            std::sin(roll) * std::cos(heading),
+                        std::cos(roll) * std::cos(pitch));
+      const Vec3 want = (r.flat.a + Vec3(0, 0, v.gravity)).normalized();
+      EXPECT_LT((body_z - want).norm(), 1e-9) << "case " << c << " step " << k;
+    }
+  }
+}
+
 TEST(FullStateParameters, FormDoesNotAllocate) {
   EPC_REQUIRE_ALLOCATION_COUNTER();
   const compiler::ProjectConfig cfg = full_state_config();

@@ -17,11 +17,6 @@
 namespace epc::compiler {
 namespace {
 
-std::string resolve(const std::string& dir, const std::string& f) {
-  const std::filesystem::path p(f);
-  return p.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / p).string();
-}
-
 FeedforwardSwitch load_feedforward(const YamlReader& r, FeedforwardSwitch f) {
   r.allow_only({"input", "state"});
   if (r.has("input")) f.input = r.at("input").as_bool();
@@ -158,8 +153,8 @@ LearnerSpec load_learner_spec(const YamlReader& r, const std::string& dir) {
   if (r.has("forgetting")) s.issgpr_forgetting = r.at("forgetting").as_double();
   const std::string bad = learner_settings_error(s);
   if (!bad.empty()) r.fail("usable learner settings (" + bad + ")");
-  if (r.has("snapshot")) s.snapshot = resolve(dir, r.at("snapshot").as_string());
-  if (r.has("load")) s.load = resolve(dir, r.at("load").as_string());
+  if (r.has("snapshot")) s.snapshot = path_from(dir, r.at("snapshot").as_string());
+  if (r.has("load")) s.load = path_from(dir, r.at("load").as_string());
   return s;
 }
 
@@ -173,12 +168,12 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
   s.kind = c.at("kind").as_string();
   s.plant = c.has("simulator") ? load_plant(c.at("simulator")) : plant;
   if (s.kind == "mpc" || s.kind == "epc") {
-    s.problem = load_problem_config(resolve(dir, c.at("problem").as_string()));
+    s.problem = load_problem_config(path_from(dir, c.at("problem").as_string()));
     if (s.problem.model != "outer_loop" && s.problem.model != "full_state")
       c.at("problem").fail("an outer_loop or full_state problem");
     s.feedforward = s.problem.feedforward;
     if (s.kind == "epc") {
-      if (c.has("database")) s.database = resolve(dir, c.at("database").as_string());
+      if (c.has("database")) s.database = path_from(dir, c.at("database").as_string());
       if (c.has("check_exact")) s.check_exact = c.at("check_exact").as_bool();
     }
   } else if (s.kind == "pd") {
@@ -201,13 +196,13 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
     if (s.kind != "pd" && s.problem.model != "outer_loop")
       in.fail("no inner loop: the full-state controller has none");
     s.has_inner = true;
-    s.inner_problem = load_problem_config(resolve(dir, in.at("problem").as_string()));
+    s.inner_problem = load_problem_config(path_from(dir, in.at("problem").as_string()));
     if (s.inner_problem.model != "inner_loop") in.at("problem").fail("an inner_loop problem");
     if (in.has("database")) {
       const std::string d = in.at("database").as_string();
       if (d == "same" && s.kind != "epc")
         in.at("database").fail("a path ('same' is for epc controllers: their own artifact)");
-      s.inner_database = d == "same" ? d : resolve(dir, d);
+      s.inner_database = d == "same" ? d : path_from(dir, d);
     }
   }
   const bool outer_qp = s.kind != "pd" && s.problem.model == "outer_loop";
@@ -337,11 +332,12 @@ FlightRecord fly_once(const ExperimentSpec& spec, const ControllerSpec& cs,
     const ReferenceSample ref_t = traj.sample(t);
     plant->truth(truth);
     const Vec3 e = truth.head<3>() - ref_t.p;
-    double roll = 0, pitch = 0;
+    double roll = 0, pitch = 0, yaw = 0;
     if (rigid) {
       plant->vehicle_state(x12);
       roll = x12(6);
       pitch = x12(7);
+      yaw = x12(8);
       if (Gi1.rows() > 0) {
         const double excess = (Gi1 * x12.tail<6>() - gi1).maxCoeff();
         if (excess > 1e-3) ++rec.inner_violation_ticks;
@@ -355,6 +351,7 @@ FlightRecord fly_once(const ExperimentSpec& spec, const ControllerSpec& cs,
     rec.p_ref.push_back(ref_t.p);
     rec.roll.push_back(roll);
     rec.pitch.push_back(pitch);
+    rec.yaw.push_back(yaw);
     if (!truth.allFinite() || e.norm() > spec.divergence_distance ||
         (rigid && rec.max_tilt > 1.5)) {
       rec.diverged = true;
@@ -466,7 +463,7 @@ ExperimentSpec load_experiment(const std::string& path) {
   ExperimentSpec s;
   s.file = path;
   s.title = root.has("title") ? root.at("title").as_string() : path;
-  s.vehicle = load_vehicle_config(resolve(dir, root.at("vehicle").as_string()));
+  s.vehicle = load_vehicle_config(path_from(dir, root.at("vehicle").as_string()));
   const PlantConfig plant =
       root.has("simulator") ? load_plant(root.at("simulator")) : PlantConfig{};
   if (root.has("seed")) {

@@ -15,11 +15,6 @@
 namespace epc::compiler {
 namespace {
 
-std::string resolve(const std::string& dir, const std::string& f) {
-  const std::filesystem::path fp(f);
-  return fp.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / fp).string();
-}
-
 std::string folder(const std::string& path) {
   return std::filesystem::path(path).parent_path().string();
 }
@@ -138,8 +133,8 @@ BuildConfig load_build_config(const std::string& path) {
   BuildConfig c;
   c.file = path;
   c.project.file = path;
-  c.project.vehicle_file = resolve(dir, root.at("vehicle").as_string());
-  c.project.problem_file = resolve(dir, root.at("problem").as_string());
+  c.project.vehicle_file = path_from(dir, root.at("vehicle").as_string());
+  c.project.problem_file = path_from(dir, root.at("problem").as_string());
   c.project.vehicle = load_vehicle_config(c.project.vehicle_file);
   c.project.problem = load_problem_config(c.project.problem_file);
   const std::string& model = c.project.problem.model;
@@ -148,12 +143,12 @@ BuildConfig load_build_config(const std::string& path) {
         "an outer_loop or full_state problem (exploration flies one of "
         "them; " +
         c.project.problem_file + " has model '" + model + "')");
-  c.exploration_file = resolve(dir, root.at("exploration").as_string());
+  c.exploration_file = path_from(dir, root.at("exploration").as_string());
   if (root.has("inner_problem")) {
     if (model != "outer_loop")
       root.at("inner_problem").fail("no inner problem: only an outer_loop problem is cascaded");
     c.has_inner = true;
-    c.inner_problem_file = resolve(dir, root.at("inner_problem").as_string());
+    c.inner_problem_file = path_from(dir, root.at("inner_problem").as_string());
     c.inner_problem = load_problem_config(c.inner_problem_file);
     if (c.inner_problem.model != "inner_loop")
       root.at("inner_problem")
@@ -245,7 +240,7 @@ BuildConfig load_build_config(const std::string& path) {
   if (root.has("evaluation")) {
     c.has_evaluation = true;
     c.evaluation =
-        load_evaluation_config(resolve(dir, root.at("evaluation").as_string()), c.settings.flight);
+        load_evaluation_config(path_from(dir, root.at("evaluation").as_string()), c.settings.flight);
     digest_file(h, c.evaluation.file);
     digest_families(h, c.evaluation.trajectories);
   }

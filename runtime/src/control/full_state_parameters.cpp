@@ -26,6 +26,10 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   d_ = Vec::Zero(12);
   xr_ = Vec::Zero(12);
   uff_ = Mat::Zero(4, problem.N + 1);
+  xhat_ = Mat::Zero(12, problem.N + 1);
+  e_ = Mat::Zero(12, problem.N + 1);
+  c_step_ = Vec::Zero(12);
+  u_step_ = Vec::Zero(4);
 }
 
 void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
@@ -62,10 +66,23 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
 
   // Yaw references relative to psi0, continuous over the horizon even across +-pi.
   const double yaw_offset = wrap_angle(refs[1].flat.yaw - psi0) - refs[1].flat.yaw;
+  // The tilt references are taken at the vehicle's own heading: the flat output is evaluated
+  // with the reference's yaw shifted by the current yaw error (its rates unchanged). What the
+  // position needs is the thrust direction; decomposed at the reference's heading, roll and
+  // pitch would point it wrong by the yaw error, which the hover Jacobian (no yaw-to-
+  // acceleration coupling) cannot see. The yaw error is real on aggressive paths: keeping the
+  // heading while rolling and pitching fast asks for more yaw torque than a multirotor has
+  // (on the 4 m / 1.5 s polynomial the yaw drifts 0.4 rad under the 0.3 N m bound).
+  // Relative to psi0, the shifted heading starts at 0 on step 1: yaw_k - yaw_1.
+  const double heading_shift = -(refs[1].flat.yaw + yaw_offset);
   Feedforward ff;
+  FlatOutput flat;
   for (int k = 0; k <= N; ++k) {
     const StateReference& ref = refs[k];
-    if (feedforward.state || feedforward.input) flat_feedforward(vehicle_, ref.flat, ff);
+    flat = ref.flat;
+    const double heading = ref.flat.yaw + yaw_offset + heading_shift;  // aligned frame
+    flat.yaw = heading + psi0;                                          // world frame
+    if (feedforward.state || feedforward.input) flat_feedforward(vehicle_, flat, ff);
     if (k >= 1) {
       xr_.segment<3>(0) = align(ref.p);
       xr_.segment<3>(3) = align(ref.v);
@@ -79,9 +96,12 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
         xr_.segment<3>(9).setZero();
       }
       xr_(8) = ref.flat.yaw + yaw_offset;
-      out.r.segment(static_cast<Index>(k - 1) * 12, 12) = xr_ - xc_;
+      xhat_.col(k) = xr_;
+      xr_ -= xc_;
+      out.r.segment(static_cast<Index>(k - 1) * 12, 12) = xr_;
+      xhat_(8, k) = heading;  // the heading the tilt reference was decomposed at
     }
-    if (feedforward.input) {
+    if (feedforward.state || feedforward.input) {
       uff_(0, k) = ff.thrust * ff.rotation(2, 2);  // vertical component of the flatness thrust
       uff_.col(k).tail<3>() = feedforward_torque(vehicle_, ff);
     }
@@ -96,8 +116,63 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
     else
       u = uh_;
   }
-  p.deviation_state_bounds(xc_, out.gx);
+  if (feedforward.state) {
+    fold_reference_residual(out);
+  } else {
+    p.deviation_state_bounds(xc_, out.gx);
+  }
   out.gu = gu_;
+}
+
+// The residual along the reference. One c holds over the whole horizon, but the prediction
+// leaves x_c: on an aggressive reference the attitude changes by most of a radian within the
+// 0.6 s horizon, and the hover Jacobian about x_c then predicts a horizontal acceleration
+// g (theta - theta_c) + g tan(theta_c) where the vehicle gets g tan(theta). The prediction
+// of the reference itself is wrong, and the MPC tilts early to make up for the acceleration
+// it believes missing. Linearizing step k about the reference (x^_k, u^_k) instead gives the
+// time-varying offset c_k = Gamma (f(x^, u^_k) - Ac (x^ - x_c) - Bc u^_k), averaged over
+// x^ = x^_k and x^_{k+1}, with which the model reproduces the reference step by step (to
+// second order in dt) when the MPC flies it. The QP has one c, so the
+// rest, dc_k = c_k - c_0, is folded into the stacked parameters, exactly: with
+// e_1 = 0, e_{k+1} = A e_k + dc_k, the predicted state is x_k = (the one-c prediction) + e_k,
+// so the cost |x_k - r_k|_Q is |x_k' - (r_k - e_k)|_Q and the bound Gx x_k <= g is
+// Gx x_k' <= g - Gx e_k. The same QP, the same database; only r and gx change.
+void FullStateParameters::fold_reference_residual(MpcParameters& out) {
+  const MpcProblem& p = *problem_;
+  const int N = p.N;
+  e_.col(0).setZero();
+  e_.col(1).setZero();
+  for (int k = 1; k < N; ++k) {
+    // The input held over step k, in vertical-thrust terms. The residual is averaged over the
+    // step's two ends (trapezoid): taken at the start alone it would be first order in dt,
+    // a centimetre over the horizon on a 0.9 rad circle; averaged it is second order.
+    u_step_ = 0.5 * (uff_.col(k) + uff_.col(k + 1));
+    c_step_.setZero();
+    for (int end = k; end <= k + 1; ++end) {
+      // The true thrust the vertical thrust means at that end's attitude.
+      u_true_ = u_step_;
+      u_true_(0) /=
+          std::max(kMinVerticalShare, std::cos(xhat_(6, end)) * std::cos(xhat_(7, end)));
+      model_.f(xhat_.col(end), u_true_, xdot_);
+      xr_ = xhat_.col(end) - xc_;
+      c_step_ += xdot_;
+      c_step_.noalias() -= Ac_ * xr_;
+    }
+    d_.noalias() = 0.5 * c_step_ - Bc_ * u_step_;
+    c_step_.noalias() = gamma_ * d_;
+    c_step_ -= out.c;
+    e_.col(k + 1).noalias() = p.A * e_.col(k);
+    e_.col(k + 1) += c_step_;
+  }
+  Index o = 0;
+  for (int k = 0; k < N; ++k) {
+    out.r.segment(static_cast<Index>(k) * 12, 12) -= e_.col(k + 1);
+    const Index rk = p.Gx[k].rows();
+    xr_ = xc_ + e_.col(k + 1);
+    out.gx.segment(o, rk) = p.gx[k];
+    out.gx.segment(o, rk).noalias() -= p.Gx[k] * xr_;
+    o += rk;
+  }
 }
 
 }  // namespace epc

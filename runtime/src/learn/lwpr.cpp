@@ -10,7 +10,7 @@ namespace {
 
 // The reference implementation's floor for a weight sum and a data count: a new statistic
 // starts at this instead of 0 so that the first ratio is defined.
-constexpr double kTiny = 1e-10;
+constexpr double kLwprFloor = 1e-10;
 
 bool finite_positive(double v) {
   return v > 0.0 && std::isfinite(v);
@@ -257,9 +257,9 @@ void Lwpr::init_field(Field& f, const Field* metric_from, double y) const {
   f.SSYres.setZero();
   f.H.setZero();
   f.r.setZero();
-  f.sum_w.setConstant(kTiny);
+  f.sum_w.setConstant(kLwprFloor);
   f.sum_e_cv2.setZero();
-  f.n_data.setConstant(kTiny);
+  f.n_data.setConstant(kLwprFloor);
   f.lambda.setConstant(c.init_lambda);
 }
 
@@ -341,7 +341,7 @@ void Lwpr::update_metric(Field& f, double w, double e_cv, double e) {
   if (!(h < 1.0)) return;  // the leave-one-out correction 1/(1 - h) would not be defined
   const double W = f.sum_w(0) * f.lambda(0) + w;
   const double E = f.sum_e_cv2(R - 1);
-  const double damping = std::min(1.0, std::pow(f.sum_e2 / (E + kTiny), 4));
+  const double damping = std::min(1.0, std::pow(f.sum_e2 / (E + kLwprFloor), 4));
 
   double trace_terms = 0.0;
   for (int r = 0; r < R; ++r) {
@@ -416,8 +416,8 @@ void Lwpr::maybe_add_projection(Field& f) const {
   const int R = f.n_reg;
   // With one projection there is no earlier error to compare with.
   if (R >= c.max_projections || R < 2) return;
-  const double mse_last = f.sum_e_cv2(R - 1) / f.sum_w(R - 1) + kTiny;
-  const double mse_before = f.sum_e_cv2(R - 2) / f.sum_w(R - 2) + kTiny;
+  const double mse_last = f.sum_e_cv2(R - 1) / f.sum_w(R - 1) + kLwprFloor;
+  const double mse_before = f.sum_e_cv2(R - 2) / f.sum_w(R - 2) + kLwprFloor;
   // The last projection must have reduced the error enough, on nearly all of the field's
   // data and on half its forgetting horizon.
   if (!(mse_last / mse_before < c.add_threshold && f.n_data(R - 1) / f.n_data(0) > 0.99 &&
@@ -434,7 +434,7 @@ void Lwpr::maybe_add_projection(Field& f) const {
   f.P(R, R) = 1.0;
   f.H(R) = 0.0;
   f.r(R) = 0.0;
-  f.sum_w(R) = kTiny;
+  f.sum_w(R) = kLwprFloor;
   f.sum_e_cv2(R) = 0.0;
   f.n_data(R) = 0.0;
   f.lambda(R) = c.init_lambda;

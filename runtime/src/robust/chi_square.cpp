@@ -9,8 +9,8 @@
 namespace epc {
 namespace {
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-constexpr double kTiny = std::numeric_limits<double>::min() / kEps;
+constexpr double kGammaEps = std::numeric_limits<double>::epsilon();
+constexpr double kLentzTiny = std::numeric_limits<double>::min() / kGammaEps;
 constexpr int kMaxTerms = 100000;
 
 // log Gamma(a) for a > 0. glibc's lgamma writes the global signgam, a data race when two
@@ -38,7 +38,7 @@ double gamma_p_series(double a, double x) {
   for (int n = 1; n < kMaxTerms; ++n) {
     term *= x / (a + n);
     sum += term;
-    if (std::abs(term) < std::abs(sum) * kEps) break;
+    if (std::abs(term) < std::abs(sum) * kGammaEps) break;
   }
   return sum * gamma_prefactor(a, x);
 }
@@ -47,20 +47,20 @@ double gamma_p_series(double a, double x) {
 // Q = e^{-x} x^a / Gamma(a) * 1 / (x + 1 - a - 1 (1 - a) / (x + 3 - a - 2 (2 - a) / ...)).
 double gamma_q_fraction(double a, double x) {
   double b = x + 1.0 - a;
-  double c = 1.0 / kTiny;
+  double c = 1.0 / kLentzTiny;
   double d = 1.0 / b;
   double h = d;
   for (int i = 1; i < kMaxTerms; ++i) {
     const double an = -i * (i - a);
     b += 2.0;
     d = an * d + b;
-    if (std::abs(d) < kTiny) d = kTiny;
+    if (std::abs(d) < kLentzTiny) d = kLentzTiny;
     c = b + an / c;
-    if (std::abs(c) < kTiny) c = kTiny;
+    if (std::abs(c) < kLentzTiny) c = kLentzTiny;
     d = 1.0 / d;
     const double del = d * c;
     h *= del;
-    if (std::abs(del - 1.0) < kEps) break;
+    if (std::abs(del - 1.0) < kGammaEps) break;
   }
   return h * gamma_prefactor(a, x);
 }
@@ -134,7 +134,7 @@ double solve_gamma_root(const GammaRoot& g) {
     // Newton step; a step that leaves the bracket (or a flat or non-finite slope) bisects.
     double next = y - r / g.slope(y);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    const bool converged = std::abs(next - y) <= 2.0 * kEps * next || hi - lo <= 2.0 * kEps * hi;
+    const bool converged = std::abs(next - y) <= 2.0 * kGammaEps * next || hi - lo <= 2.0 * kGammaEps * hi;
     y = next;
     if (converged) break;
   }

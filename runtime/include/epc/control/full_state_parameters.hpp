@@ -24,6 +24,11 @@
 //     rates, gyroscopic coupling); what is approximated is only how the dynamics respond to
 //     deviations from it. For the linear outer-loop model this is c = (A - I) x, the same
 //     "free motion" term the outer loop uses.
+//   - With state feedforward, the residual along the reference: step k >= 1 is linearized about
+//     the reference state and input instead of x_c, and the difference to the single c is
+//     folded exactly into r and gx (form's fold_reference_residual), so that the model flies
+//     the reference when the MPC does; and the tilt references are decomposed at the vehicle's
+//     own heading (the yaw drifts on aggressive paths: the yaw torque is small).
 // Every quantity is a run-time parameter of the fixed QP, so the same database and Markov
 // ordering answer at every operating point.
 #include "epc/control/feedforward.hpp"
@@ -85,10 +90,16 @@ class FullStateParameters {
 
   /// The aligned current state x_c of the last form() (12): what c was computed from.
   const Vec& aligned_state() const { return xc_; }
+  /// The reference states of the last form() in the aligned frame (12 x (N + 1); column k is
+  /// step k, column 0 unused), roll and pitch at the vehicle's heading and the heading itself
+  /// in row 8: with state feedforward, the points the residual is taken along.
+  const Mat& reference_states() const { return xhat_; }
   /// Gamma = int_0^dt e^{Ac s} ds (12 x 12).
   const Mat& gamma() const { return gamma_; }
 
  private:
+  void fold_reference_residual(MpcParameters& out);
+
   const MpcProblem* problem_;
   VehicleParams vehicle_;
   FullStateModel model_;
@@ -97,7 +108,9 @@ class FullStateParameters {
   Vec uh_, gu_, u_true_, u_op_;
   double thrust_op_ = 0.0;
   double thrust_scale_ = 1.0;
-  Vec xc_, xdot_, d_, xr_, gx_scratch_;
+  Vec xc_, xdot_, d_, xr_, gx_scratch_, c_step_, u_step_;
+  Mat xhat_, e_;
+  // linearization points and folded offsets along the reference (12 x N+1)
 };
 
 }  // namespace epc

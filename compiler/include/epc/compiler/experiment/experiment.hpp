@@ -100,10 +100,10 @@ struct FlightRecord {
   double mean_perturbation = 0;
   int warmup_flights = 0;
   ControllerStats stats;
-  /// Time series (every tick): t, p, p_ref, roll, pitch.
+  /// Time series (every tick): t, p, p_ref, roll, pitch, yaw (ZYX, rad; 0 without a rigid body).
   std::vector<double> t;
   std::vector<Vec3> p, p_ref;
-  std::vector<double> roll, pitch;
+  std::vector<double> roll, pitch, yaw;
 };
 
 /// Reads the first database of `model` in an artifact into `out`; false with a message in
