@@ -6,7 +6,8 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/setup.sh
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
+source scripts/configure.sh
+configure build/release -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/release -j "${EPC_JOBS:-$(nproc)}" --target epc
 config="${1:-datasets/configs/default.yaml}"
 mkdir -p out

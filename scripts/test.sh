@@ -6,6 +6,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/setup.sh
+source scripts/configure.sh
 
 jobs="${EPC_JOBS:-$(nproc)}"
 # Sanitizer builds at -O1 with line tables only: they compile about 40 % faster than -O2 -g,
@@ -14,12 +15,12 @@ san_flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-
   -DEPC_BUILD_BENCHMARKS=OFF)
 
 echo "== Release build and tests"
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release
+configure build/release -DCMAKE_BUILD_TYPE=Release
 cmake --build build/release -j "$jobs"
 ctest --test-dir build/release --output-on-failure -j "$jobs"
 
 echo "== ASan/UBSan build and tests"
-cmake -S . -B build/sanitize "${san_flags[@]}" -DEPC_SANITIZE=address,undefined
+configure build/sanitize "${san_flags[@]}" -DEPC_SANITIZE=address,undefined
 cmake --build build/sanitize -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/sanitize --output-on-failure -j "$jobs"
@@ -27,7 +28,7 @@ ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:ha
 echo "== ThreadSanitizer build and the concurrency tests (label threads)"
 # Only the thread test targets are built, to keep this stage short on small machines.
 tsan_start=$SECONDS
-cmake -S . -B build/tsan "${san_flags[@]}" -DEPC_SANITIZE=thread
+configure build/tsan "${san_flags[@]}" -DEPC_SANITIZE=thread
 cmake --build build/tsan -j "$jobs" --target test_threads test_learning
 TSAN_OPTIONS=halt_on_error=1 \
   ctest --test-dir build/tsan -L threads --output-on-failure -j "$jobs"

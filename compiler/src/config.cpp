@@ -29,8 +29,6 @@ std::vector<std::string> state_names(const std::string& model) {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 double parse_spin(const YamlReader& node) {
   if (node.node().IsScalar()) {
     const std::string s = node.as_string();
@@ -247,9 +245,14 @@ ProblemConfig load_problem_config(const std::string& path) {
   }
   if (root.has("feedforward")) {
     const YamlReader ff = root.at("feedforward");
-    ff.allow_only({"input", "state"});
+    ff.allow_only({"input", "state", "thrust_limit"});
     if (ff.has("input")) c.feedforward.input = ff.at("input").as_bool();
     if (ff.has("state")) c.feedforward.state = ff.at("state").as_bool();
+    if (ff.has("thrust_limit")) {
+      c.feedforward.thrust_limit = ff.at("thrust_limit").as_double();
+      if (!(c.feedforward.thrust_limit > 0))
+        ff.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
+    }
   }
   return c;
 }
@@ -258,17 +261,20 @@ ProjectConfig load_project_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
   root.allow_only({"vehicle", "problem", "exploration", "evaluation"});
   const std::string dir = std::filesystem::path(path).parent_path().string();
-  auto resolve = [&](const std::string& f) {
-    const std::filesystem::path fp(f);
-    return fp.is_absolute() || dir.empty() ? f : (std::filesystem::path(dir) / fp).string();
-  };
   ProjectConfig c;
   c.file = path;
-  c.vehicle_file = resolve(root.at("vehicle").as_string());
-  c.problem_file = resolve(root.at("problem").as_string());
+  c.vehicle_file = path_from(dir, root.at("vehicle").as_string());
+  c.problem_file = path_from(dir, root.at("problem").as_string());
   c.vehicle = load_vehicle_config(c.vehicle_file);
   c.problem = load_problem_config(c.problem_file);
+  c.problem.feedforward = with_vehicle_thrust_limit(c.problem.feedforward, c.vehicle);
   return c;
+}
+
+FeedforwardSwitch with_vehicle_thrust_limit(FeedforwardSwitch feedforward,
+                                            const VehicleConfig& vehicle) {
+  if (std::isinf(feedforward.thrust_limit)) feedforward.thrust_limit = vehicle.max_total_thrust();
+  return feedforward;
 }
 
 MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle, int horizon) {

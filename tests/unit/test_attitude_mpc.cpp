@@ -33,7 +33,6 @@
 namespace epc::compiler {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kG = 9.81;
 
 VehicleConfig hexarotor() {

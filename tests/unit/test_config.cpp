@@ -74,6 +74,22 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   expect_error(replace(kGood, "model: outer_loop", "model: blimp"), {":1:", "'model'"});
   expect_error(replace(kGood, "dt: 0.1\n", ""), {"missing key 'dt'"});
   expect_error("model: [unclosed\n", {"YAML syntax error"});
+  expect_error(kGood + std::string("feedforward: {thrust_limit: -5}\n"),
+               {":11:", "'feedforward.thrust_limit'", "positive total thrust"});
+}
+
+// The feedforward's thrust limit: as written, or the vehicle's rotors when absent.
+TEST(Config, FeedforwardThrustLimit) {
+  const ProblemConfig given = load_problem_config(
+      write_temp("ff.yaml", kGood + std::string("feedforward: {state: true, thrust_limit: 70}\n")));
+  EXPECT_EQ(given.feedforward.thrust_limit, 70.0);
+  const ProblemConfig absent = load_problem_config(write_temp("ff2.yaml", kGood));
+  EXPECT_TRUE(std::isinf(absent.feedforward.thrust_limit));
+  VehicleConfig v;
+  v.actuators.max_thrust = 11.0;
+  const double rotors = static_cast<double>(v.actuators.rotors.size());
+  EXPECT_EQ(with_vehicle_thrust_limit(absent.feedforward, v).thrust_limit, rotors * 11.0);
+  EXPECT_EQ(with_vehicle_thrust_limit(given.feedforward, v).thrust_limit, 70.0);
 }
 
 TEST(Config, MissingFileIsAnError) {

@@ -27,7 +27,6 @@
 namespace epc {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // Random attitudes stay clear of the Euler singularity at |theta| = pi/2.
 constexpr double kMaxPitch = 1.3;
 

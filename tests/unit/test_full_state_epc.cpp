@@ -257,6 +257,46 @@ TEST(FullStateParameters, ResidualAlongTheReferencePredictsTheReference) {
   EXPECT_GT(folded[0] / folded[1], 3.0) << folded[0] << " " << folded[1];
 }
 
+// The residual follows the reference only as far as the rotors can: the 0.9 rad circle asks
+// for 61 N throughout, so under a 50 N limit no step is folded (the folded reference is the
+// reference itself) and under 70 N every one is. The project's limit is the vehicle's rotors.
+TEST(FullStateParameters, ResidualAlongTheReferenceStopsWhereTheRotorsCannotFollow) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  EXPECT_DOUBLE_EQ(cfg.problem.feedforward.thrust_limit, 6 * 13.0);
+  const MpcProblem p = compiler::build_problem(cfg.problem, v);
+  FullStateParameters f(p, v);
+  const auto refs = circle_refs(p.dt, p.N + 1, 0.0, 0.0);
+  double shift[2];
+  for (int h = 0; h < 2; ++h) {
+    const Vec x = state_on(v, refs[0], f);
+    FeedforwardSwitch ff;
+    ff.thrust_limit = h == 0 ? 50.0 : 70.0;
+    MpcParameters th = MpcParameters::nominal(p);
+    f.form(x, refs.data(), ff, th);
+    shift[h] = 0;
+    for (int k = 1; k <= p.N; ++k) {
+      const Vec3 d = refs[static_cast<std::size_t>(k)].p - x.head<3>();
+      shift[h] = std::max(shift[h], (d - th.r.segment<3>(12 * (k - 1))).norm());
+    }
+  }
+  EXPECT_EQ(shift[0], 0.0);
+  EXPECT_GT(shift[1], 0.1);
+}
+
+// The artifact records the thrust limit with the feedforward switch, so that replays and
+// onboard queries form the parameters the database was explored with.
+TEST(FullStateParameters, ArtifactRecordsTheFeedforwardThrustLimit) {
+  DatabaseData data;
+  EXPECT_TRUE(std::isinf(compiler::recorded_feedforward(data).thrust_limit));
+  FeedforwardSwitch ff{true, false, 70.0};
+  compiler::record_feedforward(ff, data);
+  const FeedforwardSwitch back = compiler::recorded_feedforward(data);
+  EXPECT_TRUE(back.input);
+  EXPECT_FALSE(back.state);
+  EXPECT_EQ(back.thrust_limit, 70.0);
+}
+
 // The tilt references are decomposed at the vehicle's own heading: with the vehicle yawed away
 // from the reference, roll and pitch still point the thrust along a + g e_z, the direction the
 // position needs.

@@ -24,8 +24,6 @@
 namespace epc::compiler {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 VehicleConfig hexarotor() {
   return load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
 }

@@ -20,7 +20,6 @@
 namespace epc::compiler {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 const double kSqrtHalf = std::sqrt(0.5);
 
 // heading pi/4, d_b = 5, d_c = 2, d_f = 12, v_max 6, v_min 1:

@@ -18,9 +18,13 @@ namespace epc::compiler {
 namespace {
 
 FeedforwardSwitch load_feedforward(const YamlReader& r, FeedforwardSwitch f) {
-  r.allow_only({"input", "state"});
+  r.allow_only({"input", "state", "thrust_limit"});
   if (r.has("input")) f.input = r.at("input").as_bool();
   if (r.has("state")) f.state = r.at("state").as_bool();
+  if (r.has("thrust_limit")) {
+    f.thrust_limit = r.at("thrust_limit").as_double();
+    if (!(f.thrust_limit > 0)) r.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
+  }
   return f;
 }
 
@@ -484,6 +488,7 @@ ExperimentSpec load_experiment(const std::string& path) {
   if (!ctls.is_sequence() || ctls.size() == 0) ctls.fail("a non-empty list of controllers");
   for (std::size_t i = 0; i < ctls.size(); ++i) {
     ControllerSpec c = load_controller(ctls.at(i), dir, plant);
+    c.feedforward = with_vehicle_thrust_limit(c.feedforward, s.vehicle);
     for (const ControllerSpec& o : s.controllers)
       if (o.id == c.id) ctls.at(i).at("id").fail("an id not used by another controller");
     s.controllers.push_back(std::move(c));

@@ -137,6 +137,8 @@ BuildConfig load_build_config(const std::string& path) {
   c.project.problem_file = path_from(dir, root.at("problem").as_string());
   c.project.vehicle = load_vehicle_config(c.project.vehicle_file);
   c.project.problem = load_problem_config(c.project.problem_file);
+  c.project.problem.feedforward =
+      with_vehicle_thrust_limit(c.project.problem.feedforward, c.project.vehicle);
   const std::string& model = c.project.problem.model;
   if (model != "outer_loop" && model != "full_state")
     root.at("problem").fail(
@@ -342,6 +344,8 @@ void record_plant(const PlantConfig& plant, DatabaseData& data) {
 void record_feedforward(const FeedforwardSwitch& feedforward, DatabaseData& data) {
   data.statistics.emplace_back("controller.feedforward_input", feedforward.input ? 1.0 : 0.0);
   data.statistics.emplace_back("controller.feedforward_state", feedforward.state ? 1.0 : 0.0);
+  if (std::isfinite(feedforward.thrust_limit))
+    data.statistics.emplace_back("controller.feedforward_thrust_limit", feedforward.thrust_limit);
 }
 
 FeedforwardSwitch recorded_feedforward(const DatabaseData& data) {
@@ -349,6 +353,7 @@ FeedforwardSwitch recorded_feedforward(const DatabaseData& data) {
   for (const auto& s : data.statistics) {
     if (s.first == "controller.feedforward_input") f.input = s.second != 0.0;
     if (s.first == "controller.feedforward_state") f.state = s.second != 0.0;
+    if (s.first == "controller.feedforward_thrust_limit" && s.second > 0) f.thrust_limit = s.second;
   }
   return f;
 }

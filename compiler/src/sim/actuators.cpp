@@ -8,8 +8,6 @@
 namespace epc::compiler {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // The report's hexarotor (section 2.6): 3.86 kg, taken with the default gravity.
 constexpr double kReferenceMass = 3.86;
 constexpr double kReferenceGravity = 9.81;

@@ -7,8 +7,6 @@
 namespace epc::compiler {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 bool finite_at_least_zero(double v) {
   return std::isfinite(v) && v >= 0.0;
 }

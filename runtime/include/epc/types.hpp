@@ -19,6 +19,8 @@ using MatRef = Eigen::Ref<Mat>;
 using ConstVecRef = Eigen::Ref<const Vec>;
 using ConstMatRef = Eigen::Ref<const Mat>;
 
+inline constexpr double kPi = 3.14159265358979323846;
+
 /// A read-only view of constraint-row indices (an active set). Does not own.
 struct IndexSpan {
   const int* data = nullptr;

@@ -27,9 +27,13 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   xr_ = Vec::Zero(12);
   uff_ = Mat::Zero(4, problem.N + 1);
   xhat_ = Mat::Zero(12, problem.N + 1);
+  if (valid_) {
+    a12_ = problem.A;
+    a_minus_i12_ = a12_ - Mat12::Identity();
+    b12_ = problem.B;
+    gamma12_ = gamma_;
+  }
   e_ = Mat::Zero(12, problem.N + 1);
-  c_step_ = Vec::Zero(12);
-  u_step_ = Vec::Zero(4);
 }
 
 void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
@@ -117,7 +121,7 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
       u = uh_;
   }
   if (feedforward.state) {
-    fold_reference_residual(out);
+    fold_reference_residual(feedforward.thrust_limit, out);
   } else {
     p.deviation_state_bounds(xc_, out.gx);
   }
@@ -137,32 +141,50 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
 // e_1 = 0, e_{k+1} = A e_k + dc_k, the predicted state is x_k = (the one-c prediction) + e_k,
 // so the cost |x_k - r_k|_Q is |x_k' - (r_k - e_k)|_Q and the bound Gx x_k <= g is
 // Gx x_k' <= g - Gx e_k. The same QP, the same database; only r and gx change.
-void FullStateParameters::fold_reference_residual(MpcParameters& out) {
+void FullStateParameters::fold_reference_residual(double thrust_limit, MpcParameters& out) {
   const MpcProblem& p = *problem_;
   const int N = p.N;
+  // Fixed-size: 12 x 12 products are most of this loop's cost. With Gamma Ac = A - I and
+  // Gamma Bc = B (the problem's exact hold), c_k = Gamma f_bar - (A - I)(m_k - x_c) - B u_k,
+  // where f_bar is the mean of f at the step's two ends and m_k their midpoint.
+  const Vec12 c0 = out.c;
+  Vec12 e = Vec12::Zero();  // e_1
   e_.col(0).setZero();
   e_.col(1).setZero();
+  bool flyable = true;
   for (int k = 1; k < N; ++k) {
-    // The input held over step k, in vertical-thrust terms. The residual is averaged over the
-    // step's two ends (trapezoid): taken at the start alone it would be first order in dt,
-    // a centimetre over the horizon on a 0.9 rad circle; averaged it is second order.
-    u_step_ = 0.5 * (uff_.col(k) + uff_.col(k + 1));
-    c_step_.setZero();
-    for (int end = k; end <= k + 1; ++end) {
-      // The true thrust the vertical thrust means at that end's attitude.
-      u_true_ = u_step_;
-      u_true_(0) /=
-          std::max(kMinVerticalShare, std::cos(xhat_(6, end)) * std::cos(xhat_(7, end)));
-      model_.f(xhat_.col(end), u_true_, xdot_);
-      xr_ = xhat_.col(end) - xc_;
-      c_step_ += xdot_;
-      c_step_.noalias() -= Ac_ * xr_;
+    if (flyable) {
+      // The input held over step k, in vertical-thrust terms. The residual is averaged over
+      // the step's two ends (trapezoid): taken at the start alone it would be first order in
+      // dt, a centimetre over the horizon on a 0.9 rad circle; averaged it is second order.
+      const Vec4 u = 0.5 * (uff_.col(k) + uff_.col(k + 1));
+      Vec12 f_sum = Vec12::Zero();
+      for (int end = k; end <= k + 1; ++end) {
+        // The true thrust the vertical thrust means at that end's attitude.
+        u_true_ = u;
+        u_true_(0) /=
+            std::max(kMinVerticalShare, std::cos(xhat_(6, end)) * std::cos(xhat_(7, end)));
+        // Beyond the rotors the vehicle will not be on the reference: linearizing about it
+        // would plan on thrust there is not (on the 3.3 g path of section 3.3.1, 130 N of
+        // 78 N, and the altitude is lost), so the offsets stop at the first step that asks
+        // for more.
+        if (!(u_true_(0) <= thrust_limit)) flyable = false;
+        model_.f(xhat_.col(end), u_true_, xdot_);
+        f_sum += xdot_;
+      }
+      if (flyable) {
+        const Vec12 m = 0.5 * (xhat_.col(k) + xhat_.col(k + 1)) - xc_;
+        Vec12 dc = gamma12_ * (0.5 * f_sum);
+        dc.noalias() -= a_minus_i12_ * m;
+        dc.noalias() -= b12_ * u;
+        dc -= c0;
+        e = a12_ * e + dc;
+        e_.col(k + 1) = e;
+        continue;
+      }
     }
-    d_.noalias() = 0.5 * c_step_ - Bc_ * u_step_;
-    c_step_.noalias() = gamma_ * d_;
-    c_step_ -= out.c;
-    e_.col(k + 1).noalias() = p.A * e_.col(k);
-    e_.col(k + 1) += c_step_;
+    e = a12_ * e;
+    e_.col(k + 1) = e;
   }
   Index o = 0;
   for (int k = 0; k < N; ++k) {

@@ -39,7 +39,6 @@ Mat3 body_rates_from_euler_rates(double phi, double theta) {
 }
 
 double wrap_angle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
   a = std::remainder(a, 2.0 * kPi);
   return a <= -kPi ? a + 2.0 * kPi : a;
 }

@@ -22,7 +22,17 @@ struct VehicleConfig {
   /// default_actuators(params): the report's hexarotor layout with its thrust limits scaled
   /// to the vehicle's weight. A default-constructed VehicleConfig is the report's hexarotor.
   ActuatorConfig actuators = default_actuators(VehicleParams{});
+
+  /// The rotors' total thrust at full throttle [N]: rotor count x max_thrust.
+  double max_total_thrust() const {
+    return static_cast<double>(actuators.rotors.size()) * actuators.max_thrust;
+  }
 };
+
+/// `feedforward` with its thrust limit set to the vehicle's rotors (max_total_thrust) unless
+/// the configuration gave one.
+FeedforwardSwitch with_vehicle_thrust_limit(FeedforwardSwitch feedforward,
+                                            const VehicleConfig& vehicle);
 
 struct StateBound {
   int index = 0;

@@ -31,6 +31,8 @@
 //     own heading (the yaw drifts on aggressive paths: the yaw torque is small).
 // Every quantity is a run-time parameter of the fixed QP, so the same database and Markov
 // ordering answer at every operating point.
+#include <limits>
+
 #include "epc/control/feedforward.hpp"
 #include "epc/dynamics/full_state.hpp"
 #include "epc/dynamics/vehicle.hpp"
@@ -47,15 +49,21 @@ struct StateReference {
   FlatOutput flat;
 };
 
-/// Which feedforward a controller uses (issue: switchable per controller).
+/// Which feedforward a controller uses (switchable per controller).
 ///   input: uref_k = the flatness wrench [F tau](t_k) (eq. 2.13, 2.24 and Euler's equation);
 ///          off: uref_k = the hover input (the weights pull towards hover).
 ///   state: attitude and body-rate references from flatness (eq. 2.13-2.19); off: level
 ///          attitude at the reference yaw and zero body rates.
 /// Position, velocity and yaw references are the trajectory's in both cases.
+///   thrust_limit: the largest total thrust [N] a reference is taken to be flyable at, the
+///          rotors' limit (full-state model, state feedforward). The residual along the
+///          reference (form) follows the reference up to the first predicted step that asks for
+///          more; from there the plan cannot follow it and the residual at the current state
+///          holds. Unlimited by default; the compiler sets it from the vehicle's rotors.
 struct FeedforwardSwitch {
   bool input = true;
   bool state = true;
+  double thrust_limit = std::numeric_limits<double>::infinity();
 };
 
 class FullStateParameters {
@@ -98,7 +106,7 @@ class FullStateParameters {
   const Mat& gamma() const { return gamma_; }
 
  private:
-  void fold_reference_residual(MpcParameters& out);
+  void fold_reference_residual(double thrust_limit, MpcParameters& out);
 
   const MpcProblem* problem_;
   VehicleParams vehicle_;
@@ -108,8 +116,13 @@ class FullStateParameters {
   Vec uh_, gu_, u_true_, u_op_;
   double thrust_op_ = 0.0;
   double thrust_scale_ = 1.0;
-  Vec xc_, xdot_, d_, xr_, gx_scratch_, c_step_, u_step_;
+  Vec xc_, xdot_, d_, xr_;
   Mat xhat_, e_;
+  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  using Vec4 = Eigen::Matrix<double, 4, 1>;
+  Mat12 a12_ = Mat12::Zero(), a_minus_i12_ = Mat12::Zero(), gamma12_ = Mat12::Zero();
+  Eigen::Matrix<double, 12, 4> b12_ = Eigen::Matrix<double, 12, 4>::Zero();
   // linearization points and folded offsets along the reference (12 x N+1)
 };
 
