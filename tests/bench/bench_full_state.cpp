@@ -123,6 +123,25 @@ void report(benchmark::State& state, std::vector<double>& us) {
   state.counters["max_us"] = quantile(us, 1.0);
 }
 
+// The parameter formation alone (TickParameters::form over the recorded ticks): argument 1
+// with state feedforward (the residual along the reference, folded into r and gx), 0 without
+// (one residual at the current state): what the fold costs per tick.
+void BM_FullStateParameters(benchmark::State& state) {
+  const Case& c = full_state_case();
+  FeedforwardSwitch ff;
+  ff.state = state.range(0) != 0;
+  TickParameters former(c.base, ff);
+  MpcParameters th = MpcParameters::nominal(c.base.problem);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const Tick& k = c.ticks[i];
+    former.form(k.x, *k.traj, k.t, th);
+    benchmark::DoNotOptimize(th.r.data());
+    if (++i == c.ticks.size()) i = 0;
+  }
+}
+BENCHMARK(BM_FullStateParameters)->Arg(0)->Arg(1);
+
 // Full-state EPC: parameters + Markov-ordered database query; the argument caps the candidate
 // checks per tick (0 = none), which bounds what a miss costs before the fallback QP.
 void BM_FullStateEpcTick(benchmark::State& state) {

@@ -319,11 +319,10 @@ TEST(FullStateParameters, TiltReferencePointsTheThrustAtTheVehicleHeading) {
       const auto xr = f.reference_states().col(k);
       const double roll = xr(6), pitch = xr(7), heading = x(8) + xr(8);
       EXPECT_NEAR(xr(8), r.flat.yaw - refs[1].flat.yaw, 1e-12);
-      const Vec3 body_z(std::cos(roll) * std::sin(pitch) * std::cos(heading) +
-                            std::sin(roll) * std::sin(heading),
-                        std::cos(roll) * std::sin(pitch) * std::sin(heading) -
-                            std::sin(roll) * std::cos(heading),
-                        std::cos(roll) * std::cos(pitch));
+      const Vec3 body_z(
+          std::cos(roll) * std::sin(pitch) * std::cos(heading) + std::sin(roll) * std::sin(heading),
+          std::cos(roll) * std::sin(pitch) * std::sin(heading) - std::sin(roll) * std::cos(heading),
+          std::cos(roll) * std::cos(pitch));
       const Vec3 want = (r.flat.a + Vec3(0, 0, v.gravity)).normalized();
       EXPECT_LT((body_z - want).norm(), 1e-9) << "case " << c << " step " << k;
     }

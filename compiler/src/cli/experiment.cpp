@@ -38,9 +38,9 @@ bool write_csv(const std::string& dir, const compiler::FlightRecord& r) {
     f << "t,x,y,z,x_ref,y_ref,z_ref,roll,pitch,yaw\n";
     char line[256];
     for (std::size_t k = 0; k < r.t.size(); ++k) {
-      std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", r.t[k],
-                    r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1), r.p_ref[k](2),
-                    r.roll[k], r.pitch[k], r.yaw[k]);
+      std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
+                    r.t[k], r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1),
+                    r.p_ref[k](2), r.roll[k], r.pitch[k], r.yaw[k]);
       f << line;
     }
     if (!f) return false;

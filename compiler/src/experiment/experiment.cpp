@@ -23,7 +23,8 @@ FeedforwardSwitch load_feedforward(const YamlReader& r, FeedforwardSwitch f) {
   if (r.has("state")) f.state = r.at("state").as_bool();
   if (r.has("thrust_limit")) {
     f.thrust_limit = r.at("thrust_limit").as_double();
-    if (!(f.thrust_limit > 0)) r.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
+    if (!(f.thrust_limit > 0))
+      r.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
   }
   return f;
 }

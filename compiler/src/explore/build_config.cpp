@@ -241,8 +241,8 @@ BuildConfig load_build_config(const std::string& path) {
 
   if (root.has("evaluation")) {
     c.has_evaluation = true;
-    c.evaluation =
-        load_evaluation_config(path_from(dir, root.at("evaluation").as_string()), c.settings.flight);
+    c.evaluation = load_evaluation_config(path_from(dir, root.at("evaluation").as_string()),
+                                          c.settings.flight);
     digest_file(h, c.evaluation.file);
     digest_families(h, c.evaluation.trajectories);
   }

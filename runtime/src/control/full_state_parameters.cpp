@@ -25,6 +25,7 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   xdot_ = Vec::Zero(12);
   d_ = Vec::Zero(12);
   xr_ = Vec::Zero(12);
+  xmid_ = Vec::Zero(12);
   uff_ = Mat::Zero(4, problem.N + 1);
   xhat_ = Mat::Zero(12, problem.N + 1);
   if (valid_) {
@@ -85,7 +86,7 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
     const StateReference& ref = refs[k];
     flat = ref.flat;
     const double heading = ref.flat.yaw + yaw_offset + heading_shift;  // aligned frame
-    flat.yaw = heading + psi0;                                          // world frame
+    flat.yaw = heading + psi0;                                         // world frame
     if (feedforward.state || feedforward.input) flat_feedforward(vehicle_, flat, ff);
     if (k >= 1) {
       xr_.segment<3>(0) = align(ref.p);
@@ -134,9 +135,9 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
 // g (theta - theta_c) + g tan(theta_c) where the vehicle gets g tan(theta). The prediction
 // of the reference itself is wrong, and the MPC tilts early to make up for the acceleration
 // it believes missing. Linearizing step k about the reference (x^_k, u^_k) instead gives the
-// time-varying offset c_k = Gamma (f(x^, u^_k) - Ac (x^ - x_c) - Bc u^_k), averaged over
-// x^ = x^_k and x^_{k+1}, with which the model reproduces the reference step by step (to
-// second order in dt) when the MPC flies it. The QP has one c, so the
+// time-varying offset c_k = Gamma (f(x^, u^_k) - Ac (x^ - x_c) - Bc u^_k) at the step's
+// midpoint x^ = (x^_k + x^_{k+1}) / 2, with which the model reproduces the reference step by
+// step (to second order in dt) when the MPC flies it. The QP has one c, so the
 // rest, dc_k = c_k - c_0, is folded into the stacked parameters, exactly: with
 // e_1 = 0, e_{k+1} = A e_k + dc_k, the predicted state is x_k = (the one-c prediction) + e_k,
 // so the cost |x_k - r_k|_Q is |x_k' - (r_k - e_k)|_Q and the bound Gx x_k <= g is
@@ -144,9 +145,8 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
 void FullStateParameters::fold_reference_residual(double thrust_limit, MpcParameters& out) {
   const MpcProblem& p = *problem_;
   const int N = p.N;
-  // Fixed-size: 12 x 12 products are most of this loop's cost. With Gamma Ac = A - I and
-  // Gamma Bc = B (the problem's exact hold), c_k = Gamma f_bar - (A - I)(m_k - x_c) - B u_k,
-  // where f_bar is the mean of f at the step's two ends and m_k their midpoint.
+  // With Gamma Ac = A - I and Gamma Bc = B (the problem's exact hold),
+  // c_k = Gamma f(m_k, u_k) - (A - I)(m_k - x_c) - B u_k, m_k the step's midpoint.
   const Vec12 c0 = out.c;
   Vec12 e = Vec12::Zero();  // e_1
   e_.col(0).setZero();
@@ -154,27 +154,23 @@ void FullStateParameters::fold_reference_residual(double thrust_limit, MpcParame
   bool flyable = true;
   for (int k = 1; k < N; ++k) {
     if (flyable) {
-      // The input held over step k, in vertical-thrust terms. The residual is averaged over
-      // the step's two ends (trapezoid): taken at the start alone it would be first order in
-      // dt, a centimetre over the horizon on a 0.9 rad circle; averaged it is second order.
+      // The input held over step k, in vertical-thrust terms, and the step's midpoint on the
+      // reference: linearized there (midpoint rule) the residual is second order in dt; taken
+      // at the step's start it would be first order, a centimetre over the horizon on a
+      // 0.9 rad circle.
       const Vec4 u = 0.5 * (uff_.col(k) + uff_.col(k + 1));
-      Vec12 f_sum = Vec12::Zero();
-      for (int end = k; end <= k + 1; ++end) {
-        // The true thrust the vertical thrust means at that end's attitude.
-        u_true_ = u;
-        u_true_(0) /=
-            std::max(kMinVerticalShare, std::cos(xhat_(6, end)) * std::cos(xhat_(7, end)));
-        // Beyond the rotors the vehicle will not be on the reference: linearizing about it
-        // would plan on thrust there is not (on the 3.3 g path of section 3.3.1, 130 N of
-        // 78 N, and the altitude is lost), so the offsets stop at the first step that asks
-        // for more.
-        if (!(u_true_(0) <= thrust_limit)) flyable = false;
-        model_.f(xhat_.col(end), u_true_, xdot_);
-        f_sum += xdot_;
-      }
+      xmid_ = 0.5 * (xhat_.col(k) + xhat_.col(k + 1));
+      // The true thrust the vertical thrust means at the midpoint's attitude.
+      u_true_ = u;
+      u_true_(0) /= std::max(kMinVerticalShare, std::cos(xmid_(6)) * std::cos(xmid_(7)));
+      // Beyond the rotors the vehicle will not be on the reference: linearizing about it
+      // would plan on thrust there is not (on the 3.3 g path of section 3.3.1, 130 N of 78 N,
+      // and the altitude is lost), so the offsets stop at the first step that asks for more.
+      flyable = u_true_(0) <= thrust_limit;
       if (flyable) {
-        const Vec12 m = 0.5 * (xhat_.col(k) + xhat_.col(k + 1)) - xc_;
-        Vec12 dc = gamma12_ * (0.5 * f_sum);
+        model_.f(xmid_, u_true_, xdot_);
+        const Vec12 m = xmid_ - xc_;
+        Vec12 dc = gamma12_ * xdot_;
         dc.noalias() -= a_minus_i12_ * m;
         dc.noalias() -= b12_ * u;
         dc -= c0;

@@ -134,7 +134,8 @@ double solve_gamma_root(const GammaRoot& g) {
     // Newton step; a step that leaves the bracket (or a flat or non-finite slope) bisects.
     double next = y - r / g.slope(y);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    const bool converged = std::abs(next - y) <= 2.0 * kGammaEps * next || hi - lo <= 2.0 * kGammaEps * hi;
+    const bool converged =
+        std::abs(next - y) <= 2.0 * kGammaEps * next || hi - lo <= 2.0 * kGammaEps * hi;
     y = next;
     if (converged) break;
   }

@@ -116,7 +116,7 @@ class FullStateParameters {
   Vec uh_, gu_, u_true_, u_op_;
   double thrust_op_ = 0.0;
   double thrust_scale_ = 1.0;
-  Vec xc_, xdot_, d_, xr_;
+  Vec xc_, xdot_, d_, xr_, xmid_;
   Mat xhat_, e_;
   using Mat12 = Eigen::Matrix<double, 12, 12>;
   using Vec12 = Eigen::Matrix<double, 12, 1>;
