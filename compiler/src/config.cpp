@@ -8,6 +8,7 @@
 #include "epc/dynamics/full_state.hpp"
 #include "epc/dynamics/inner_loop.hpp"
 #include "epc/dynamics/outer_loop.hpp"
+#include "feedforward_yaml.hpp"
 #include "yaml_reader.hpp"
 
 namespace epc::compiler {
@@ -243,18 +244,21 @@ ProblemConfig load_problem_config(const std::string& path) {
     c.fallback_horizon = std::max(1, c.horizon / 2);
     c.fallback_slack_weight = 1e4;
   }
-  if (root.has("feedforward")) {
-    const YamlReader ff = root.at("feedforward");
-    ff.allow_only({"input", "state", "thrust_limit"});
-    if (ff.has("input")) c.feedforward.input = ff.at("input").as_bool();
-    if (ff.has("state")) c.feedforward.state = ff.at("state").as_bool();
-    if (ff.has("thrust_limit")) {
-      c.feedforward.thrust_limit = ff.at("thrust_limit").as_double();
-      if (!(c.feedforward.thrust_limit > 0))
-        ff.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
-    }
-  }
+  if (root.has("feedforward"))
+    c.feedforward = read_feedforward(root.at("feedforward"), c.feedforward);
   return c;
+}
+
+FeedforwardSwitch read_feedforward(const YamlReader& r, FeedforwardSwitch f) {
+  r.allow_only({"input", "state", "thrust_limit"});
+  if (r.has("input")) f.input = r.at("input").as_bool();
+  if (r.has("state")) f.state = r.at("state").as_bool();
+  if (r.has("thrust_limit")) {
+    f.thrust_limit = r.at("thrust_limit").as_double();
+    if (!(f.thrust_limit > 0))
+      r.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
+  }
+  return f;
 }
 
 ProjectConfig load_project_config(const std::string& path) {

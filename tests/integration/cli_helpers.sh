@@ -1,5 +1,5 @@
-# Shared helpers of the CLI integration scripts. Source it after setting EPC (the epc binary)
-# and W (the work folder).
+# Shared helpers of the CLI integration scripts. run and the expect_* helpers use EPC (the epc
+# binary) and W (the folder the streams go to), read when they are called.
 pass() { echo "PASS: $*"; }
 fail() {
   echo "FAIL: $*"

@@ -24,32 +24,7 @@ CONFIG=$SRC/datasets/configs/ci_small.yaml
 # The artifact's only time-dependent bytes are its created_utc attribute; this fixes them.
 export SOURCE_DATE_EPOCH=1700000000
 
-pass() { echo "PASS: $*"; }
-fail() {
-  echo "FAIL: $*"
-  exit 1
-}
-# show FILE: the tail of a captured stream, for failure messages.
-show() { [ -f "$1" ] && sed -e 's/^/    | /' "$1" | tail -n 25; }
-
-# epc_run NAME ARGS...: runs epc with stdout/stderr captured in $D/NAME.out/.err, sets RC.
-epc_run() {
-  local name=$1
-  shift
-  "$EPC" "$@" >"$D/$name.out" 2>"$D/$name.err"
-  RC=$?
-}
-
-# expect_rc NAME WANT WHAT: fails unless the last epc_run returned WANT.
-expect_rc() {
-  if [ "$RC" -ne "$2" ]; then
-    echo "  stdout:"
-    show "$D/$1.out"
-    echo "  stderr:"
-    show "$D/$1.err"
-    fail "$3: exit code $RC, expected $2"
-  fi
-}
+. "$(dirname "${BASH_SOURCE[0]}")/cli_helpers.sh"
 
 # expect_grep NAME STREAM(out|err) FIXED_STRING WHAT
 expect_grep() {
@@ -74,16 +49,17 @@ controllers_of() {
   sed -n 's/^  controllers .*total \([0-9][0-9]*\),.*/\1/p' "$D/$1.out"
 }
 
-# make_dir MODE: a fresh work dir $D for MODE.
+# make_dir MODE: a fresh work dir $D (= $W) for MODE.
 make_dir() {
   D=$WORK/$1
+  W=$D  # where cli_helpers' run keeps the streams
   rm -rf "$D"
   mkdir -p "$D" || fail "cannot create $D"
 }
 
 # reference: the uninterrupted one-thread build of ci_small (seed 0) into $D/ref.h5.
 reference() {
-  epc_run ref build "$CONFIG" -o "$D/ref.h5" --threads 1 --seed 0 --no-evaluation -q
+  run ref build "$CONFIG" -o "$D/ref.h5" --threads 1 --seed 0 --no-evaluation -q
   expect_rc ref 0 "reference build (--threads 1)"
   [ -f "$D/ref.h5" ] || fail "reference build: $D/ref.h5 not written"
 }
@@ -105,12 +81,12 @@ EOF
 mode_determinism() {
   make_dir determinism
   reference
-  epc_run t2 build "$CONFIG" -o "$D/t2.h5" --threads 2 --seed 0 --no-evaluation -q
+  run t2 build "$CONFIG" -o "$D/t2.h5" --threads 2 --seed 0 --no-evaluation -q
   expect_rc t2 0 "build --threads 2"
   same "$D/ref.h5" "$D/t2.h5" "determinism (--threads 1 vs --threads 2)"
   pass "determinism: --threads 1 and --threads 2 artifacts are byte-identical"
 
-  epc_run s1 build "$CONFIG" -o "$D/s1.h5" --threads 2 --seed 1 --no-evaluation -q
+  run s1 build "$CONFIG" -o "$D/s1.h5" --threads 2 --seed 1 --no-evaluation -q
   expect_rc s1 0 "build --seed 1"
   [ -f "$D/s1.h5" ] || fail "build --seed 1: no artifact"
   if cmp -s "$D/ref.h5" "$D/s1.h5"; then
@@ -141,7 +117,7 @@ long_config() {
   LONG_CONFIG=$D/long.yaml
   write_config "$LONG_CONFIG" "$SRC/datasets/problems/outer_loop.yaml" "$D/long_exploration.yaml"
   LONG_REF=$D/long_ref.h5
-  epc_run long_ref build "$LONG_CONFIG" -o "$LONG_REF" --threads 1 --no-evaluation -q
+  run long_ref build "$LONG_CONFIG" -o "$LONG_REF" --threads 1 --no-evaluation -q
   expect_rc long_ref 0 "reference build of the longer config"
 }
 
@@ -266,7 +242,7 @@ mode_interrupt() {
 
   # 4. A checkpoint of another seed is refused (exit 2, naming it), and left alone.
   [ -f "$D/seed0.checkpoint" ] || fail "mismatch: no saved copy of the kill9 checkpoint"
-  epc_run mismatch build "$seed0_config" -o "$D/mismatch.h5" --seed 1 --threads 1 --resume \
+  run mismatch build "$seed0_config" -o "$D/mismatch.h5" --seed 1 --threads 1 --resume \
     --checkpoint "$D/seed0.checkpoint" --no-evaluation -q
   expect_rc mismatch 2 "--resume --seed 1 with a checkpoint of seed 0"
   expect_grep mismatch err "$D/seed0.checkpoint" "--resume with a checkpoint of another seed"
@@ -280,7 +256,7 @@ mode_interrupt() {
   head -c $((size / 2)) "$D/seed0.checkpoint" >"$D/truncated.checkpoint"
   echo "not a checkpoint" >"$D/garbage.checkpoint"
   for bad in truncated garbage; do
-    epc_run $bad build "$seed0_config" -o "$D/$bad.h5" --threads 1 --resume \
+    run $bad build "$seed0_config" -o "$D/$bad.h5" --threads 1 --resume \
       --checkpoint "$D/$bad.checkpoint" --no-evaluation -q
     expect_rc $bad 2 "--resume with a $bad checkpoint"
     expect_grep $bad err "$D/$bad.checkpoint" "--resume with a $bad checkpoint"
@@ -289,7 +265,7 @@ mode_interrupt() {
   pass "corrupt: truncated and garbage checkpoints are refused (exit 2, named), nothing written"
 
   # --resume without a checkpoint starts from the beginning, with a note.
-  epc_run nockpt build "$CONFIG" -o "$D/nockpt.h5" --threads 1 --resume --no-evaluation
+  run nockpt build "$CONFIG" -o "$D/nockpt.h5" --threads 1 --resume --no-evaluation
   expect_rc nockpt 0 "--resume with no checkpoint"
   expect_grep nockpt err "starting from the beginning" "--resume with no checkpoint"
   same "$D/ref.h5" "$D/nockpt.h5" "--resume with no checkpoint vs the reference"
@@ -302,7 +278,7 @@ mode_shards() {
   make_dir shards
   local i n counts=()
   for i in 0 1; do
-    epc_run shard$i build "$CONFIG" -o "$D/shard$i.h5" --shard $i/2 --threads 2 --no-evaluation
+    run shard$i build "$CONFIG" -o "$D/shard$i.h5" --shard $i/2 --threads 2 --no-evaluation
     expect_rc shard$i 0 "build --shard $i/2"
     expect_grep shard$i err "(shard $i/2)" "build --shard $i/2"
     n=$(controllers_of shard$i)
@@ -312,7 +288,7 @@ mode_shards() {
   cmp -s "$D/shard0.h5" "$D/shard1.h5" && fail "shards 0/2 and 1/2 gave the same artifact"
   pass "shards: --shard 0/2 and 1/2 build (${counts[0]} and ${counts[1]} controllers)"
 
-  epc_run merge merge "$D/shard0.h5" "$D/shard1.h5" -o "$D/merged.h5"
+  run merge merge "$D/shard0.h5" "$D/shard1.h5" -o "$D/merged.h5"
   expect_rc merge 0 "epc merge of the two shards"
   local m
   m=$(sed -n "s/.*database 'outer_loop', \([0-9][0-9]*\) controllers from 2 inputs.*/\1/p" \
@@ -327,7 +303,7 @@ mode_shards() {
   pass "merge: $m controllers, >= each shard's (${counts[0]}, ${counts[1]})"
 
   # The merged file loads: merging it with itself succeeds and deduplicates to the same count.
-  epc_run self merge "$D/merged.h5" "$D/merged.h5" -o "$D/self.h5"
+  run self merge "$D/merged.h5" "$D/merged.h5" -o "$D/self.h5"
   expect_rc self 0 "epc merge of the merged artifact with itself"
   local s
   s=$(sed -n "s/.*database 'outer_loop', \([0-9][0-9]*\) controllers from 2 inputs.*/\1/p" \
@@ -339,7 +315,7 @@ mode_shards() {
   local bad k=0
   for bad in 2/2 a/b 1 1/0 -1/2 0/2x; do
     k=$((k + 1))
-    epc_run badshard$k build "$CONFIG" -o "$D/badshard$k.h5" "--shard=$bad" -q
+    run badshard$k build "$CONFIG" -o "$D/badshard$k.h5" "--shard=$bad" -q
     if [ "$RC" -eq 0 ]; then fail "--shard '$bad' accepted (exit 0)"; fi
     expect_grep badshard$k err "--shard" "--shard '$bad'"
     [ -e "$D/badshard$k.h5" ] && fail "--shard '$bad': an artifact was written"
@@ -348,7 +324,7 @@ mode_shards() {
 
   # Merging with a non-artifact fails naming it, and writes nothing.
   echo "not an artifact" >"$D/notes.txt"
-  epc_run badmerge merge "$D/shard0.h5" "$D/notes.txt" -o "$D/badmerge.h5"
+  run badmerge merge "$D/shard0.h5" "$D/notes.txt" -o "$D/badmerge.h5"
   [ "$RC" -eq 0 ] && fail "merge with a text file succeeded"
   expect_grep badmerge err "notes.txt" "merge with a text file"
   local f
@@ -367,7 +343,7 @@ config_error() {
   local tag=$1 config=$2 file=$3 key=$4 line
   line=${LINE:-$(grep -n -m1 -E "^[ -]*${key##*.}:" "$file" | cut -d: -f1)}
   [ -n "$line" ] || fail "$tag: fixture $file has no '$key:' line"
-  epc_run $tag build "$config" -o "$D/$tag.h5"
+  run $tag build "$config" -o "$D/$tag.h5"
   expect_rc $tag 2 "$tag"
   expect_grep $tag err "$file:$line:" "$tag"
   expect_grep $tag err "'$key'" "$tag"
@@ -420,31 +396,31 @@ mode_errors() {
   config_error family_count_zero "$D/c_exploration_range.yaml" "$bad" "trajectories[0].count"
 
   # A missing config file, and a config naming a missing problem file.
-  epc_run missing build "$D/no_such_config.yaml" -o "$D/missing.h5"
+  run missing build "$D/no_such_config.yaml" -o "$D/missing.h5"
   [ "$RC" -eq 0 ] && fail "build of a missing config succeeded"
   expect_grep missing err "no_such_config.yaml" "build of a missing config"
   [ -e "$D/missing.h5" ] && fail "build of a missing config wrote an artifact"
   write_config "$D/c_missing_problem.yaml" "$D/no_such_problem.yaml" "$expl"
-  epc_run missing_problem build "$D/c_missing_problem.yaml" -o "$D/missing_problem.h5"
+  run missing_problem build "$D/c_missing_problem.yaml" -o "$D/missing_problem.h5"
   expect_rc missing_problem 2 "config naming a missing problem file"
   expect_grep missing_problem err "$D/no_such_problem.yaml" "config naming a missing problem file"
   [ -e "$D/missing_problem.h5" ] && fail "config naming a missing problem file wrote an artifact"
   pass "config: a missing config (exit $RC) and a missing problem file (exit 2) are named"
 
   # 7. Help texts.
-  epc_run help --help
+  run help --help
   expect_rc help 0 "epc --help"
   for w in build merge simulate --version; do expect_grep help out "$w" "epc --help"; done
-  epc_run build_help build --help
+  run build_help build --help
   expect_rc build_help 0 "epc build --help"
   for w in --output --threads --seed --shard --resume --checkpoint --checkpoint-interval \
     --name --no-evaluation --quiet; do
     expect_grep build_help out "$w" "epc build --help"
   done
-  epc_run merge_help merge --help
+  run merge_help merge --help
   expect_rc merge_help 0 "epc merge --help"
   for w in --output --max-per-table; do expect_grep merge_help out "$w" "epc merge --help"; done
-  epc_run simulate_help simulate --help
+  run simulate_help simulate --help
   expect_rc simulate_help 0 "epc simulate --help"
   # (only options that have been stable: the simulate command is still growing)
   for w in "Options:" --trajectory --seed; do
@@ -453,7 +429,7 @@ mode_errors() {
   pass "help: epc, build, merge and simulate --help exit 0 and list their options"
 
   # 8. The default build's summary, with evaluation; plain progress lines off a terminal.
-  epc_run summary build "$CONFIG" -o "$D/summary.h5"
+  run summary build "$CONFIG" -o "$D/summary.h5"
   expect_rc summary 0 "default build of ci_small"
   local w
   for w in "wrote $D/summary.h5" "controllers" "epc evaluation:" "coverage" "fallback calls" \

@@ -9,7 +9,7 @@ src="$2"
 work="$3"
 rm -rf "$work" && mkdir -p "$work"
 export SOURCE_DATE_EPOCH=1700000000
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "${BASH_SOURCE[0]}")/cli_helpers.sh"
 exp="$src/datasets/experiments"
 
 # Column of a row of the first table: $1 file, $2 controller name, $3 reference prefix,
@@ -25,7 +25,6 @@ else:
     sys.exit("no row %s / %s" % (ctl, ref))
 PY
 }
-less_than() { /usr/bin/python3 -c "import sys; sys.exit(0 if float('$1') < float('$2') else 1)"; }
 
 # 1. Step responses: both controllers track, with comparable rise times (within 25 %).
 "$epc" experiment "$exp/step_response.yaml" > "$work/step.txt" || fail "step_response"

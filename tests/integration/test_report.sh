@@ -9,7 +9,7 @@ src="$2"
 work="$3"
 rm -rf "$work" && mkdir -p "$work"
 export SOURCE_DATE_EPOCH=1700000000
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "${BASH_SOURCE[0]}")/cli_helpers.sh"
 
 "$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/db.h5" -q --threads 2 ||
   fail "epc build"

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "../explore/build_yaml.hpp"
+#include "../feedforward_yaml.hpp"
 #include "../trajectory_yaml.hpp"
 #include "../yaml_reader.hpp"
 #include "epc/compiler/closed_loop.hpp"
@@ -16,18 +17,6 @@
 
 namespace epc::compiler {
 namespace {
-
-FeedforwardSwitch load_feedforward(const YamlReader& r, FeedforwardSwitch f) {
-  r.allow_only({"input", "state", "thrust_limit"});
-  if (r.has("input")) f.input = r.at("input").as_bool();
-  if (r.has("state")) f.state = r.at("state").as_bool();
-  if (r.has("thrust_limit")) {
-    f.thrust_limit = r.at("thrust_limit").as_double();
-    if (!(f.thrust_limit > 0))
-      r.at("thrust_limit").fail("a positive total thrust [N] (the rotors' limit)");
-  }
-  return f;
-}
 
 ReferenceSpec load_reference(const YamlReader& r, const std::string& dir) {
   r.allow_only({"name", "step", "trajectory", "duration"});
@@ -189,7 +178,7 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
   } else {
     c.at("kind").fail("'mpc' (exact QP every tick), 'epc' (database) or 'pd'");
   }
-  if (c.has("feedforward")) s.feedforward = load_feedforward(c.at("feedforward"), s.feedforward);
+  if (c.has("feedforward")) s.feedforward = read_feedforward(c.at("feedforward"), s.feedforward);
   if (c.has("inner")) {
     const YamlReader in = c.at("inner");
     in.allow_only({"problem", "database", "robust", "max_candidates"});

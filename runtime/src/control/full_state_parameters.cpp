@@ -30,11 +30,8 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   xhat_ = Mat::Zero(12, problem.N + 1);
   if (valid_) {
     a12_ = problem.A;
-    a_minus_i12_ = a12_ - Mat12::Identity();
     b12_ = problem.B;
-    gamma12_ = gamma_;
   }
-  e_ = Mat::Zero(12, problem.N + 1);
 }
 
 void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
@@ -121,11 +118,8 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
     else
       u = uh_;
   }
-  if (feedforward.state) {
-    fold_reference_residual(feedforward.thrust_limit, out);
-  } else {
-    p.deviation_state_bounds(xc_, out.gx);
-  }
+  p.deviation_state_bounds(xc_, out.gx);
+  if (feedforward.state) fold_reference_residual(feedforward.thrust_limit, out);
   out.gu = gu_;
 }
 
@@ -144,52 +138,44 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
 // Gx x_k' <= g - Gx e_k. The same QP, the same database; only r and gx change.
 void FullStateParameters::fold_reference_residual(double thrust_limit, MpcParameters& out) {
   const MpcProblem& p = *problem_;
-  const int N = p.N;
   // With Gamma Ac = A - I and Gamma Bc = B (the problem's exact hold),
   // c_k = Gamma f(m_k, u_k) - (A - I)(m_k - x_c) - B u_k, m_k the step's midpoint.
   const Vec12 c0 = out.c;
-  Vec12 e = Vec12::Zero();  // e_1
-  e_.col(0).setZero();
-  e_.col(1).setZero();
+  Vec12 e = Vec12::Zero();  // e_1: the first step is the one-c model's
   bool flyable = true;
-  for (int k = 1; k < N; ++k) {
-    if (flyable) {
-      // The input held over step k, in vertical-thrust terms, and the step's midpoint on the
-      // reference: linearized there (midpoint rule) the residual is second order in dt; taken
-      // at the step's start it would be first order, a centimetre over the horizon on a
-      // 0.9 rad circle.
-      const Vec4 u = 0.5 * (uff_.col(k) + uff_.col(k + 1));
-      xmid_ = 0.5 * (xhat_.col(k) + xhat_.col(k + 1));
-      // The true thrust the vertical thrust means at the midpoint's attitude.
-      u_true_ = u;
-      u_true_(0) /= std::max(kMinVerticalShare, std::cos(xmid_(6)) * std::cos(xmid_(7)));
-      // Beyond the rotors the vehicle will not be on the reference: linearizing about it
-      // would plan on thrust there is not (on the 3.3 g path of section 3.3.1, 130 N of 78 N,
-      // and the altitude is lost), so the offsets stop at the first step that asks for more.
-      flyable = u_true_(0) <= thrust_limit;
-      if (flyable) {
-        model_.f(xmid_, u_true_, xdot_);
-        const Vec12 m = xmid_ - xc_;
-        Vec12 dc = gamma12_ * xdot_;
-        dc.noalias() -= a_minus_i12_ * m;
-        dc.noalias() -= b12_ * u;
-        dc -= c0;
-        e = a12_ * e + dc;
-        e_.col(k + 1) = e;
-        continue;
-      }
-    }
-    e = a12_ * e;
-    e_.col(k + 1) = e;
-  }
   Index o = 0;
-  for (int k = 0; k < N; ++k) {
-    out.r.segment(static_cast<Index>(k) * 12, 12) -= e_.col(k + 1);
+  for (int k = 0; k < p.N; ++k) {
+    // e is e_{k+1}, the offset of x_{k+1}.
+    out.r.segment(static_cast<Index>(k) * 12, 12) -= e;
     const Index rk = p.Gx[k].rows();
-    xr_ = xc_ + e_.col(k + 1);
-    out.gx.segment(o, rk) = p.gx[k];
-    out.gx.segment(o, rk).noalias() -= p.Gx[k] * xr_;
+    out.gx.segment(o, rk).noalias() -= p.Gx[k] * e;
     o += rk;
+    if (k + 1 == p.N) break;
+    // Step k + 1: the input held over it, in vertical-thrust terms, and its midpoint on the
+    // reference. Linearized there (midpoint rule) the residual is second order in dt; taken at
+    // the step's start it would be first order, a centimetre over the horizon on a 0.9 rad
+    // circle.
+    const int s = k + 1;
+    const Vec4 u = 0.5 * (uff_.col(s) + uff_.col(s + 1));
+    xmid_ = 0.5 * (xhat_.col(s) + xhat_.col(s + 1));
+    // The true thrust the vertical thrust means at the midpoint's attitude. Beyond the rotors
+    // the vehicle will not be on the reference: linearizing about it would plan on thrust there
+    // is not (on the 3.3 g path of section 3.3.1, 130 N of 78 N, and the altitude is lost), so
+    // the offsets stop at the first step that asks for more.
+    u_true_ = u;
+    u_true_(0) /= std::max(kMinVerticalShare, std::cos(xmid_(6)) * std::cos(xmid_(7)));
+    flyable = flyable && u_true_(0) <= thrust_limit;
+    Vec12 dc = Vec12::Zero();
+    if (flyable) {
+      model_.f(xmid_, u_true_, xdot_);
+      const Vec12 m = xmid_ - xc_;
+      dc.noalias() = gamma_ * xdot_;
+      dc.noalias() -= a12_ * m;
+      dc += m;
+      dc.noalias() -= b12_ * u;
+      dc -= c0;
+    }
+    e = a12_ * e + dc;
   }
 }
 

@@ -103,7 +103,7 @@ class FullStateParameters {
   /// in row 8: with state feedforward, the points the residual is taken along.
   const Mat& reference_states() const { return xhat_; }
   /// Gamma = int_0^dt e^{Ac s} ds (12 x 12).
-  const Mat& gamma() const { return gamma_; }
+  const Eigen::Matrix<double, 12, 12>& gamma() const { return gamma_; }
 
  private:
   void fold_reference_residual(double thrust_limit, MpcParameters& out);
@@ -112,18 +112,19 @@ class FullStateParameters {
   VehicleParams vehicle_;
   FullStateModel model_;
   bool valid_ = false;
-  Mat Ac_, Bc_, gamma_, uff_;
+  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  using Vec4 = Eigen::Matrix<double, 4, 1>;
+  Mat Ac_, Bc_, uff_;
+  // Fixed-size: the 12 x 12 products of the fold are most of its cost. a12_, b12_ are the
+  // problem's A and B.
+  Mat12 gamma_ = Mat12::Zero(), a12_ = Mat12::Zero();
+  Eigen::Matrix<double, 12, 4> b12_ = Eigen::Matrix<double, 12, 4>::Zero();
   Vec uh_, gu_, u_true_, u_op_;
   double thrust_op_ = 0.0;
   double thrust_scale_ = 1.0;
   Vec xc_, xdot_, d_, xr_, xmid_;
-  Mat xhat_, e_;
-  using Mat12 = Eigen::Matrix<double, 12, 12>;
-  using Vec12 = Eigen::Matrix<double, 12, 1>;
-  using Vec4 = Eigen::Matrix<double, 4, 1>;
-  Mat12 a12_ = Mat12::Zero(), a_minus_i12_ = Mat12::Zero(), gamma12_ = Mat12::Zero();
-  Eigen::Matrix<double, 12, 4> b12_ = Eigen::Matrix<double, 12, 4>::Zero();
-  // linearization points and folded offsets along the reference (12 x N+1)
+  Mat xhat_;  // the aligned reference states along the horizon (12 x N+1), reference_states()
 };
 
 }  // namespace epc
