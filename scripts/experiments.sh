@@ -17,7 +17,7 @@ if [ "${1:-}" != "--skip-build" ]; then
   "$epc" build datasets/configs/robust_cascaded.yaml -o out/robust_cascaded.h5 --threads 2
   "$epc" build datasets/configs/wind.yaml -o out/wind.h5 --threads 2
 fi
-for e in step_response polynomial_feedforward aggressive_constraints; do
+for e in step_response polynomial_feedforward aggressive_constraints residual_path_heldout; do
   "$epc" experiment "datasets/experiments/$e.yaml"
   echo
 done

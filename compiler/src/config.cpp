@@ -250,9 +250,10 @@ ProblemConfig load_problem_config(const std::string& path) {
 }
 
 FeedforwardSwitch read_feedforward(const YamlReader& r, FeedforwardSwitch f) {
-  r.allow_only({"input", "state", "thrust_limit"});
+  r.allow_only({"input", "state", "thrust_limit", "along_plan"});
   if (r.has("input")) f.input = r.at("input").as_bool();
   if (r.has("state")) f.state = r.at("state").as_bool();
+  if (r.has("along_plan")) f.along_plan = r.at("along_plan").as_bool();
   if (r.has("thrust_limit")) {
     f.thrust_limit = r.at("thrust_limit").as_double();
     if (!(f.thrust_limit > 0))

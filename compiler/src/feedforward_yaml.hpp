@@ -5,8 +5,8 @@
 
 namespace epc::compiler {
 
-/// Reads {input, state, thrust_limit} over `defaults` (what the block leaves out keeps its
-/// value). Throws ConfigError naming file, line and key for an unknown key or a thrust limit
+/// Reads {input, state, thrust_limit, along_plan} over `defaults` (what the block leaves out keeps
+/// its value). Throws ConfigError naming file, line and key for an unknown key or a thrust limit
 /// that is not a positive number.
 FeedforwardSwitch read_feedforward(const YamlReader& r, FeedforwardSwitch defaults);
 

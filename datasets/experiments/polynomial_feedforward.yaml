@@ -61,3 +61,10 @@ controllers:
     kind: mpc
     problem: ../problems/outer_loop_unbounded_velocity.yaml
     feedforward: {input: true, state: true}
+  # The full-state residual along the reference instead of along the last plan (the default;
+  # docs/full_state.md, point 7): what taking it along the plan changes.
+  - id: fse_on_ref
+    name: full-state ff, ref. path
+    kind: mpc
+    problem: ../problems/full_state.yaml
+    feedforward: {input: true, state: true, along_plan: false}

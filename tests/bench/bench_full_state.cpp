@@ -31,6 +31,7 @@ struct Tick {
   Vec x;
   const Trajectory* traj;
   double t;
+  Vec plan;  // the exact QP's plan of this tick (empty when it failed)
 };
 
 struct Case {
@@ -101,11 +102,15 @@ const Case& full_state_case() {
       for (int k = 0; k < 1000; ++k) {
         const double t = 0.01 * k;
         pl->estimate(x);
-        out.ticks.push_back(Tick{x, out.trajs[j].get(), t});
         former.form(x, *out.trajs[j], t, th);
         mpc.linear_term(th, h);
         mpc.bounds(th, g);
-        qp.solve(h, g, IndexSpan{});
+        const bool solved = qp.solve(h, g, IndexSpan{}) == QpStatus::kOptimal;
+        if (solved)
+          former.set_plan(qp.solution());
+        else
+          former.clear_plan();
+        out.ticks.push_back(Tick{x, out.trajs[j].get(), t, solved ? qp.solution() : Vec()});
         u = qp.solution().head(4);
         former.to_command(u);
         const ReferenceSample ref = out.trajs[j]->sample(t);
@@ -123,24 +128,28 @@ void report(benchmark::State& state, std::vector<double>& us) {
   state.counters["max_us"] = quantile(us, 1.0);
 }
 
-// The parameter formation alone (TickParameters::form over the recorded ticks): argument 1
-// with state feedforward (the residual along the reference, folded into r and gx), 0 without
-// (one residual at the current state): what the fold costs per tick.
+// The parameter formation alone (TickParameters::form over the recorded ticks): 0 without state
+// feedforward (one residual at the current state), 1 with it along the reference (the fold into
+// r and gx), 2 along the previous tick's recorded plan (set_plan, then the fold): what each
+// costs per tick.
 void BM_FullStateParameters(benchmark::State& state) {
   const Case& c = full_state_case();
   FeedforwardSwitch ff;
   ff.state = state.range(0) != 0;
+  ff.along_plan = state.range(0) == 2;
   TickParameters former(c.base, ff);
   MpcParameters th = MpcParameters::nominal(c.base.problem);
   std::size_t i = 0;
   for (auto _ : state) {
     const Tick& k = c.ticks[i];
+    const Tick& prev = c.ticks[i == 0 ? c.ticks.size() - 1 : i - 1];
+    if (ff.along_plan && prev.plan.size() > 0) former.set_plan(prev.plan);
     former.form(k.x, *k.traj, k.t, th);
     benchmark::DoNotOptimize(th.r.data());
     if (++i == c.ticks.size()) i = 0;
   }
 }
-BENCHMARK(BM_FullStateParameters)->Arg(0)->Arg(1);
+BENCHMARK(BM_FullStateParameters)->Arg(0)->Arg(1)->Arg(2);
 
 // Full-state EPC: parameters + Markov-ordered database query; the argument caps the candidate
 // checks per tick (0 = none), which bounds what a miss costs before the fallback QP.
@@ -151,6 +160,7 @@ void BM_FullStateEpcTick(benchmark::State& state) {
   QueryWorkspace ws(*c.db);
   QueryOptions q;
   q.max_candidates = static_cast<int>(state.range(0));
+  q.want_plan = former.wants_plan();  // the residual along the last plan (set_plan)
   Vec u(4);
   std::vector<double> us;
   us.reserve(1 << 18);
@@ -161,6 +171,10 @@ void BM_FullStateEpcTick(benchmark::State& state) {
     const auto t0 = Clock::now();
     former.form(k.x, *k.traj, k.t, th);
     const QueryResult r = ws.query(th, q, u);
+    if (r.status == QueryStatus::kDatabase)
+      former.set_plan(ws.plan());
+    else
+      former.clear_plan();
     former.to_command(u);
     const auto t1 = Clock::now();
     benchmark::DoNotOptimize(u.data());
@@ -199,7 +213,10 @@ void BM_FullStateQpTick(benchmark::State& state) {
     former.form(k.x, *k.traj, k.t, th);
     mpc.linear_term(th, h);
     mpc.bounds(th, g);
-    qp.solve(h, g, IndexSpan{warm.data(), static_cast<int>(warm.size())});
+    if (qp.solve(h, g, IndexSpan{warm.data(), static_cast<int>(warm.size())}) == QpStatus::kOptimal)
+      former.set_plan(qp.solution());
+    else
+      former.clear_plan();
     u = qp.solution().head(4);
     former.to_command(u);
     const auto t1 = Clock::now();

@@ -53,20 +53,22 @@ for col in 1 2 3; do
   on=$(field "$work/poly.txt" "cascaded, ff" polynomial $col)
   less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "cascaded ff $on vs $off (col $col)"
 done
-# The full-state controller: within the rotors' thrust (the 2 s flight) at least threefold on
-# every axis (9.4x, 15x, 19x when this was written); on the 1.5 s flight, where a fifth of the
-# steps saturate the rotors, at least 1.5x horizontally (2.8x, 1.9x) and threefold in z (16x).
+# The full-state controller, at least threefold on every axis: within the rotors' thrust (the
+# 2 s flight: 14x, 14x, 19x when this was written) and on the 1.5 s flight, where a sixth of
+# the steps saturate the rotors (6.5x, 6.0x, 16x). There the residual along the last plan is
+# what makes it: along the reference the y error is three times larger (0.93 vs 2.89 cm).
 for col in 1 2 3; do
-  off=$(field "$work/poly.txt" "full-state, no ff" "polynomial 4 m 2 s" $col)
-  on=$(field "$work/poly.txt" "full-state, ff" "polynomial 4 m 2 s" $col)
-  less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "full-state ff 2 s $on vs $off (col $col)"
-  k=$([ $col -eq 3 ] && echo 3 || echo 1.5)
-  off=$(field "$work/poly.txt" "full-state, no ff" "polynomial 4 m 1.5 s" $col)
-  on=$(field "$work/poly.txt" "full-state, ff" "polynomial 4 m 1.5 s" $col)
-  less_than "$(/usr/bin/python3 -c "print($k * $on)")" "$off" || fail "full-state ff 1.5 s $on vs $off (col $col)"
+  for ref in "polynomial 4 m 2 s" "polynomial 4 m 1.5 s"; do
+    off=$(field "$work/poly.txt" "full-state, no ff" "$ref" $col)
+    on=$(field "$work/poly.txt" "full-state, ff" "$ref" $col)
+    less_than "$(/usr/bin/python3 -c "print(3 * $on)")" "$off" || fail "full-state ff $ref: $on vs $off (col $col)"
+  done
 done
+plan=$(field "$work/poly.txt" "full-state, ff" "polynomial 4 m 1.5 s" 2)
+along_ref=$(field "$work/poly.txt" "full-state ff, ref. path" "polynomial 4 m 1.5 s" 2)
+less_than "$(/usr/bin/python3 -c "print(2 * $plan)")" "$along_ref" || fail "along the plan: y $plan vs $along_ref"
 n=$(ls "$work/csv"/*.csv | wc -l)
-[ "$n" -eq 10 ] || fail "expected 10 time series (2 references x 5 controllers), got $n"
+[ "$n" -eq 12 ] || fail "expected 12 time series (2 references x 6 controllers), got $n"
 head -1 "$work/csv/cascaded__ff__polynomial_4_m_1_5_s.csv" |
   grep -qx "t,x,y,z,x_ref,y_ref,z_ref,roll,pitch,yaw" ||
   fail "time-series header"

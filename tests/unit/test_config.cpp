@@ -92,6 +92,15 @@ TEST(Config, FeedforwardThrustLimit) {
   EXPECT_EQ(with_vehicle_thrust_limit(given.feedforward, v).thrust_limit, 70.0);
 }
 
+TEST(Config, FeedforwardAlongPlan) {
+  EXPECT_TRUE(load_problem_config(write_temp("ap.yaml", kGood)).feedforward.along_plan);
+  const ProblemConfig off = load_problem_config(
+      write_temp("ap2.yaml", kGood + std::string("feedforward: {along_plan: false}\n")));
+  EXPECT_FALSE(off.feedforward.along_plan);
+  expect_error(kGood + std::string("feedforward: {along_plan: 3}\n"),
+               {":11:", "'feedforward.along_plan'"});
+}
+
 TEST(Config, MissingFileIsAnError) {
   EXPECT_THROW(load_problem_config("/nonexistent/epc/problem.yaml"), ConfigError);
   EXPECT_THROW(load_project_config("/nonexistent/epc/default.yaml"), ConfigError);

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <random>
 
 #include "epc/compiler/config.hpp"
@@ -15,6 +17,7 @@
 #include "epc/control/full_state_parameters.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/dynamics/integrate.hpp"
+#include "epc/qp/dual_active_set.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/trials.hpp"
 
@@ -186,11 +189,12 @@ TEST(FullStateParameters, FeedforwardSwitchOffGivesHoverReferences) {
 
 // A circle flown at 12.5 m/s^2 (about 0.9 rad of tilt), sampled as the MPC samples it: the
 // flat outputs of p(t) = (R cos wt, R sin wt, 1) and the yaw psi(t) = yaw0 + yaw_rate t.
-std::vector<StateReference> circle_refs(double dt, int n, double yaw0, double yaw_rate) {
+std::vector<StateReference> circle_refs(double dt, int n, double yaw0, double yaw_rate,
+                                        double t0 = 0.0) {
   const double R = 2.0, w = 2.5;
   std::vector<StateReference> refs(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) {
-    const double t = dt * k, c = std::cos(w * t), s = std::sin(w * t);
+    const double t = t0 + dt * k, c = std::cos(w * t), s = std::sin(w * t);
     StateReference& r = refs[static_cast<std::size_t>(k)];
     r.p = Vec3(R * c, R * s, 1.0);
     r.v = R * w * Vec3(-s, c, 0);
@@ -257,6 +261,180 @@ TEST(FullStateParameters, ResidualAlongTheReferencePredictsTheReference) {
   EXPECT_GT(folded[0] / folded[1], 3.0) << folded[0] << " " << folded[1];
 }
 
+// The nonlinear flight of inputs U (the MPC's: vertical thrust held over each step, torques) from
+// the aligned state x: the positions at the N steps, RK4 with the thrust along z_B recomputed
+// from the vertical thrust at every stage.
+std::vector<Vec3> fly_plan(const FullStateModel& model, const Vec& x, const Vec& U, double dt) {
+  const int N = static_cast<int>(U.size()) / 4;
+  std::vector<Vec3> out;
+  Vec s = x, k1(12), k2(12), k3(12), k4(12), w(4);
+  const auto f = [&](const Vec& y, const Vec& u, Vec& d) {
+    w = u;
+    w(0) /= std::cos(y(6)) * std::cos(y(7));
+    model.f(y, w, d);
+  };
+  const int sub = 20;
+  const double h = dt / sub;
+  for (int k = 0; k < N; ++k) {
+    const Vec u = U.segment(4 * k, 4);
+    for (int i = 0; i < sub; ++i) {
+      f(s, u, k1);
+      f(s + 0.5 * h * k1, u, k2);
+      f(s + 0.5 * h * k2, u, k3);
+      f(s + h * k3, u, k4);
+      s += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    out.push_back(s.head<3>());
+  }
+  return out;
+}
+
+// Off the reference, the residual along the last plan predicts what the MPC's own plan does far
+// better than the residual along the reference. The vehicle starts on the 0.9 rad circle yawed
+// away from its heading and tilted off its attitude, and flies it for 0.15 s under the exact QP
+// with the residual along its plans. Then, at the same state, each former's QP plan is
+// integrated through the nonlinear model and compared with the QP's prediction of it. The plan
+// is a fixed point the ticks converge to: linearized along its own predicted path, the model
+// reproduces the nonlinear flight of that path to second order in dt, wherever the reference is.
+TEST(FullStateParameters, ResidualAlongThePlanPredictsTheFlightOffTheReference) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  const MpcProblem p = compiler::build_problem(cfg.problem, v);
+  const FullStateModel model(v);
+  const CondensedMpc cm(p);
+  DualActiveSetQp qp(cm.n(), cm.m());
+  ASSERT_TRUE(qp.setup(cm.H(), cm.Gamma()));
+  const double tick = 0.01;
+  const int ticks = 15;
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int cases = test::trials(12);
+  double worst_plan = 0, smallest_ratio = 1e300;
+  for (int c = 0; c < cases; ++c) {
+    FullStateParameters along_plan(p, v), along_ref(p, v);
+    Vec x = state_on(v, circle_refs(p.dt, 1, 0.0, 0.0)[0], along_plan);
+    x(8) += (0.2 + 0.2 * std::abs(u(rng))) * (u(rng) < 0 ? -1.0 : 1.0);  // yaw error
+    x(6) += 0.15 * u(rng);
+    x(7) += 0.15 * u(rng);
+    const FeedforwardSwitch ff;
+    MpcParameters th = MpcParameters::nominal(p);
+    Vec h(cm.n()), g(cm.m()), w(4);
+    RungeKuttaWorkspace rk(12);
+    for (int k = 0; k < ticks; ++k) {
+      const auto refs = circle_refs(p.dt, p.N + 1, 0.0, 0.0, k * tick);
+      along_plan.form(x, refs.data(), ff, th);
+      EXPECT_EQ(along_plan.used_plan(), k > 0);
+      cm.linear_term(th, h);
+      cm.bounds(th, g);
+      ASSERT_EQ(qp.solve(h, g, IndexSpan{}), QpStatus::kOptimal) << "case " << c << " tick " << k;
+      const Vec U = qp.solution();
+      along_plan.set_plan(U.data(), static_cast<int>(U.size()), tick);
+      along_plan.set_operating_thrust(U(0));
+      w = U.head(4);
+      along_plan.to_wrench(w);
+      rk4_step(model, x, w, tick, 10, x, rk);
+    }
+    // The next tick, formed both ways at the same state and operating thrust.
+    const auto refs = circle_refs(p.dt, p.N + 1, 0.0, 0.0, ticks * tick);
+    along_ref.set_operating_thrust(along_plan.operating_thrust());
+    double err[2];
+    for (int m = 0; m < 2; ++m) {
+      FullStateParameters& f = m == 0 ? along_plan : along_ref;
+      f.form(x, refs.data(), ff, th);
+      EXPECT_EQ(f.used_plan(), m == 0);
+      cm.linear_term(th, h);
+      cm.bounds(th, g);
+      ASSERT_EQ(qp.solve(h, g, IndexSpan{}), QpStatus::kOptimal);
+      const Vec U = qp.solution();
+      Vec pred(p.N * 12);
+      cm.predict(U, th.c, pred);
+      const Vec xc = f.aligned_state();
+      const std::vector<Vec3> truth = fly_plan(model, xc, U, p.dt);
+      const double c0 = std::cos(x(8)), s0 = std::sin(x(8));
+      err[m] = 0;
+      for (int k = 1; k <= p.N; ++k) {
+        // The model's prediction is the one-c prediction plus the fold's offsets, which are the
+        // reference less the folded reference (r).
+        const Vec3 d = refs[static_cast<std::size_t>(k)].p - x.head<3>();
+        const Vec3 aligned(c0 * d.x() + s0 * d.y(), -s0 * d.x() + c0 * d.y(), d.z());
+        const Vec3 predicted =
+            pred.segment<3>(12 * (k - 1)) + (aligned - th.r.segment<3>(12 * (k - 1)));
+        const Vec3 flown = truth[static_cast<std::size_t>(k - 1)] - xc.head<3>();
+        err[m] = std::max(err[m], (predicted - flown).norm());
+      }
+    }
+    worst_plan = std::max(worst_plan, err[0]);
+    smallest_ratio = std::min(smallest_ratio, err[1] / err[0]);
+    EXPECT_LT(err[0], 0.25 * err[1]) << "case " << c << ": " << err[0] << " vs " << err[1];
+  }
+  std::printf("worst plan error %.4f m, smallest ratio %.2f\n", worst_plan, smallest_ratio);
+}
+
+// A plan serves one form(): without a new one the next tick is along the reference again, and a
+// plan is ignored when it does not fit (short, non-finite, an age outside the horizon).
+TEST(FullStateParameters, APlanServesOneTickAndBadPlansAreIgnored) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  const MpcProblem p = compiler::build_problem(cfg.problem, v);
+  FullStateParameters f(p, v);
+  const auto refs = circle_refs(p.dt, p.N + 1, 0.0, 0.0);
+  const Vec x = state_on(v, refs[0], f);
+  MpcParameters th = MpcParameters::nominal(p);
+  Vec U = Vec::Constant(4 * p.N, 0.0);
+  for (int k = 0; k < p.N; ++k) U(4 * k) = 40.0;
+  const FeedforwardSwitch on, off{true, false};
+  const auto used_after = [&](const double* plan, int size, double age,
+                              const FeedforwardSwitch& before) {
+    f.form(x, refs.data(), before, th);
+    f.set_plan(plan, size, age);
+    f.form(x, refs.data(), on, th);
+    return f.used_plan();
+  };
+  EXPECT_TRUE(used_after(U.data(), static_cast<int>(U.size()), 0.01, on));
+  f.form(x, refs.data(), on, th);
+  EXPECT_FALSE(f.used_plan());  // served once
+  EXPECT_FALSE(used_after(U.data(), static_cast<int>(U.size()) - 4, 0.01, on));
+  EXPECT_FALSE(used_after(U.data(), static_cast<int>(U.size()), 0.0, on));
+  EXPECT_FALSE(used_after(U.data(), static_cast<int>(U.size()), p.N * p.dt, on));
+  EXPECT_FALSE(used_after(U.data(), static_cast<int>(U.size()), 0.01, off));  // nothing folded
+  Vec bad = U;
+  bad(7) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(used_after(bad.data(), static_cast<int>(bad.size()), 0.01, on));
+  f.form(x, refs.data(), on, th);
+  f.set_plan(U.data(), static_cast<int>(U.size()), 0.01);
+  f.clear_plan();
+  f.form(x, refs.data(), on, th);
+  EXPECT_FALSE(f.used_plan());
+  EXPECT_TRUE(th.r.allFinite());
+}
+
+// The plan's path is carried into the next tick's frame by the change of heading, wrapped: an
+// estimate whose yaw jumps from +pi to -pi between the ticks (the same heading) forms the same
+// parameters as one that keeps counting.
+TEST(FullStateParameters, PlanPathIsContinuousAcrossTheYawWrap) {
+  const compiler::ProjectConfig cfg = full_state_config();
+  const VehicleParams& v = cfg.vehicle.params;
+  const MpcProblem p = compiler::build_problem(cfg.problem, v);
+  const auto refs0 = circle_refs(p.dt, p.N + 1, kPi - 0.02, 1.0);
+  const auto refs1 = circle_refs(p.dt, p.N + 1, kPi - 0.02, 1.0, 0.01);
+  MpcParameters th[2] = {MpcParameters::nominal(p), MpcParameters::nominal(p)};
+  for (int m = 0; m < 2; ++m) {
+    FullStateParameters f(p, v);
+    Vec x = state_on(v, refs0[0], f);
+    x(8) = kPi - 0.005;
+    f.form(x, refs0.data(), FeedforwardSwitch{}, th[m]);
+    Vec U = Vec::Zero(4 * p.N);
+    for (int k = 0; k < p.N; ++k) U.segment<4>(4 * k) << 45.0, 0.3, -0.2, 0.1;
+    f.set_plan(U.data(), static_cast<int>(U.size()), 0.01);
+    x(8) = m == 0 ? kPi + 0.005 : -kPi + 0.005;
+    f.form(x, refs1.data(), FeedforwardSwitch{}, th[m]);
+    ASSERT_TRUE(f.used_plan());
+  }
+  EXPECT_LT((th[0].r - th[1].r).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((th[0].gx - th[1].gx).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((th[0].c - th[1].c).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 // The residual follows the reference only as far as the rotors can: the 0.9 rad circle asks
 // for 61 N throughout, so under a 50 N limit no step is folded (the folded reference is the
 // reference itself) and under 70 N every one is. The project's limit is the vehicle's rotors.
@@ -289,12 +467,14 @@ TEST(FullStateParameters, ResidualAlongTheReferenceStopsWhereTheRotorsCannotFoll
 TEST(FullStateParameters, ArtifactRecordsTheFeedforwardThrustLimit) {
   DatabaseData data;
   EXPECT_TRUE(std::isinf(compiler::recorded_feedforward(data).thrust_limit));
-  FeedforwardSwitch ff{true, false, 70.0};
+  EXPECT_FALSE(compiler::recorded_feedforward(data).along_plan);  // explored along the reference
+  FeedforwardSwitch ff{true, false, 70.0, true};
   compiler::record_feedforward(ff, data);
   const FeedforwardSwitch back = compiler::recorded_feedforward(data);
   EXPECT_TRUE(back.input);
   EXPECT_FALSE(back.state);
   EXPECT_EQ(back.thrust_limit, 70.0);
+  EXPECT_TRUE(back.along_plan);
 }
 
 // The tilt references are decomposed at the vehicle's own heading: with the vehicle yawed away
@@ -339,10 +519,15 @@ TEST(FullStateParameters, FormDoesNotAllocate) {
   const auto refs = random_refs(rng, p.N + 1);
   MpcParameters th = MpcParameters::nominal(p);
   Vec u = Vec::Zero(4);
+  Vec U = Vec::Zero(4 * p.N);
+  for (int k = 0; k < p.N; ++k) U(4 * k) = 38.0;
   test::AllocationCounter count;
-  f.form(x, refs.data(), FeedforwardSwitch{}, th);
+  f.form(x, refs.data(), FeedforwardSwitch{}, th);  // along the reference
   f.to_wrench(u);
+  f.set_plan(U.data(), static_cast<int>(U.size()), 0.01);
+  f.form(x, refs.data(), FeedforwardSwitch{}, th);  // along the plan
   EXPECT_EQ(count.stop(), 0u);
+  EXPECT_TRUE(f.used_plan());
 }
 
 // A full-state database explored on the rigid body answers the flights it was explored on,

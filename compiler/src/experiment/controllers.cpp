@@ -47,6 +47,7 @@ int MpcController::command_as(const Vec& x, const Trajectory& traj, double t, Ve
                               const MpcParameters& adjusted) {
   const auto t0 = Clock::now();
   former_.form(x, traj, t, theta_);
+  theta_.r = adjusted.r;  // the full-state residual's offsets (FullStateParameters)
   theta_.c = adjusted.c;
   theta_.gx = adjusted.gx;
   theta_.gu = adjusted.gu;
@@ -66,12 +67,14 @@ int MpcController::solve_formed(Vec& plan) {
   if (plan.size() != mpc_->n()) plan.resize(mpc_->n());
   if (st == QpStatus::kOptimal) {
     plan = solver_->solution();
+    former_.set_plan(plan);
     const IndexSpan a = solver_->active_set();
     warm_.assign(a.begin(), a.end());
     size = mpc_->n();
   } else {
     ++stats.qp_failures;
     warm_.clear();
+    former_.clear_plan();
     fallback_->query(theta_, QueryOptions{}, u_);
     plan.head(data_.problem.nu) = u_;
   }
@@ -84,7 +87,8 @@ EpcController::EpcController(std::shared_ptr<const Database> db,
     : db_(std::move(db)), feedforward_(feedforward), ws_(*db_), former_(db_->data(), feedforward) {
   theta_ = MpcParameters::nominal(db_->data().problem);
   u_.resize(db_->data().problem.nu);
-  query_.want_plan = want_plan;
+  plant_plan_ = want_plan;
+  query_.want_plan = want_plan || former_.wants_plan();
   if (check_exact) exact_ = std::make_unique<MpcController>(db_->data(), feedforward);
   stats.tick_us.reserve(1 << 14);
 }
@@ -96,6 +100,10 @@ int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
   former_.form(x, traj, t, theta_);
   if (adjust_) adjust_->apply(x, theta_);
   const QueryResult r = ws_.query(theta_, query_, u_);
+  if (r.status == QueryStatus::kDatabase && query_.want_plan)
+    former_.set_plan(ws_.plan());
+  else
+    former_.clear_plan();
   former_.to_command(u_);
   if (adjust_) adjust_->applied(u_);
   const auto t1 = Clock::now();
@@ -119,7 +127,7 @@ int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
   }
   const int n = static_cast<int>(p.N) * p.nu;
   if (plan.size() != n) plan.resize(n);
-  if (query_.want_plan && hit) {
+  if (plant_plan_ && hit) {
     plan = ws_.plan();
     plan.head(p.nu) = u_;
     return n;

@@ -346,11 +346,15 @@ void record_feedforward(const FeedforwardSwitch& feedforward, DatabaseData& data
   data.statistics.emplace_back("controller.feedforward_state", feedforward.state ? 1.0 : 0.0);
   if (std::isfinite(feedforward.thrust_limit))
     data.statistics.emplace_back("controller.feedforward_thrust_limit", feedforward.thrust_limit);
+  data.statistics.emplace_back("controller.feedforward_along_plan",
+                               feedforward.along_plan ? 1.0 : 0.0);
 }
 
 FeedforwardSwitch recorded_feedforward(const DatabaseData& data) {
   FeedforwardSwitch f;
+  f.along_plan = false;  // artifacts that do not record it were explored along the reference
   for (const auto& s : data.statistics) {
+    if (s.first == "controller.feedforward_along_plan") f.along_plan = s.second != 0.0;
     if (s.first == "controller.feedforward_input") f.input = s.second != 0.0;
     if (s.first == "controller.feedforward_state") f.state = s.second != 0.0;
     if (s.first == "controller.feedforward_thrust_limit" && s.second > 0) f.thrust_limit = s.second;

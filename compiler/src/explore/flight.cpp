@@ -102,6 +102,7 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
     if (st == QpStatus::kOptimal) {
       plan = solver_.solution();
       plan_size = mpc_->n();
+      former.set_plan(plan);
       const IndexSpan a = solver_.active_set();
       warm.assign(a.begin(), a.end());
       if (!chain) builder.break_chain();
@@ -123,6 +124,7 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
       out.failure_ticks.push_back(static_cast<int>(k));
       warm.clear();
       chain = false;
+      former.clear_plan();
       fallback.query(th, qopt, u);
       plan.head(p.nu) = u;
     }

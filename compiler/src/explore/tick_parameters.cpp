@@ -25,6 +25,7 @@ TickParameters::TickParameters(const DatabaseData& data, const FeedforwardSwitch
     full_state_ = true;
     state_size_ = 12;
     refs_.resize(static_cast<std::size_t>(data.problem.N) + 1);
+    plan_ = Vec::Zero(static_cast<Index>(data.problem.N) * data.problem.nu);
   } else if (data.model != "outer_loop") {
     throw std::invalid_argument("no closed-loop parameters for model '" + data.model +
                                 "' (expected outer_loop or full_state)");
@@ -48,6 +49,12 @@ void TickParameters::form(const Vec& x, const Trajectory& traj, double t, MpcPar
     r.v = s.v;
     r.flat = flat_output(s);
   }
+  if (has_plan_)
+    full_.set_plan(plan_.data(), static_cast<int>(plan_.size()), t - t_form_);
+  else
+    full_.clear_plan();
+  has_plan_ = false;
+  t_form_ = t;
   full_.form(x, refs_.data(), feedforward_, out);
 }
 

@@ -28,7 +28,8 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     throw std::invalid_argument("replay: the plant does not fly the " + db.data().model + " model");
   MpcParameters th = MpcParameters::nominal(p);
   QueryOptions query = o.query;
-  query.want_plan = plant.wants_plan();
+  const bool plant_plan = plant.wants_plan();
+  query.want_plan = plant_plan || former.wants_plan();
   const int nx = plant.state_size();
   Vec x(nx), truth(nx), u(p.nu);
   Vec3 p0, v0;
@@ -44,6 +45,10 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     former.form(x, traj, t, th);
     const auto t0 = std::chrono::steady_clock::now();
     const QueryResult r = ws.query(th, query, u);
+    if (r.status == QueryStatus::kDatabase && query.want_plan)
+      former.set_plan(ws.plan());
+    else
+      former.clear_plan();
     former.to_command(u);
     const auto t1 = std::chrono::steady_clock::now();
     plant.truth(truth);
@@ -61,7 +66,7 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
                                      p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
     // The plan of a hit: the stored controller's whole input sequence.
-    const bool whole_plan = query.want_plan && r.status == QueryStatus::kDatabase;
+    const bool whole_plan = plant_plan && r.status == QueryStatus::kDatabase;
     plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
   }
   return log;

@@ -28,9 +28,81 @@ FullStateParameters::FullStateParameters(const MpcProblem& problem, const Vehicl
   xmid_ = Vec::Zero(12);
   uff_ = Mat::Zero(4, problem.N + 1);
   xhat_ = Mat::Zero(12, problem.N + 1);
+  lin_x_ = Mat::Zero(12, problem.N + 1);
+  lin_u_ = Mat::Zero(4, problem.N);
+  plan_ = Mat::Zero(4, problem.N);
+  plan_x_ = Mat::Zero(12, problem.N + 1);
+  offsets_ = Mat::Zero(12, problem.N);
   if (valid_) {
     a12_ = problem.A;
     b12_ = problem.B;
+  }
+}
+
+// The states the last QP predicted for its plan, in absolute aligned coordinates: the one-c
+// prediction x'_{k+1} = A x'_k + B u_k + c plus the fold's offsets e_{k+1}, about x_c.
+void FullStateParameters::set_plan(const double* plan, int size, double age) {
+  const int N = problem_->N;
+  plan_valid_ = false;
+  if (!folded_ || plan == nullptr || size < 4 * N || !(age > 0.0) || !(age < N * problem_->dt))
+    return;
+  for (int k = 0; k < N; ++k)
+    for (int i = 0; i < 4; ++i) plan_(i, k) = plan[4 * k + i];
+  if (!plan_.allFinite()) return;
+  // Relaxed towards the last path (see kPlanRelaxation): path' = path + beta (predicted - path),
+  // and the same for the inputs.
+  const double beta = kPlanRelaxation;
+  Vec12 xp = Vec12::Zero();
+  plan_x_.col(0) = xc_;
+  for (int k = 0; k < N; ++k) {
+    // Fixed size: the aliased product's temporary is on the stack.
+    xp = a12_ * xp + b12_ * plan_.col(k) + c0_;
+    plan_x_.col(k + 1) =
+        lin_x_.col(k + 1) + beta * (xc_ + xp + offsets_.col(k) - lin_x_.col(k + 1));
+  }
+  for (int k = 0; k < N; ++k) plan_.col(k) = lin_u_.col(k) + beta * (plan_.col(k) - lin_u_.col(k));
+  plan_psi0_ = psi0_;
+  plan_age_ = age;
+  plan_valid_ = true;
+}
+
+// The last plan's predicted path `age` later, in this tick's aligned frame: the states at
+// t_k + age, linearly interpolated between the predicted steps (held at the horizon's end) and
+// rotated by the change of the frame's yaw (wrapped: the estimate's yaw may cross +-pi between
+// the ticks); the inputs averaged over each new step.
+void FullStateParameters::plan_path() {
+  const int N = problem_->N;
+  const double dt = problem_->dt;
+  const double dpsi = wrap_angle(plan_psi0_ - psi0_);
+  const double c = std::cos(dpsi), s = std::sin(dpsi);
+  lin_x_.col(0) = xc_;
+  Vec12 x;
+  for (int k = 1; k <= N; ++k) {
+    const double steps = k + plan_age_ / dt;
+    int j = static_cast<int>(std::floor(steps));
+    double a = steps - j;
+    if (j >= N) {
+      j = N - 1;
+      a = 1.0;
+    }
+    x = (1.0 - a) * plan_x_.col(j) + a * plan_x_.col(j + 1);
+    const double px = x(0), py = x(1), vx = x(3), vy = x(4);
+    x(0) = c * px - s * py;
+    x(1) = s * px + c * py;
+    x(3) = c * vx - s * vy;
+    x(4) = s * vx + c * vy;
+    x(8) += dpsi;
+    lin_x_.col(k) = x;
+  }
+  // The input over step k: the plan's inputs averaged over [t_k, t_k + dt] + age (held at the
+  // horizon's end), the input the path's step k was predicted with.
+  for (int k = 0; k < N; ++k) {
+    const double start = k + plan_age_ / dt;
+    int j = static_cast<int>(std::floor(start));
+    const double a = start - j;
+    const int j1 = std::min(N - 1, j + 1);
+    j = std::min(N - 1, j);
+    lin_u_.col(k) = (1.0 - a) * plan_.col(j) + a * plan_.col(j1);
   }
 }
 
@@ -39,6 +111,9 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
   const MpcProblem& p = *problem_;
   const int N = p.N;
   const double psi0 = x(8);
+  psi0_ = psi0;
+  folded_ = false;
+  used_plan_ = false;
   const double c0 = std::cos(psi0), s0 = std::sin(psi0);
   // World -> yaw-aligned frame: rotation by -psi0 about z.
   const auto align = [c0, s0](const Vec3& w) {
@@ -119,47 +194,65 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
       u = uh_;
   }
   p.deviation_state_bounds(xc_, out.gx);
-  if (feedforward.state) fold_reference_residual(feedforward.thrust_limit, out);
+  if (feedforward.state) {
+    // Along the last plan's predicted path when there is one, else along the reference.
+    used_plan_ = plan_valid_;
+    if (used_plan_) {
+      plan_path();
+    } else {
+      lin_x_ = xhat_;
+      for (int k = 0; k < N; ++k) lin_u_.col(k) = 0.5 * (uff_.col(k) + uff_.col(k + 1));
+    }
+    fold_residual(feedforward.thrust_limit, out);
+  }
+  plan_valid_ = false;  // a plan serves one tick
   out.gu = gu_;
 }
 
-// The residual along the reference. One c holds over the whole horizon, but the prediction
-// leaves x_c: on an aggressive reference the attitude changes by most of a radian within the
-// 0.6 s horizon, and the hover Jacobian about x_c then predicts a horizontal acceleration
-// g (theta - theta_c) + g tan(theta_c) where the vehicle gets g tan(theta). The prediction
-// of the reference itself is wrong, and the MPC tilts early to make up for the acceleration
-// it believes missing. Linearizing step k about the reference (x^_k, u^_k) instead gives the
-// time-varying offset c_k = Gamma (f(x^, u^_k) - Ac (x^ - x_c) - Bc u^_k) at the step's
-// midpoint x^ = (x^_k + x^_{k+1}) / 2, with which the model reproduces the reference step by
-// step (to second order in dt) when the MPC flies it. The QP has one c, so the
-// rest, dc_k = c_k - c_0, is folded into the stacked parameters, exactly: with
-// e_1 = 0, e_{k+1} = A e_k + dc_k, the predicted state is x_k = (the one-c prediction) + e_k,
-// so the cost |x_k - r_k|_Q is |x_k' - (r_k - e_k)|_Q and the bound Gx x_k <= g is
-// Gx x_k' <= g - Gx e_k. The same QP, the same database; only r and gx change.
-void FullStateParameters::fold_reference_residual(double thrust_limit, MpcParameters& out) {
+// The residual along a path. One c holds over the whole horizon, but the prediction leaves
+// x_c: on an aggressive reference the attitude changes by most of a radian within the 0.6 s
+// horizon, and the hover Jacobian about x_c then predicts a horizontal acceleration
+// g (theta - theta_c) + g tan(theta_c) where the vehicle gets g tan(theta). Linearizing step k
+// about a point (x^_k, u^_k) of the path instead gives the time-varying offset
+// c_k = Gamma (f(x^, u^_k) - Ac (x^ - x_c) - Bc u^_k) at the step's midpoint
+// x^ = (x^_k + x^_{k+1}) / 2, with which the model reproduces that path step by step (to second
+// order in dt) when the MPC flies it. The path is the reference, or better the last plan's
+// predicted path (set_plan): the reference is where the vehicle should be, the plan where it
+// is going, and on a path the vehicle cannot follow exactly (the yaw torque runs out while it
+// rolls and pitches at a radian, and a yaw error turns the horizontal thrust) the hover
+// Jacobian predicts the plan's small change from one tick to the next far better than the
+// vehicle's distance from the reference. The QP has one c, so the rest, dc_k = c_k - c_0, is
+// folded into the stacked parameters, exactly: with e_1 = 0, e_{k+1} = A e_k + dc_k, the
+// predicted state is x_k = (the one-c prediction) + e_k, so the cost |x_k - r_k|_Q is
+// |x_k' - (r_k - e_k)|_Q and the bound Gx x_k <= g is Gx x_k' <= g - Gx e_k. The same QP, the
+// same database; only r and gx change.
+void FullStateParameters::fold_residual(double thrust_limit, MpcParameters& out) {
   const MpcProblem& p = *problem_;
   // With Gamma Ac = A - I and Gamma Bc = B (the problem's exact hold),
   // c_k = Gamma f(m_k, u_k) - (A - I)(m_k - x_c) - B u_k, m_k the step's midpoint.
   const Vec12 c0 = out.c;
+  c0_ = c0;
+  folded_ = true;
   Vec12 e = Vec12::Zero();  // e_1: the first step is the one-c model's
   bool flyable = true;
   Index o = 0;
   for (int k = 0; k < p.N; ++k) {
     // e is e_{k+1}, the offset of x_{k+1}.
+    offsets_.col(k) = e;
     out.r.segment(static_cast<Index>(k) * 12, 12) -= e;
     const Index rk = p.Gx[k].rows();
     out.gx.segment(o, rk).noalias() -= p.Gx[k] * e;
     o += rk;
     if (k + 1 == p.N) break;
     // Step k + 1: the input held over it, in vertical-thrust terms, and its midpoint on the
-    // reference. Linearized there (midpoint rule) the residual is second order in dt; taken at
+    // path. Linearized there (midpoint rule) the residual is second order in dt; taken at
     // the step's start it would be first order, a centimetre over the horizon on a 0.9 rad
     // circle.
     const int s = k + 1;
-    const Vec4 u = 0.5 * (uff_.col(s) + uff_.col(s + 1));
-    xmid_ = 0.5 * (xhat_.col(s) + xhat_.col(s + 1));
+    const Vec4 u = lin_u_.col(s);
+    xmid_ = 0.5 * (lin_x_.col(s) + lin_x_.col(s + 1));
     // The true thrust the vertical thrust means at the midpoint's attitude. Beyond the rotors
-    // the vehicle will not be on the reference: linearizing about it would plan on thrust there
+    // the vehicle will not be on the path: linearizing about it would plan on thrust there
     // is not (on the 3.3 g path of section 3.3.1, 130 N of 78 N, and the altitude is lost), so
     // the offsets stop at the first step that asks for more.
     u_true_ = u;

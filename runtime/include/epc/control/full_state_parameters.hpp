@@ -24,11 +24,12 @@
 //     rates, gyroscopic coupling); what is approximated is only how the dynamics respond to
 //     deviations from it. For the linear outer-loop model this is c = (A - I) x, the same
 //     "free motion" term the outer loop uses.
-//   - With state feedforward, the residual along the reference: step k >= 1 is linearized about
-//     the reference state and input instead of x_c, and the difference to the single c is
-//     folded exactly into r and gx (form's fold_reference_residual), so that the model flies
-//     the reference when the MPC does; and the tilt references are decomposed at the vehicle's
-//     own heading (the yaw drifts on aggressive paths: the yaw torque is small).
+//   - With state feedforward, the residual along a trajectory: step k >= 1 is linearized about
+//     a point on the predicted path instead of x_c, and the difference to the single c is
+//     folded exactly into r and gx (form's fold_residual). The path is the one the last tick's
+//     plan was predicted to fly (set_plan), shifted by the tick; without one (first tick, a
+//     database miss) the reference. The tilt references are decomposed at the vehicle's own
+//     heading (the yaw drifts on aggressive paths: the yaw torque is small).
 // Every quantity is a run-time parameter of the fixed QP, so the same database and Markov
 // ordering answer at every operating point.
 #include <limits>
@@ -60,10 +61,14 @@ struct StateReference {
 ///          reference (form) follows the reference up to the first predicted step that asks for
 ///          more; from there the plan cannot follow it and the residual at the current state
 ///          holds. Unlimited by default; the compiler sets it from the vehicle's rotors.
+///   along_plan: with state feedforward, take the residual along the last tick's plan rather
+///          than along the reference (FullStateParameters::set_plan); the caller passes the plans
+///          when this is on. On by default.
 struct FeedforwardSwitch {
   bool input = true;
   bool state = true;
   double thrust_limit = std::numeric_limits<double>::infinity();
+  bool along_plan = true;
 };
 
 class FullStateParameters {
@@ -91,10 +96,32 @@ class FullStateParameters {
   /// reset_operating_thrust() returns to it. Does not allocate.
   void set_operating_thrust(double vertical_thrust) { thrust_op_ = vertical_thrust; }
   void reset_operating_thrust() { thrust_op_ = uh_(0); }
+  /// The plan the QP returned for the parameters of the last form(): `size` = N nu inputs
+  /// [F_v tau], time-major (u_0 first), before to_wrench; `age` [s] the time from that form() to
+  /// the next one (the tick period). With state feedforward the next form() takes the residual
+  /// along the states the last QP predicted for this plan, `age` later, instead of along the
+  /// reference: the deviations the hover Jacobian has to predict are then the plan's changes
+  /// from one tick to the next, not the vehicle's distance from the reference. A plan serves one
+  /// form(); without one (clear_plan, a database miss, the first tick) the reference is used.
+  /// Ignored when the last form() had no state feedforward, `size` is short, `age` is not in
+  /// (0, N dt) or the plan is not finite. Does not allocate.
+  void set_plan(const double* plan, int size, double age);
+  void clear_plan() { plan_valid_ = false; }
+  /// True when the last form() took the residual along a plan (set_plan), false when along the
+  /// reference or without state feedforward.
+  bool used_plan() const { return used_plan_; }
   double operating_thrust() const { return thrust_op_; }
   /// 1 / max(kMinVerticalShare, cos(phi) cos(theta)) of the last form().
   double thrust_scale() const { return thrust_scale_; }
   static constexpr double kMinVerticalShare = 0.2;
+  /// How far the next path moves from the last one towards the last plan's prediction. Each
+  /// tick is one step of a fixed-point iteration whose Jacobian is the hover one; tilted at
+  /// theta the attitude's horizontal authority is sec^2(theta) times the hover one (2.6x at
+  /// 0.9 rad), and an undamped step overshoots by that ratio: the iteration contracts for
+  /// relaxations below 2 cos^2(theta) (0.77 at 0.9 rad). At 1 the paths oscillated from tick
+  /// to tick (ResidualAlongThePlanPredictsTheFlightOffTheReference); by this estimate 0.7
+  /// contracts up to about 0.94 rad of tilt (the flights of docs/RESULTS.md reach 1.15 rad).
+  static constexpr double kPlanRelaxation = 0.7;
 
   /// The aligned current state x_c of the last form() (12): what c was computed from.
   const Vec& aligned_state() const { return xc_; }
@@ -102,11 +129,16 @@ class FullStateParameters {
   /// step k, column 0 unused), roll and pitch at the vehicle's heading and the heading itself
   /// in row 8: with state feedforward, the points the residual is taken along.
   const Mat& reference_states() const { return xhat_; }
+  /// The points of the last form()'s residual, aligned frame (12 x (N + 1), column k the
+  /// state at step k, column 0 unused): the reference states or, with a plan, the states the
+  /// last QP predicted for it.
+  const Mat& linearization_states() const { return lin_x_; }
   /// Gamma = int_0^dt e^{Ac s} ds (12 x 12).
   const Eigen::Matrix<double, 12, 12>& gamma() const { return gamma_; }
 
  private:
-  void fold_reference_residual(double thrust_limit, MpcParameters& out);
+  void fold_residual(double thrust_limit, MpcParameters& out);
+  void plan_path();
 
   const MpcProblem* problem_;
   VehicleParams vehicle_;
@@ -125,6 +157,15 @@ class FullStateParameters {
   double thrust_scale_ = 1.0;
   Vec xc_, xdot_, d_, xr_, xmid_;
   Mat xhat_;  // the aligned reference states along the horizon (12 x N+1), reference_states()
+  // The residual's path (linearization_states) and inputs (4 x N, the input held over step k).
+  Mat lin_x_, lin_u_;
+  // The last plan (4 x N) and the states the QP predicted for it (12 x N+1, absolute, in the
+  // aligned frame of the form() it was solved for, whose yaw was plan_psi0_).
+  Mat plan_, plan_x_;
+  Mat offsets_;  // the fold's offsets e_1..e_N of the last form() (12 x N)
+  Vec12 c0_ = Vec12::Zero();
+  double psi0_ = 0.0, plan_psi0_ = 0.0, plan_age_ = 0.0;
+  bool folded_ = false, plan_valid_ = false, used_plan_ = false;
 };
 
 }  // namespace epc

@@ -118,6 +118,7 @@ class EpcController final : public TrackingController {
   FeedforwardSwitch feedforward_;
   QueryWorkspace ws_;
   QueryOptions query_;
+  bool plant_plan_ = false;  // the plant flies whole plans
   TickParameters former_;
   MpcParameters theta_;
   Vec u_, plan_exact_;

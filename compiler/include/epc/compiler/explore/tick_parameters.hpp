@@ -45,6 +45,20 @@ class TickParameters {
   /// The operating thrust the next form() uses (full-state model; unused otherwise).
   double operating_thrust() const { return full_.operating_thrust(); }
   void set_operating_thrust(double vertical_thrust) { full_.set_operating_thrust(vertical_thrust); }
+  /// The whole plan (N nu, the QP's inputs, before to_command) of the parameters of the last
+  /// form(), or clear_plan() when the tick had none (a fallback, a failed solve): the next
+  /// form() takes the full-state residual along its predicted path
+  /// (FullStateParameters::set_plan), the plan's age being the time between the two forms.
+  /// Unused for the outer loop. Does not allocate.
+  void set_plan(ConstVecRef plan) {
+    if (!wants_plan() || plan.size() != plan_.size()) return clear_plan();
+    plan_ = plan;
+    has_plan_ = true;
+  }
+  void clear_plan() { has_plan_ = false; }
+  /// True when the parameters use whole plans (full-state model, state feedforward along the
+  /// plan): callers then ask the database for them.
+  bool wants_plan() const { return full_state_ && feedforward_.state && feedforward_.along_plan; }
 
  private:
   const DatabaseData* data_;
@@ -53,7 +67,10 @@ class TickParameters {
   int state_size_ = 6;
   FullStateParameters full_;
   std::vector<StateReference> refs_;
-  Vec gu_;  // the outer loop's nominal input bounds, written every tick
+  Vec gu_;    // the outer loop's nominal input bounds, written every tick
+  Vec plan_;  // the last set_plan (N nu)
+  bool has_plan_ = false;
+  double t_form_ = 0.0;  // the time of the last form()
 };
 
 }  // namespace epc::compiler
