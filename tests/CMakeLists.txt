@@ -9,25 +9,45 @@ if(EPC_SANITIZE)
   target_compile_definitions(epc_test_support PUBLIC EPC_SANITIZED)
 endif()
 
+# The third-party headers every test includes (GoogleTest, Eigen, the standard library) are
+# parsed once per build into a precompiled header that every test reuses, instead of once per
+# test executable (a test is one source file): about 3 s less per test. The header is built
+# by epc_test_pch, which has the tests' compile flags (the same libraries and definitions).
+option(EPC_TEST_PCH "Precompile the tests' common third-party headers" ON)
+function(epc_test_target_setup name)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE epc::runtime epc_test_support GTest::gtest epc_warnings)
+  if(TARGET epc_compiler)
+    target_link_libraries(${name} PRIVATE epc_compiler)
+  endif()
+  if(TARGET epc_io)
+    target_link_libraries(${name} PRIVATE epc_io)
+  endif()
+  target_link_libraries(${name} PRIVATE epc_snapshot)
+  target_compile_definitions(${name} PRIVATE EPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endfunction()
+if(EPC_TEST_PCH)
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/epc_test_pch.cpp "// precompiled-header donor\n")
+  add_library(epc_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/epc_test_pch.cpp)
+  epc_test_target_setup(epc_test_pch)
+  target_precompile_headers(epc_test_pch PRIVATE <gtest/gtest.h> <Eigen/Dense> <algorithm>
+    <cmath> <memory> <random> <string> <vector>)
+endif()
+
 file(GLOB EPC_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
 foreach(src ${EPC_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE epc::runtime epc_test_support GTest::gtest GTest::gtest_main
-    epc_warnings)
-  if(TARGET epc_compiler)
-    target_link_libraries(${name} PRIVATE epc_compiler)
+  if(EPC_TEST_PCH)
+    target_precompile_headers(${name} REUSE_FROM epc_test_pch)
   endif()
-  # Artifact io; the artifact tests also edit files with the HDF5 C API.
-  if(TARGET epc_io)
-    target_link_libraries(${name} PRIVATE epc_io)
-    if(name MATCHES "^test_artifact")
-      target_link_libraries(${name} PRIVATE epc_io_hdf5)
-    endif()
+  # Tests that need an independent reference (Ipopt, YAML configs) use epc_compiler; artifact io
+  # is epc_io, and the artifact tests also edit files with the HDF5 C API.
+  epc_test_target_setup(${name})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main)
+  if(TARGET epc_io AND name MATCHES "^test_artifact")
+    target_link_libraries(${name} PRIVATE epc_io_hdf5)
   endif()
-  target_link_libraries(${name} PRIVATE epc_snapshot)
-  target_compile_definitions(${name} PRIVATE EPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
   # Tests of concurrent code also carry the label `threads`: scripts/test.sh builds and runs
   # only those under ThreadSanitizer. gtest_discover_tests flattens a list given in
