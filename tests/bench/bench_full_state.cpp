@@ -171,10 +171,7 @@ void BM_FullStateEpcTick(benchmark::State& state) {
     const auto t0 = Clock::now();
     former.form(k.x, *k.traj, k.t, th);
     const QueryResult r = ws.query(th, q, u);
-    if (r.status == QueryStatus::kDatabase)
-      former.set_plan(ws.plan());
-    else
-      former.clear_plan();
+    former.set_plan(r, ws);
     former.to_command(u);
     const auto t1 = Clock::now();
     benchmark::DoNotOptimize(u.data());

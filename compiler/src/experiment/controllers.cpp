@@ -100,10 +100,7 @@ int EpcController::command(const Vec& x, const Trajectory& traj, double t, Vec& 
   former_.form(x, traj, t, theta_);
   if (adjust_) adjust_->apply(x, theta_);
   const QueryResult r = ws_.query(theta_, query_, u_);
-  if (r.status == QueryStatus::kDatabase && query_.want_plan)
-    former_.set_plan(ws_.plan());
-  else
-    former_.clear_plan();
+  former_.set_plan(r, ws_);
   former_.to_command(u_);
   if (adjust_) adjust_->applied(u_);
   const auto t1 = Clock::now();

@@ -45,10 +45,7 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     former.form(x, traj, t, th);
     const auto t0 = std::chrono::steady_clock::now();
     const QueryResult r = ws.query(th, query, u);
-    if (r.status == QueryStatus::kDatabase && query.want_plan)
-      former.set_plan(ws.plan());
-    else
-      former.clear_plan();
+    former.set_plan(r, ws);
     former.to_command(u);
     const auto t1 = std::chrono::steady_clock::now();
     plant.truth(truth);

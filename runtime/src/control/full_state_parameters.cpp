@@ -52,13 +52,13 @@ void FullStateParameters::set_plan(const double* plan, int size, double age) {
   // Relaxed towards the last path (see kPlanRelaxation): path' = path + beta (predicted - path),
   // and the same for the inputs.
   const double beta = kPlanRelaxation;
+  const Mat& path = last_path();
   Vec12 xp = Vec12::Zero();
   plan_x_.col(0) = xc_;
   for (int k = 0; k < N; ++k) {
     // Fixed size: the aliased product's temporary is on the stack.
     xp = a12_ * xp + b12_ * plan_.col(k) + c0_;
-    plan_x_.col(k + 1) =
-        lin_x_.col(k + 1) + beta * (xc_ + xp + offsets_.col(k) - lin_x_.col(k + 1));
+    plan_x_.col(k + 1) = path.col(k + 1) + beta * (xc_ + xp + offsets_.col(k) - path.col(k + 1));
   }
   for (int k = 0; k < N; ++k) plan_.col(k) = lin_u_.col(k) + beta * (plan_.col(k) - lin_u_.col(k));
   plan_psi0_ = psi0_;
@@ -200,7 +200,6 @@ void FullStateParameters::form(ConstVecRef x, const StateReference* refs,
     if (used_plan_) {
       plan_path();
     } else {
-      lin_x_ = xhat_;
       for (int k = 0; k < N; ++k) lin_u_.col(k) = 0.5 * (uff_.col(k) + uff_.col(k + 1));
     }
     fold_residual(feedforward.thrust_limit, out);
@@ -233,6 +232,7 @@ void FullStateParameters::fold_residual(double thrust_limit, MpcParameters& out)
   const Vec12 c0 = out.c;
   c0_ = c0;
   folded_ = true;
+  const Mat& path = last_path();
   Vec12 e = Vec12::Zero();  // e_1: the first step is the one-c model's
   bool flyable = true;
   Index o = 0;
@@ -250,7 +250,7 @@ void FullStateParameters::fold_residual(double thrust_limit, MpcParameters& out)
     // circle.
     const int s = k + 1;
     const Vec4 u = lin_u_.col(s);
-    xmid_ = 0.5 * (lin_x_.col(s) + lin_x_.col(s + 1));
+    xmid_ = 0.5 * (path.col(s) + path.col(s + 1));
     // The true thrust the vertical thrust means at the midpoint's attitude. Beyond the rotors
     // the vehicle will not be on the path: linearizing about it would plan on thrust there
     // is not (on the 3.3 g path of section 3.3.1, 130 N of 78 N, and the altitude is lost), so

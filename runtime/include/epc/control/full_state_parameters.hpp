@@ -56,11 +56,11 @@ struct StateReference {
 ///   state: attitude and body-rate references from flatness (eq. 2.13-2.19); off: level
 ///          attitude at the reference yaw and zero body rates.
 /// Position, velocity and yaw references are the trajectory's in both cases.
-///   thrust_limit: the largest total thrust [N] a reference is taken to be flyable at, the
-///          rotors' limit (full-state model, state feedforward). The residual along the
-///          reference (form) follows the reference up to the first predicted step that asks for
-///          more; from there the plan cannot follow it and the residual at the current state
-///          holds. Unlimited by default; the compiler sets it from the vehicle's rotors.
+///   thrust_limit: the largest total thrust [N] a path is taken to be flyable at, the rotors'
+///          limit (full-state model, state feedforward). The residual along the path (form)
+///          follows it up to the first predicted step that asks for more; from there the
+///          vehicle cannot follow it and the residual at the current state holds. Unlimited by
+///          default; the compiler sets it from the vehicle's rotors.
 ///   along_plan: with state feedforward, take the residual along the last tick's plan rather
 ///          than along the reference (FullStateParameters::set_plan); the caller passes the plans
 ///          when this is on. On by default.
@@ -129,16 +129,15 @@ class FullStateParameters {
   /// step k, column 0 unused), roll and pitch at the vehicle's heading and the heading itself
   /// in row 8: with state feedforward, the points the residual is taken along.
   const Mat& reference_states() const { return xhat_; }
-  /// The points of the last form()'s residual, aligned frame (12 x (N + 1), column k the
-  /// state at step k, column 0 unused): the reference states or, with a plan, the states the
-  /// last QP predicted for it.
-  const Mat& linearization_states() const { return lin_x_; }
   /// Gamma = int_0^dt e^{Ac s} ds (12 x 12).
   const Eigen::Matrix<double, 12, 12>& gamma() const { return gamma_; }
 
  private:
   void fold_residual(double thrust_limit, MpcParameters& out);
   void plan_path();
+  // The path of the last form()'s residual (12 x N+1, aligned, columns 1..N): the plan's
+  // predicted path (lin_x_) or the reference (xhat_).
+  const Mat& last_path() const { return used_plan_ ? lin_x_ : xhat_; }
 
   const MpcProblem* problem_;
   VehicleParams vehicle_;
@@ -157,10 +156,12 @@ class FullStateParameters {
   double thrust_scale_ = 1.0;
   Vec xc_, xdot_, d_, xr_, xmid_;
   Mat xhat_;  // the aligned reference states along the horizon (12 x N+1), reference_states()
-  // The residual's path (linearization_states) and inputs (4 x N, the input held over step k).
+  // Along a plan, the residual's path (12 x N+1); in either case its inputs (4 x N, the input
+  // held over step k).
   Mat lin_x_, lin_u_;
-  // The last plan (4 x N) and the states the QP predicted for it (12 x N+1, absolute, in the
-  // aligned frame of the form() it was solved for, whose yaw was plan_psi0_).
+  // The next path, set_plan's relaxation of the last path towards the last plan's prediction:
+  // inputs (4 x N) and states (12 x N+1, absolute, in the aligned frame of the form() the plan
+  // was solved for, whose yaw was plan_psi0_).
   Mat plan_, plan_x_;
   Mat offsets_;  // the fold's offsets e_1..e_N of the last form() (12 x N)
   Vec12 c0_ = Vec12::Zero();

@@ -69,7 +69,8 @@ PlantConfig recorded_plant(const DatabaseData& data);
 /// Records the controller's feedforward switch ("controller.feedforward_*"), so that a later
 /// report forms its parameters as the build did.
 void record_feedforward(const FeedforwardSwitch& feedforward, DatabaseData& data);
-/// The switch recorded by record_feedforward(); both on and no thrust limit when missing.
+/// The switch recorded by record_feedforward(); both on and no thrust limit when missing, and
+/// along the reference when along_plan is (artifacts from before it was recorded).
 FeedforwardSwitch recorded_feedforward(const DatabaseData& data);
 
 /// The plants a build config flies.

@@ -11,6 +11,7 @@
 #include "epc/compiler/trajectory.hpp"
 #include "epc/control/full_state_parameters.hpp"
 #include "epc/db/database_data.hpp"
+#include "epc/db/query.hpp"
 #include "epc/mpc/condensed.hpp"
 
 namespace epc::compiler {
@@ -56,6 +57,14 @@ class TickParameters {
     has_plan_ = true;
   }
   void clear_plan() { has_plan_ = false; }
+  /// After a database query: the whole plan of a hit (every block from the database), none
+  /// otherwise. The query must have had want_plan when wants_plan().
+  void set_plan(const QueryResult& r, const QueryWorkspace& ws) {
+    if (r.status == QueryStatus::kDatabase)
+      set_plan(ws.plan());
+    else
+      clear_plan();
+  }
   /// True when the parameters use whole plans (full-state model, state feedforward along the
   /// plan): callers then ask the database for them.
   bool wants_plan() const { return full_state_ && feedforward_.state && feedforward_.along_plan; }
