@@ -154,8 +154,12 @@ def main():
             db = f["databases"][name]
             roots = {"database": [db],
                      "table": [db["tables"][t] for t in sorted(db["tables"], key=int)]}
+            file_minor = int(version.split(".")[1])
             for spec in schema["datasets"]:
+                since = int(spec.get("since", "1.0").split(".")[1])
                 for root in roots[spec["scope"]]:
+                    if spec["path"] not in root and since > file_minor:
+                        continue  # added by a newer minor version than the file's
                     ds = root[spec["path"]]
                     if dataset_digest(ds, spec["dtype"]) != ds.attrs["digest"].decode():
                         problems.append(f"{ds.name}: digest mismatch")

@@ -62,6 +62,7 @@ foreach(src ${EPC_UNIT_TESTS})
 endforeach()
 
 add_subdirectory(integration)
+add_subdirectory(adversarial)
 
 if(EPC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

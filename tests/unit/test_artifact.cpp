@@ -440,7 +440,7 @@ TEST(Artifact, RoundTripIsExactForTwoDatabases) {
   ASSERT_TRUE(write_artifact(dir.file("a.h5"), dbs, &error, opts)) << error;
   const LoadResult r = read_artifact(dir.file("a.h5"));
   ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.schema_version, "1.0");
+  EXPECT_EQ(r.schema_version, "1.1");
   EXPECT_EQ(r.generator, "epc test 0.1");
   EXPECT_EQ(r.created_utc.size(), 20u);
   ASSERT_EQ(r.databases.size(), 2u);
@@ -678,7 +678,7 @@ TEST(ArtifactSchema, GeneratedTablesMatchTheSchemaFile) {
   const std::string text((std::istreambuf_iterator<char>(f)), {});
   const io::ArtifactSchema& schema = io::artifact_schema();
   EXPECT_EQ(text, schema.json);
-  EXPECT_EQ(std::string(schema.version), "1.0");
+  EXPECT_EQ(std::string(schema.version), "1.1");
   EXPECT_EQ(schema.major, 1);
   EXPECT_EQ(schema.user_block_size, 512u);
   // Every dataset the JSON lists appears in the tables, with its dtype and shape text.
@@ -942,19 +942,19 @@ TEST_F(DamagedArtifact, SchemaVersions) {
         H5Ldelete(f, "/databases/coupled_2", H5P_DEFAULT);
       },
       {"/ (attribute databases): empty; expected at least one database"});
-  // An object the schema does not list: refused in a 1.0 file ...
+  // An object the schema does not list: refused in a 1.1 file ...
   auto add_extra = [](hid_t f) {
     const double v = 1.0;
     replace_dataset(f, "/databases/outer/tables/0/future_thing", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
                     {}, &v, sizeof v);
   };
-  expect_rejected(add_extra, {"/databases/outer/tables/0/future_thing: not in schema 1.0"});
+  expect_rejected(add_extra, {"/databases/outer/tables/0/future_thing: not in schema 1.1"});
   expect_rejected(
       [](hid_t f) {
         const double v = 1.0;
         replace_dataset(f, "/extra", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, &v, sizeof v);
       },
-      {"/extra: not in schema 1.0"});
+      {"/extra: not in schema 1.1"});
   // ... and ignored in a file of a newer minor version.
   const std::string path = dir_.file("newer.h5");
   write_bytes(path, read_bytes(good_));

@@ -442,6 +442,9 @@ std::string encode(const DatabaseData& db, EncodedDatabase& out) {
   e.scalar<std::int32_t>(Ds::kDatabase_fallback_horizon, db.fallback.horizon);
   e.scalar<double>(Ds::kDatabase_fallback_slack_weight, db.fallback.slack_weight);
   e.scalar<std::int32_t>(Ds::kDatabase_fallback_max_iterations, db.fallback.max_iterations);
+  const ParameterLimits& l = db.limits;
+  e.vector(Ds::kDatabase_parameter_limits,
+           std::vector<double>{l.reference, l.c, l.uref, l.gx, l.gu});
 
   std::vector<std::string> names;
   std::vector<double> stats;
@@ -542,6 +545,11 @@ void decode(const EncodedDatabase& in, DatabaseData& out) {
   out.fallback.horizon = scalar<std::int32_t>(at(Ds::kDatabase_fallback_horizon));
   out.fallback.slack_weight = scalar<double>(at(Ds::kDatabase_fallback_slack_weight));
   out.fallback.max_iterations = scalar<std::int32_t>(at(Ds::kDatabase_fallback_max_iterations));
+  // Files of schema 1.0 have no limits: they get the defaults, which bind no recorded tick.
+  if (at(Ds::kDatabase_parameter_limits).present) {
+    const std::vector<double> l = values<double>(at(Ds::kDatabase_parameter_limits));
+    out.limits = ParameterLimits{l[0], l[1], l[2], l[3], l[4]};
+  }
 
   const RawDataset& names = at(Ds::kDatabase_statistics_names);
   const std::vector<double> stats = values<double>(at(Ds::kDatabase_statistics_values));

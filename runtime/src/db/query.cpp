@@ -21,12 +21,14 @@ const char* to_string(QueryStatus s) {
 }
 
 namespace {
-// Copies src (n) to dst and adds x * 0 of every entry into two accumulators: x * 0 is 0 for
-// a finite x and NaN for an infinity or a NaN, and a NaN survives the sums. The stacking
-// and the finiteness check in one vectorizable pass, no branches.
-inline void copy_finite(const double* __restrict src, double* __restrict dst, Index n,
-                        double& acc0, double& acc1) {
+// Copies src (n) to dst, adds x * 0 of every entry into two accumulators and returns the
+// largest |x|: x * 0 is 0 for a finite x and NaN for an infinity or a NaN, and a NaN survives
+// the sums (std::max skips a NaN, which the accumulators catch). The stacking, the finiteness
+// check and the magnitude in one vectorizable pass, no branches.
+inline double copy_finite(const double* __restrict src, double* __restrict dst, Index n,
+                          double& acc0, double& acc1) {
   double a0 = acc0, a1 = acc1;  // locals: kept in one register pair
+  double m0 = 0.0, m1 = 0.0;
   Index i = 0;
   for (; i + 2 <= n; i += 2) {
     const double x0 = src[i], x1 = src[i + 1];
@@ -34,13 +36,29 @@ inline void copy_finite(const double* __restrict src, double* __restrict dst, In
     dst[i + 1] = x1;
     a0 += x0 * 0.0;
     a1 += x1 * 0.0;
+    m0 = std::max(m0, std::abs(x0));
+    m1 = std::max(m1, std::abs(x1));
   }
   if (i < n) {
     dst[i] = src[i];
     a0 += src[i] * 0.0;
+    m0 = std::max(m0, std::abs(src[i]));
   }
   acc0 = a0;
   acc1 = a1;
+  return std::max(m0, m1);
+}
+
+// The field whose largest entry exceeds its magnitude limit (ParameterLimits), or nullptr.
+// Written as !(m <= limit) so that an infinite limit admits everything.
+const char* beyond_limits(const ParameterLimits& l, double r, double c, double uref, double gx,
+                          double gu) {
+  if (!(r <= l.reference)) return "reference: an entry beyond the artifact's limits/reference";
+  if (!(c <= l.c)) return "c: an entry beyond the artifact's limits/c";
+  if (!(uref <= l.uref)) return "uref: an entry beyond the artifact's limits/uref";
+  if (!(gx <= l.gx)) return "gx: an entry beyond the artifact's limits/gx";
+  if (!(gu <= l.gu)) return "gu: an entry beyond the artifact's limits/gu";
+  return nullptr;
 }
 
 QpSettings fallback_settings(const Database& db) {
@@ -88,6 +106,7 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
   for (const auto& tb : db.data().tables)
     stamp_.emplace_back(static_cast<std::size_t>(tb.oriented()), 0u);
   last_u0_ = db.safe_input();
+  gu_nominal_ = MpcParameters::nominal(db.data().problem).gu;
 }
 
 void QueryWorkspace::reset() {
@@ -209,12 +228,28 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     const Index nr = L.N * L.nx;
     double acc0 = 0.0, acc1 = 0.0;
     double* th = theta_.data();
-    copy_finite(p.r.data(), th, nr, acc0, acc1);
-    copy_finite(p.c.data(), th + nr, L.nx, acc0, acc1);
-    copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, acc0, acc1);
-    copy_finite(p.gx.data(), g_.data(), L.mx, acc0, acc1);
-    copy_finite(p.gu.data(), g_.data() + L.mx, L.mu, acc0, acc1);
-    if (!(acc0 + acc1 == 0.0)) bad = db.mpc().check_parameters(p);
+    const double mr = copy_finite(p.r.data(), th, nr, acc0, acc1);
+    const double mc = copy_finite(p.c.data(), th + nr, L.nx, acc0, acc1);
+    const double mref = copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, acc0, acc1);
+    const double mgx = copy_finite(p.gx.data(), g_.data(), L.mx, acc0, acc1);
+    const double mgu = copy_finite(p.gu.data(), g_.data() + L.mx, L.mu, acc0, acc1);
+    if (!(acc0 + acc1 == 0.0))
+      bad = db.mpc().check_parameters(p);
+    else
+      bad = beyond_limits(db.data().limits, mr, mc, mref, mgx, mgu);
+  }
+  if (!bad) {
+    // Run-time input bounds may only tighten the nominal ones (robust margins do): a looser
+    // one would let a command leave the vehicle's input box, so it is replaced and counted.
+    double* gu = g_.data() + L.mx;
+    const double* nominal = gu_nominal_.data();
+    int clamped = 0;
+    for (Index i = 0; i < L.mu; ++i) {
+      const bool looser = gu[i] > nominal[i];
+      clamped += looser;
+      gu[i] = looser ? nominal[i] : gu[i];
+    }
+    result.clamped_bounds = clamped;
   }
   if (bad) {
     result.rejected_field = bad;
@@ -325,12 +360,25 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
   result.status = any_last_resort ? QueryStatus::kLastResort
                   : any_fallback  ? QueryStatus::kFallback
                                   : QueryStatus::kDatabase;
-  // The runtime never returns a non-finite command.
+  // The final check of every answer: the command is finite and inside the nominal input box.
+  // A database or fallback answer that leaves the box by more than the primal tolerance was
+  // corrupted by rounding (parameters near the magnitude limits) or is not the MPC's: it is
+  // clipped and reported as a last resort. Within the tolerance it is only clipped.
+  const Vec& lo = db.input_lower();
+  const Vec& hi = db.input_upper();
   for (int i = 0; i < nu; ++i) {
-    if (!std::isfinite(u0(i))) {
-      u0(i) = db.safe_input()(i);
+    double u = u0(i);
+    if (!std::isfinite(u)) {
+      u = db.safe_input()(i);
       result.status = QueryStatus::kLastResort;
     }
+    if (u < lo(i) || u > hi(i)) {
+      const double bound = u < lo(i) ? lo(i) : hi(i);
+      if (std::abs(u - bound) > options.tolerances.primal * std::max(1.0, std::abs(bound)))
+        result.status = QueryStatus::kLastResort;
+      u = std::min(std::max(u, lo(i)), hi(i));
+    }
+    u0(i) = u;
   }
   last_u0_ = u0;
   has_last_ = true;

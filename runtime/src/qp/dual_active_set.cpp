@@ -84,6 +84,8 @@ const char* to_string(QpStatus s) {
       return "invalid input";
     case QpStatus::kNotSetUp:
       return "not set up";
+    case QpStatus::kNumericalFailure:
+      return "numerical failure";
   }
   return "unknown";
 }
@@ -311,6 +313,10 @@ int DualActiveSetQp::most_violated(ConstVecRef gamma) const {
   double best_value = 0.0;
   for (int i = 0; i < m_; ++i) {
     const double s = slack_[i];
+    // A NaN slack (inf - inf after an overflow of the iterate) compares false with every
+    // threshold: without this test such a row would pass as satisfied and the solve report
+    // optimal with a meaningless point.
+    if (std::isnan(s)) return kBreakdown;
     if (s > tol * std::max(1.0, std::abs(gamma[i])) && !in_active_[i]) {
       // Distance to the violated half-space in the H metric: the row that is "furthest"
       // from the iterate regardless of how the row is scaled.
@@ -332,6 +338,7 @@ QpStatus DualActiveSetQp::main_loop(ConstVecRef gamma) {
     slack_.noalias() = gt_.transpose() * y_;
     slack_ -= gamma;
     const int p = most_violated(gamma);
+    if (p == kBreakdown) return QpStatus::kNumericalFailure;
     if (p < 0) {
       if (exact) return QpStatus::kOptimal;
       // Replace the incrementally updated iterate by the exact solution on the final active
@@ -423,9 +430,12 @@ QpStatus DualActiveSetQp::solve(ConstVecRef h, ConstVecRef gamma, IndexSpan warm
 }
 
 QpStatus DualActiveSetQp::finish(QpStatus s) {
-  status_ = s;
   u_ = y_;
   lower_transpose_solve(lt_, l_inv_diag_, u_.data(), n_);
+  // Finite data can still overflow (h or gamma near DBL_MAX): an optimal status is only ever
+  // reported with a finite point.
+  if (s == QpStatus::kOptimal && !u_.allFinite()) s = QpStatus::kNumericalFailure;
+  status_ = s;
   lambda_.setZero();
   const int q = q_count_;
   for (int k = 0; k < q; ++k) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace epc {
 namespace {
@@ -18,7 +19,10 @@ SoftConstrainedQp::SoftConstrainedQp(int n, int m, int n_soft, const QpSettings&
       h_aug_(Mat::Zero(n_ + n_soft_, n_ + n_soft_)),
       gamma_aug_(Mat::Zero(m_, n_ + n_soft_)),
       lin_aug_(Vec::Zero(n_ + n_soft_)),
-      is_soft_(static_cast<std::size_t>(m_), 0) {}
+      is_soft_(static_cast<std::size_t>(m_), 0),
+      residual_(Vec::Zero(m_)),
+      stationarity_(Vec::Zero(n_ + n_soft_)),
+      product_(Vec::Zero(n_ + n_soft_)) {}
 
 bool SoftConstrainedQp::setup(ConstMatRef H, ConstMatRef Gamma, IndexSpan soft_rows,
                               ConstVecRef slack_weight) {
@@ -56,7 +60,38 @@ QpStatus SoftConstrainedQp::solve(ConstVecRef h, ConstVecRef gamma, IndexSpan wa
   }
   lin_aug_.head(n_) = h;
   status_ = qp_.solve(lin_aug_, gamma, warm);
+  if (status_ == QpStatus::kOptimal && !verify(gamma)) status_ = QpStatus::kNumericalFailure;
   return status_;
+}
+
+// The KKT conditions of the augmented problem at the reported point, from the original data
+// (not the factorization the solver iterated on), so that an answer the arithmetic corrupted
+// -- finite data near DBL_MAX, or rounding that swamps the tolerances -- is never reported as
+// optimal. The tolerances are the solver's feasibility tolerance plus the rounding each product
+// can carry (16 (n + n_soft) eps times the magnitudes it sums), so a sound answer always passes.
+bool SoftConstrainedQp::verify(ConstVecRef gamma) {
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  const Vec& z = qp_.solution();
+  const Vec& lambda = qp_.multipliers();
+  const int na = n_ + n_soft_;
+  const double tol = qp_.settings().feasibility_tol;
+  const double rounding = 16.0 * (na + 1) * kEps;
+  residual_.noalias() = gamma_aug_ * z;
+  residual_ -= gamma;
+  for (int i = 0; i < m_; ++i) {
+    const double size = gamma_aug_.row(i).cwiseAbs().dot(z.cwiseAbs());
+    // Written so that a NaN fails: !(x <= limit).
+    if (!(residual_[i] <= tol * std::max(1.0, std::abs(gamma[i])) + rounding * size)) return false;
+    if (!(lambda[i] >= 0.0) || !std::isfinite(lambda[i])) return false;
+  }
+  // Stationarity: H_aug z + lin + Gamma_aug' lambda = 0 up to the rounding of its three terms.
+  if (na == 0) return true;
+  product_.noalias() = gamma_aug_.transpose() * lambda;
+  stationarity_.noalias() = h_aug_ * z;
+  const double scale = 1.0 + stationarity_.cwiseAbs().maxCoeff() + product_.cwiseAbs().maxCoeff() +
+                       lin_aug_.cwiseAbs().maxCoeff();
+  stationarity_ += lin_aug_ + product_;
+  return stationarity_.cwiseAbs().maxCoeff() <= 1e-7 * scale;
 }
 
 }  // namespace epc

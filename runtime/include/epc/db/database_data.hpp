@@ -73,6 +73,20 @@ struct FallbackSpec {
   int max_iterations = 50;    ///< bound on QP add/drop steps per tick
 };
 
+/// Largest magnitude the query accepts in each parameter field (report eq. 2.28-2.30: r, c~,
+/// uref, gx, gu), in the problem's SI units. A tick with an entry beyond its field's limit is
+/// rejected like a non-finite one (QueryStatus::kRejectedInput): past about 1e9 the rounding of
+/// the condensed products exceeds the KKT tolerances, so neither a stored law nor the fallback
+/// can be trusted there. The defaults are far above anything a multirotor reaches (10 km of
+/// position error, 10 km/s) and far below where the arithmetic degrades; +inf disables a limit.
+struct ParameterLimits {
+  double reference = 1e4;  ///< |r_k| entries (deviation from the current state)
+  double c = 1e4;          ///< |c~| entries
+  double uref = 1e4;       ///< |uref_k| entries
+  double gx = 1e6;         ///< |gx| entries (state-row bounds in deviation coordinates)
+  double gu = 1e6;         ///< |gu| entries (input-row bounds, at most the nominal ones)
+};
+
 struct DatabaseData {
   std::string name = "default";
   std::string model;  ///< "outer_loop", "inner_loop", "full_state"
@@ -80,6 +94,7 @@ struct DatabaseData {
   VehicleParams vehicle;
   MpcProblem problem;  ///< the MPC it was built for (must validate)
   FallbackSpec fallback;
+  ParameterLimits limits;
   /// One table per block class, in the order decompose() numbers them.
   std::vector<ControllerTableData> tables;
   /// Build statistics, free-form but stable keys (exploration summary); not used by queries.

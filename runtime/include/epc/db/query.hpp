@@ -7,6 +7,10 @@
 // QueryWorkspace is the per-thread scratch and state (previous controller of each
 // block, fallback warm starts). It is sized from a Database at construction; query()
 // never allocates, never throws and asserts that the workspace matches the database.
+//
+// For every input, finite or not, the command is finite and inside the artifact's nominal
+// input box (input_lower/upper), and only a kDatabase status says it is the exact MPC's; run-time
+// input bounds looser than the nominal ones are replaced by them (QueryResult::clamped_bounds).
 #include <cstdint>
 #include <vector>
 
@@ -16,10 +20,14 @@
 namespace epc {
 
 enum class QueryStatus : int {
-  kDatabase = 0,       ///< every block answered from the database: the exact MPC command
-  kFallback = 1,       ///< at least one block used the fallback QP
-  kLastResort = 2,     ///< at least one block used the clipped unconstrained law (fallback failed)
-  kRejectedInput = 3,  ///< parameters of the wrong size or non-finite; the safe input was returned
+  kDatabase = 0,  ///< every block answered from the database: the exact MPC command
+  kFallback = 1,  ///< at least one block used the fallback QP
+  /// At least one block used the clipped unconstrained law (its fallback failed), or an answer
+  /// left the nominal input box by more than the primal tolerance and was clipped into it.
+  kLastResort = 2,
+  /// Parameters of the wrong size, non-finite, or beyond the artifact's magnitude limits
+  /// (DatabaseData::limits); the previous command (or the safe input) was returned.
+  kRejectedInput = 3,
 };
 const char* to_string(QueryStatus s);
 
@@ -51,6 +59,9 @@ struct QueryResult {
   int blocks = 0;
   int fallback_iterations = 0;
   const char* rejected_field = nullptr;  ///< for kRejectedInput: which parameter was bad
+  /// Input bounds (entries of gu) looser than the artifact's nominal ones: the query used the
+  /// nominal bound for each of them (run-time bounds may only tighten, docs/runtime.md).
+  int clamped_bounds = 0;
 };
 
 class QueryWorkspace {
@@ -93,6 +104,7 @@ class QueryWorkspace {
   std::uint32_t generation_ = 0;
   bool has_last_ = false;
   Vec last_u0_;
+  Vec gu_nominal_;  // mu: the artifact's stacked input bounds, the loosest a tick may use
 };
 
 }  // namespace epc

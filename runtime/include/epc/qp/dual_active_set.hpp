@@ -78,7 +78,9 @@ class DualActiveSetQp {
   void solve_equality(ConstVecRef gamma);
   void start_from(IndexSpan warm, ConstVecRef gamma);
   QpStatus main_loop(ConstVecRef gamma);
+  /// Row with the largest scaled violation, -1 when none, kBreakdown when a slack is NaN.
   int most_violated(ConstVecRef gamma) const;
+  static constexpr int kBreakdown = -2;
   QpStatus finish(QpStatus s);
   QpStatus reject(QpStatus s);
 

@@ -33,7 +33,10 @@ class SoftConstrainedQp {
   bool setup(ConstMatRef H, ConstMatRef Gamma, IndexSpan soft_rows, ConstVecRef slack_weight);
 
   /// h (n), gamma (m); warm: Gamma row indices to start from (see DualActiveSetQp::solve).
-  /// Does not allocate.
+  /// An optimal answer of the inner solver is verified against the original rows before it is
+  /// reported (hard and soft rows feasible, multipliers finite and >= 0, stationarity residual
+  /// small against the size of its terms); one that fails is kNumericalFailure. Does not
+  /// allocate.
   QpStatus solve(ConstVecRef h, ConstVecRef gamma, IndexSpan warm = {});
 
   /// U (n) of the last solve. A view into the solver; valid until the next solve().
@@ -65,8 +68,13 @@ class SoftConstrainedQp {
   Mat gamma_aug_;                       // m x (n + n_soft), [Gamma, -E]
   Vec lin_aug_;                         // n + n_soft, [h; 0]
   std::vector<unsigned char> is_soft_;  // m, scratch for the distinctness check
+  Vec residual_;                        // m, Gamma_aug z - gamma
+  Vec stationarity_;                    // n + n_soft, H_aug z + lin + Gamma_aug' lambda
+  Vec product_;                         // n + n_soft, Gamma_aug' lambda
   bool set_up_ = false;
   QpStatus status_ = QpStatus::kNotSetUp;
+
+  bool verify(ConstVecRef gamma);
 };
 
 }  // namespace epc

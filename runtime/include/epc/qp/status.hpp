@@ -11,6 +11,9 @@ enum class QpStatus : int {
   kIterationLimit = 2,  ///< max_iterations add/drop steps spent; the iterate is dual feasible only.
   kInvalidInput = 3,    ///< Wrong vector size or a non-finite entry in h or gamma.
   kNotSetUp = 4,        ///< setup() was never called or it rejected its data.
+  /// The arithmetic broke down (an overflow to inf or NaN in an iterate, from finite but
+  /// huge data) or the answer failed its own KKT verification; nothing of it is usable.
+  kNumericalFailure = 5,
 };
 
 /// Static, human-readable name of a status ("optimal", "infeasible", ...). Never null.
