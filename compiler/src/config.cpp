@@ -1,5 +1,6 @@
 #include "epc/compiler/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -111,7 +112,15 @@ VehicleConfig load_vehicle_config(const std::string& path) {
   if (!(v.params.mass > 0)) mass.fail("a positive mass in kg");
   const YamlReader inertia = root.at("inertia");
   v.params.inertia = inertia.as_matrix(3, 3);
-  if (root.has("gravity")) v.params.gravity = root.at("gravity").as_double();
+  if (root.has("gravity")) {
+    // Checked at its own key: VehicleParams::validate names only the field, and the inertia
+    // message below would otherwise point at the wrong line.
+    const YamlReader gravity = root.at("gravity");
+    v.params.gravity = gravity.as_double();
+    if (!(v.params.gravity >= kMinGravity && v.params.gravity <= kMaxGravity))
+      gravity.fail("a gravitational acceleration in " + format_number(kMinGravity) + ".." +
+                   format_number(kMaxGravity) + " m/s^2");
+  }
   const std::string err = v.params.validate();
   if (!err.empty()) inertia.fail("a valid vehicle (" + err + ")");
   v.actuators = root.has("actuators") ? load_actuators(root.at("actuators"), v.params)
@@ -166,7 +175,9 @@ ProblemConfig load_problem_config(const std::string& path) {
 
   const YamlReader dt = root.at("dt");
   c.dt = dt.as_double();
-  if (!(c.dt > 0.0)) dt.fail("a positive prediction step in seconds");
+  if (!(c.dt >= kMinDt && c.dt <= kMaxDt))
+    dt.fail("a prediction step in " + format_number(kMinDt) + ".." + format_number(kMaxDt) + " s");
+  c.dt_line = dt.line();
   const YamlReader horizon = root.at("horizon");
   c.horizon = horizon.as_int();
   if (c.horizon < 1 || c.horizon > 200) horizon.fail("an integer horizon in 1..200");
@@ -282,12 +293,46 @@ FeedforwardSwitch with_vehicle_thrust_limit(FeedforwardSwitch feedforward,
   return feedforward;
 }
 
+namespace {
+
+// The exact (matrix exponential) discretization squares its scaled result about
+// log2(|M dt|) times, and each squaring doubles the rounding error: past |M dt| ~ 1e3 the
+// digits that remain say little (a double integrator's A(0,0) came out 0.99999976 at
+// dt = 1e10). The continuous model times dt must stay below that, and the result must be
+// finite with an input matrix that is not zero (dt = 1e-300 rounds B to 0).
+void check_discretization(const ProblemConfig& config, const DynamicsModel& model, const Vec& x0,
+                          const Vec& u0, const DiscreteAffineModel& d) {
+  constexpr double kMaxScaledNorm = 1e3;
+  Mat Ac(model.nx(), model.nx()), Bc(model.nx(), model.nu());
+  model.jacobians(x0, u0, Ac, Bc);
+  Vec xdot(model.nx());
+  model.f(x0, u0, xdot);
+  const double scaled =
+      config.dt * std::max({Ac.cwiseAbs().colwise().sum().maxCoeff(),
+                            Bc.cwiseAbs().colwise().sum().maxCoeff(), xdot.cwiseAbs().sum()});
+  std::string why;
+  if (d.A.size() == 0 || !d.A.allFinite() || !d.B.allFinite() || !d.c.allFinite())
+    why = "a discrete model that is not finite";
+  else if (!(d.B.cwiseAbs().maxCoeff() > 0))
+    why = "an input matrix B of zeros";
+  else if (!(scaled <= kMaxScaledNorm))
+    why = "a continuous model times dt of norm " + format_number(scaled) + " (above " +
+          format_number(kMaxScaledNorm) + " the exact discretization loses its accuracy)";
+  if (!why.empty())
+    throw ConfigError(config.file + ":" + std::to_string(config.dt_line) +
+                      ": key 'dt': " + format_number(config.dt) + " s gives " + why +
+                      "; expected a shorter prediction step");
+}
+
+}  // namespace
+
 MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle, int horizon) {
   const std::unique_ptr<DynamicsModel> model = make_model(config.model, vehicle);
   const int N = horizon > 0 ? horizon : config.horizon;
   const Vec x0 = Vec::Zero(model->nx());
   const Vec u0 = model->hover_input();
   const DiscreteAffineModel d = discretize(*model, x0, u0, config.dt);
+  check_discretization(config, *model, x0, u0, d);
   MpcProblem p = MpcProblem::create(d.A, d.B, N, config.dt);
   p.set_weights(config.state_weight.asDiagonal().toDenseMatrix(),
                 config.input_weight.asDiagonal().toDenseMatrix());

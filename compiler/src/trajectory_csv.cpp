@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <new>
 #include <optional>
 #include <sstream>
 
 #include "trajectory_smoothing.hpp"
+#include "yaml_reader.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -74,24 +76,50 @@ CsvTrajectory::~CsvTrajectory() = default;
 CsvTrajectory CsvTrajectory::load(const std::string& path, const CsvOptions& options) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CsvError(path + ": cannot open the file (expected a readable CSV file)");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse(text.str(), path, options);
+  try {
+    return read(in, path, options);
+  } catch (const std::bad_alloc&) {
+    throw CsvError(path + ": not enough memory to read the file (expected at most " +
+                   std::to_string(options.limits.max_samples) + " rows)");
+  }
 }
 
 CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& name,
                                    const CsvOptions& options) {
+  std::istringstream in(text);
+  return read(in, name, options);
+}
+
+CsvTrajectory CsvTrajectory::read(std::istream& in, const std::string& name,
+                                  const CsvOptions& options) {
   if (!(options.cutoff_hz >= 0) || !std::isfinite(options.cutoff_hz))
     throw CsvError(name + ": cutoff_hz must be a non-negative number");
-  std::istringstream in(text);
+  const ReferenceLimits& lim = options.limits;
+  for (const double v : {lim.max_duration, lim.min_step, lim.max_step, lim.max_position,
+                         lim.max_yaw, lim.max_speed, lim.max_acceleration})
+    if (!(v > 0) || !std::isfinite(v)) throw CsvError(name + ": limits must be positive numbers");
+  if (lim.max_samples < kMinRows || !(lim.min_step <= lim.max_step))
+    throw CsvError(name + ": limits need max_samples >= 4 and min_step <= max_step");
+  // Largest magnitude of each column kind (time, positions, ... as in kColumns).
+  auto bound_of = [&](int k) {
+    const ColumnKind& c = kColumns[k];
+    if (c.group == 0 && c.order <= 2)
+      return c.order == 0 ? lim.max_position
+                          : (c.order == 1 ? lim.max_speed : lim.max_acceleration);
+    if (c.group == 1 && c.order == 0) return lim.max_yaw;
+    return YamlReader::kMaxMagnitude;
+  };
   std::string line;
   int line_no = 0, header_line = 0;
   std::vector<std::string> header;
   std::vector<int> kind;  // kColumns index of each file column
   std::vector<std::vector<double>> values(kKinds);
   int last_line = 0;
+  std::vector<int> row_line;  // the file line of each row, for the checks after the fit
   while (std::getline(in, line)) {
     ++line_no;
+    // A UTF-8 byte order mark (some spreadsheets write one) is not part of the first cell.
+    if (line_no == 1 && line.compare(0, 3, "\xef\xbb\xbf") == 0) line.erase(0, 3);
     const std::string stripped = trim(line);
     if (stripped.empty() || stripped[0] == '#') continue;
     const std::vector<std::string> cells = split(stripped);
@@ -133,6 +161,10 @@ CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& n
             fail(name, line_no, rate, "given without a 'yaw' column");
       continue;
     }
+    if (static_cast<long>(row_line.size()) >= lim.max_samples)
+      fail(name, line_no, "",
+           "more than " + std::to_string(lim.max_samples) +
+               " rows (the limit max_samples; a family's 'limits' block raises it)");
     if (cells.size() != header.size())
       fail(name, line_no, "",
            "expected " + std::to_string(header.size()) + " cells (as in the header, line " +
@@ -147,12 +179,29 @@ CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& n
       if (!std::isfinite(v))
         fail(name, line_no, header[c], "expected a finite number, got '" + cell + "'");
       const int k = kind[c];
-      if (kColumns[k].group < 0 && !values[k].empty() && !(v > values[k].back()))
+      if (!(std::abs(v) <= bound_of(k)))
         fail(name, line_no, header[c],
-             "time must increase strictly (" + cell + " after " + std::to_string(values[k].back()) +
-                 ")");
+             "expected a magnitude of at most " + format_number(bound_of(k)) + ", got '" + cell +
+                 "'");
+      if (kColumns[k].group < 0 && !values[k].empty()) {
+        const double prev = values[k].back();
+        if (!(v > prev))
+          fail(name, line_no, header[c],
+               "time must increase strictly (" + cell + " after " + format_number(prev) + ")");
+        const double step = v - prev;
+        if (!(step >= lim.min_step && step <= lim.max_step))
+          fail(name, line_no, header[c],
+               "expected a time step in " + format_number(lim.min_step) + ".." +
+                   format_number(lim.max_step) + " s (limits min_step, max_step), got " +
+                   format_number(step) + " s after " + format_number(prev));
+        if (!(v - values[k].front() <= lim.max_duration))
+          fail(name, line_no, header[c],
+               "the flight lasts more than " + format_number(lim.max_duration) +
+                   " s (the limit max_duration)");
+      }
       values[k].push_back(v);
     }
+    row_line.push_back(line_no);
     last_line = line_no;
   }
   if (header.empty())
@@ -170,6 +219,12 @@ CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& n
   traj.sample_rate_ = (n - 1) / traj.duration_;
   traj.cutoff_hz_ =
       options.cutoff_hz > 0 ? options.cutoff_hz : std::min(1.5, traj.sample_rate_ / 10);
+  // Above the Nyquist frequency of the samples there is nothing to keep, and the spline's
+  // knot count (8 per cutoff period) would grow without bound.
+  if (!(traj.cutoff_hz_ <= traj.sample_rate_ / 2))
+    fail(name, header_line, "",
+         "cutoff_hz " + format_number(traj.cutoff_hz_) + " Hz is above half the sample rate (" +
+             format_number(traj.sample_rate_ / 2) + " Hz)");
   traj.fit_ = std::make_unique<Fit>();
   traj.fit_->t0 = t.front();
   for (int group = 0; group < 2; ++group) {
@@ -189,6 +244,26 @@ CsvTrajectory CsvTrajectory::parse(const std::string& text, const std::string& n
       }
       auto& slot = group == 0 ? traj.fit_->position[order] : traj.fit_->yaw[order];
       slot.emplace(t, y, traj.cutoff_hz_);
+    }
+  }
+  // The derivatives the smoothing gives must be a multirotor's too: positions that are in
+  // bounds but jump between close samples would otherwise become huge references.
+  Vec out(3);
+  for (int order = 1; order <= 2; ++order) {
+    const double bound = order == 1 ? lim.max_speed : lim.max_acceleration;
+    const std::optional<SmoothingSpline>* splines = traj.fit_->position;
+    int base = order;
+    while (!splines[base]) --base;
+    for (int i = 0; i < n; ++i) {
+      splines[base]->evaluate(t[static_cast<std::size_t>(i)], order - base, out);
+      for (int axis = 0; axis < 3; ++axis)
+        if (!(std::abs(out(axis)) <= bound))
+          fail(name, row_line[static_cast<std::size_t>(i)], "",
+               std::string("the smoothed reference reaches ") + (order == 1 ? "v" : "a") +
+                   "xyz"[axis] + " = " + format_number(out(axis)) +
+                   (order == 1 ? " m/s (the limit max_speed is "
+                               : " m/s^2 (the limit max_acceleration is ") +
+                   format_number(bound) + ")");
     }
   }
   return traj;

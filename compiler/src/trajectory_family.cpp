@@ -216,6 +216,12 @@ std::unique_ptr<Trajectory> TrajectoryFamily::build(int i, std::string* descript
       break;
     }
   }
+  if (traj->duration() > s.limits.max_duration) {
+    std::ostringstream why;
+    why << os.str() << " flies " << traj->duration() << " s, longer than the limit max_duration "
+        << s.limits.max_duration << " s (a family's 'limits' block raises it)";
+    throw std::invalid_argument(why.str());
+  }
   if (description) *description = os.str();
   return traj;
 }

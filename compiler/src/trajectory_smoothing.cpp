@@ -31,9 +31,13 @@ SmoothingSpline::SmoothingSpline(const std::vector<double>& t, const Mat& y, dou
   h_ = span / segments_;
   const int nb = segments_ + kP;
 
-  // Normal equations (B'B + lambda D4'D4) c = B'y, assembled as triplets.
-  std::vector<Eigen::Triplet<double>> entries;
-  entries.reserve(static_cast<std::size_t>(n) * (kP + 1) * (kP + 1) + 25 * nb);
+  // Normal equations (B'B + lambda D4'D4) c = B'y. The matrix is symmetric with bandwidth
+  // kP: band[i * (kP + 1) + d] holds N(i, i + d), so memory grows with the knots, not with
+  // (kP + 1)^2 entries per row of data.
+  std::vector<double> band(static_cast<std::size_t>(nb) * (kP + 1), 0.0);
+  auto add = [&](int i, int j, double v) {
+    if (j >= i) band[static_cast<std::size_t>(i) * (kP + 1) + static_cast<std::size_t>(j - i)] += v;
+  };
   Mat rhs = Mat::Zero(nb, y.cols());
   double basis[kP + 1], left[kP + 1], right[kP + 1];
   for (int i = 0; i < n; ++i) {
@@ -55,7 +59,7 @@ SmoothingSpline::SmoothingSpline(const std::vector<double>& t, const Mat& y, dou
     const int first = m - kP;
     for (int a = 0; a <= kP; ++a) {
       rhs.row(first + a) += basis[a] * y.row(i);
-      for (int b = 0; b <= kP; ++b) entries.emplace_back(first + a, first + b, basis[a] * basis[b]);
+      for (int b = a; b <= kP; ++b) add(first + a, first + b, basis[a] * basis[b]);
     }
   }
   // Penalty weight per data point (see the header): scaled by the data points per knot
@@ -65,7 +69,15 @@ SmoothingSpline::SmoothingSpline(const std::vector<double>& t, const Mat& y, dou
   const double d4[5] = {1, -4, 6, -4, 1};
   for (int r = 0; r + 4 < nb; ++r)
     for (int a = 0; a < 5; ++a)
-      for (int b = 0; b < 5; ++b) entries.emplace_back(r + a, r + b, lambda * d4[a] * d4[b]);
+      for (int b = a; b < 5; ++b) add(r + a, r + b, lambda * d4[a] * d4[b]);
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(band.size() * 2);
+  for (int i = 0; i < nb; ++i)
+    for (int d = 0; d <= kP && i + d < nb; ++d) {
+      const double v = band[static_cast<std::size_t>(i) * (kP + 1) + static_cast<std::size_t>(d)];
+      entries.emplace_back(i, i + d, v);
+      if (d > 0) entries.emplace_back(i + d, i, v);
+    }
   Eigen::SparseMatrix<double> N(nb, nb);
   N.setFromTriplets(entries.begin(), entries.end());
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(N);

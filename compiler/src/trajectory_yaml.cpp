@@ -8,6 +8,9 @@
 namespace epc::compiler {
 namespace {
 
+// More members than this in one family is a typo (or an attempt to exhaust memory).
+constexpr int kMaxFamilyCount = 100000;
+
 enum class Sign { kAny, kPositive, kNonNegative };
 
 bool satisfies(double v, Sign sign) {
@@ -81,6 +84,29 @@ YawMode read_yaw_mode(const YamlReader& r) {
   v.fail("'constant' or 'velocity'");
 }
 
+// The `limits:` block of a family (ReferenceLimits; docs/trajectories.md, "Limits").
+ReferenceLimits read_limits(const YamlReader& f) {
+  ReferenceLimits l;
+  if (!f.has("limits")) return l;
+  const YamlReader r = f.at("limits");
+  r.allow_only({"max_duration", "max_samples", "min_step", "max_step", "max_position", "max_yaw",
+                "max_speed", "max_acceleration"});
+  l.max_duration = read_number(r, "max_duration", l.max_duration, Sign::kPositive);
+  if (r.has("max_samples")) {
+    const YamlReader v = r.at("max_samples");
+    l.max_samples = v.as_int();
+    if (l.max_samples < 4) v.fail("an integer >= 4");
+  }
+  l.min_step = read_number(r, "min_step", l.min_step, Sign::kPositive);
+  l.max_step = read_number(r, "max_step", l.max_step, Sign::kPositive);
+  if (!(l.min_step <= l.max_step)) r.fail("min_step <= max_step");
+  l.max_position = read_number(r, "max_position", l.max_position, Sign::kPositive);
+  l.max_yaw = read_number(r, "max_yaw", l.max_yaw, Sign::kPositive);
+  l.max_speed = read_number(r, "max_speed", l.max_speed, Sign::kPositive);
+  l.max_acceleration = read_number(r, "max_acceleration", l.max_acceleration, Sign::kPositive);
+  return l;
+}
+
 std::string normalized_path_from(const std::string& base_dir, const std::string& file) {
   return std::filesystem::path(path_from(base_dir, file)).lexically_normal().string();
 }
@@ -102,34 +128,37 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
   s.kind = read_kind(f);
   switch (s.kind) {
     case TrajectoryKind::kCircle:
-      f.allow_only({"family", "count", "seed", "duration", "radius", "speed", "height", "center_x",
-                    "center_y", "yaw_mode", "yaw"});
+      f.allow_only({"family", "limits", "count", "seed", "duration", "radius", "speed", "height",
+                    "center_x", "center_y", "yaw_mode", "yaw"});
       break;
     case TrajectoryKind::kLemniscate:
-      f.allow_only({"family", "count", "seed", "duration", "size", "period", "height", "center_x",
-                    "center_y", "yaw_mode", "yaw"});
+      f.allow_only({"family", "limits", "count", "seed", "duration", "size", "period", "height",
+                    "center_x", "center_y", "yaw_mode", "yaw"});
       break;
     case TrajectoryKind::kLine:
-      f.allow_only({"family", "count", "seed", "duration", "length", "direction", "climb",
+      f.allow_only({"family", "limits", "count", "seed", "duration", "length", "direction", "climb",
                     "segment_time", "start_x", "start_y", "height", "yaw"});
       break;
     case TrajectoryKind::kRandomWaypoints:
-      f.allow_only({"family", "count", "seed", "duration", "waypoints", "box", "max_speed",
-                    "max_acceleration", "yaw"});
+      f.allow_only({"family", "limits", "count", "seed", "duration", "waypoints", "box",
+                    "max_speed", "max_acceleration", "yaw"});
       break;
     case TrajectoryKind::kStep:
-      f.allow_only({"family", "count", "seed", "duration", "steps", "box", "hold", "yaw"});
+      f.allow_only(
+          {"family", "limits", "count", "seed", "duration", "steps", "box", "hold", "yaw"});
       break;
     case TrajectoryKind::kPolynomial:
-      f.allow_only({"family", "count", "seed", "duration", "waypoints", "segment_times",
+      f.allow_only({"family", "limits", "count", "seed", "duration", "waypoints", "segment_times",
                     "max_speed", "max_acceleration", "jitter"});
       break;
     case TrajectoryKind::kCsv:
-      f.allow_only({"family", "files", "cutoff_hz"});
+      f.allow_only({"family", "limits", "files", "cutoff_hz"});
       break;
   }
 
+  s.limits = read_limits(f);
   if (s.kind == TrajectoryKind::kCsv) {
+    s.csv.limits = s.limits;
     const YamlReader files = f.at("files");
     if (!files.is_sequence() || files.size() == 0) files.fail("a non-empty list of CSV files");
     for (std::size_t k = 0; k < files.size(); ++k) {
@@ -145,7 +174,8 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
 
   if (f.has("count")) {
     s.count = f.at("count").as_int();
-    if (s.count < 1) f.at("count").fail("a positive integer");
+    if (s.count < 1 || s.count > kMaxFamilyCount)
+      f.at("count").fail("a positive integer of at most " + std::to_string(kMaxFamilyCount));
   }
   if (f.has("seed")) {
     const YamlReader v = f.at("seed");
@@ -158,6 +188,10 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
     }
   }
   s.duration = read_number(f, "duration", s.duration, Sign::kPositive);
+  if (!(s.duration <= s.limits.max_duration))
+    f.at("duration")
+        .fail("a flight of at most " + format_number(s.limits.max_duration) +
+              " s (limits.max_duration)");
   s.yaw_mode = read_yaw_mode(f);
   s.yaw = read_range(f, "yaw", s.yaw, Sign::kAny);
   s.height = read_range(f, "height", s.height, Sign::kAny);
@@ -217,6 +251,13 @@ std::vector<TrajectoryFamily> load_trajectory_families(const YamlReader& seq,
     const YamlReader f = seq.at(i);
     try {
       out.emplace_back(read_family(f, base_dir));
+      // Planned kinds may fly longer than `duration` (their plan sets the length): each
+      // member is planned once here, so that one past limits.max_duration fails now, not
+      // hours into a build. csv members are read by the build's own check.
+      const TrajectoryKind k = out.back().spec().kind;
+      if (k == TrajectoryKind::kPolynomial || k == TrajectoryKind::kRandomWaypoints ||
+          k == TrajectoryKind::kStep)
+        for (int m = 0; m < out.back().count(); ++m) out.back().describe(m);
     } catch (const std::invalid_argument& e) {
       std::ostringstream os;
       os << f.file() << ":" << f.line() << ": key '" << f.key() << "': " << e.what();

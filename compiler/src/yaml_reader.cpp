@@ -1,8 +1,11 @@
 #include "yaml_reader.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 namespace epc::compiler {
@@ -12,12 +15,75 @@ std::string path_from(const std::string& dir, const std::string& file) {
   return p.is_absolute() || dir.empty() ? file : (std::filesystem::path(dir) / p).string();
 }
 
+std::string format_number(double v) {
+  char s[32];
+  std::snprintf(s, sizeof s, "%.6g", v);
+  return s;
+}
+
+namespace {
+
+// A config is a few hundred nodes; this bound lets a "billion laughs" document (aliases of
+// aliases, each expanding its anchor again) or a huge matrix fail at once instead of being
+// walked for hours (docs/exploration.md, "Limits").
+constexpr long kMaxYamlNodes = 100000;
+
+// Every node of the document, aliases expanded, with a budget: duplicate mapping keys are
+// refused (yaml-cpp keeps the first value silently), naming both lines.
+void check_document(const YAML::Node& root, const std::string& path) {
+  std::vector<YAML::Node> stack{root};
+  long visited = 0;
+  while (!stack.empty()) {
+    const YAML::Node n = stack.back();
+    stack.pop_back();
+    if (++visited > kMaxYamlNodes) {
+      std::ostringstream os;
+      os << path << ":" << std::max(0, n.Mark().line) + 1 << ": more than " << kMaxYamlNodes
+         << " YAML nodes (with aliases expanded); expected a configuration of ordinary size";
+      throw ConfigError(os.str());
+    }
+    if (n.IsMap()) {
+      std::map<std::string, int> first_line;
+      for (const auto& kv : n) {
+        const int line = kv.first.Mark().line + 1;
+        const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
+        if (!kv.first.IsScalar()) {
+          std::ostringstream os;
+          os << path << ":" << line << ": expected a plain key, got a "
+             << (kv.first.IsMap() ? "mapping" : "sequence") << " as a key";
+          throw ConfigError(os.str());
+        }
+        const auto [it, inserted] = first_line.emplace(key, line);
+        if (!inserted) {
+          std::ostringstream os;
+          os << path << ":" << line << ": duplicate key '" << key << "' (first given at line "
+             << it->second << "); expected each key once";
+          throw ConfigError(os.str());
+        }
+        stack.push_back(kv.second);
+      }
+    } else if (n.IsSequence()) {
+      for (const auto& e : n) stack.push_back(e);
+    }
+  }
+}
+
+}  // namespace
+
 YamlReader YamlReader::load(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open the file (expected a readable YAML file)");
   try {
-    YAML::Node root = YAML::Load(in);
+    const std::vector<YAML::Node> docs = YAML::LoadAll(in);
+    if (docs.size() > 1) {
+      std::ostringstream os;
+      os << path << ":" << std::max(0, docs[1].Mark().line) + 1
+         << ": a second YAML document ('---'); expected one document per file";
+      throw ConfigError(os.str());
+    }
+    const YAML::Node root = docs.empty() ? YAML::Node() : docs[0];
     if (!root.IsMap()) throw ConfigError(path + ":1: expected a YAML mapping at the top level");
+    check_document(root, path);
     return YamlReader(path, root, "");
   } catch (const YAML::Exception& e) {
     std::ostringstream os;
@@ -95,6 +161,8 @@ double YamlReader::as_double() const {
     fail("a number");
   }
   if (!std::isfinite(v)) fail("a finite number");
+  if (std::abs(v) > kMaxMagnitude)
+    fail("a number of magnitude at most " + format_number(kMaxMagnitude));
   return v;
 }
 

@@ -12,9 +12,18 @@
 
 namespace epc::compiler {
 
+/// `v` in at most 6 significant digits ("%.6g"): numbers in messages stay short.
+std::string format_number(double v);
+
 class YamlReader {
  public:
-  /// Parses `path`; a missing file or a syntax error is a ConfigError.
+  /// No number in a config is larger than this in magnitude (as_double refuses it): a
+  /// 1e308 in any field is a mistake or an attack, never a vehicle, problem or reference.
+  static constexpr double kMaxMagnitude = 1e9;
+
+  /// Parses `path`; a missing file, a syntax error, a second document, a duplicate key (both
+  /// lines named) or more than 100000 nodes (aliases expanded) is a ConfigError. A UTF-8 byte
+  /// order mark is allowed (yaml-cpp skips it).
   static YamlReader load(const std::string& path);
 
   YamlReader(std::string file, YAML::Node node, std::string key);

@@ -62,7 +62,7 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   expect_error(replace(kGood, "horizon: 10", "horizn: 10"), {":3:", "unknown key 'horizn'"});
   expect_error(replace(kGood, "horizon: 10", "horizon: ten"), {":3:", "'horizon'", "integer"});
   expect_error(replace(kGood, "horizon: 10", "horizon: -3"), {":3:", "'horizon'", "1..200"});
-  expect_error(replace(kGood, "dt: 0.1", "dt: 0"), {":2:", "'dt'", "positive"});
+  expect_error(replace(kGood, "dt: 0.1", "dt: 0"), {":2:", "'dt'", "0.0001..10 s"});
   expect_error(replace(kGood, "state: [10, 10, 10, 1, 1, 1]", "state: [10, 10]"),
                {":5:", "'weights.state'", "6 numbers"});
   expect_error(replace(kGood, "input: [0.1, 0.1, 0.1]", "input: [0.1, 0, 0.1]"),
@@ -226,6 +226,104 @@ TEST(Config, DefaultProjectConfigResolvesRelativePaths) {
   EXPECT_EQ(c.problem.model, "outer_loop");
   EXPECT_DOUBLE_EQ(c.problem.input_upper(0), 14.6);
   EXPECT_DOUBLE_EQ(c.problem.state_bounds.at(0).upper, 1.65);
+}
+
+// A prediction step outside 1e-4..10 s is refused at its key: 1e20 stored A = B = 0,
+// 1e10 an A(0,0) of 0.99999976 (the squarings of the matrix exponential), 1e-300 a B of
+// zeros that the QP could not fly.
+TEST(Config, PredictionStepOutsideItsRangeIsRefusedAtTheKey) {
+  for (const char* dt : {"1e20", "1e10", "20", "1e-300", "5e-5", "-0.1"})
+    expect_error(replace(kGood, "dt: 0.1", std::string("dt: ") + dt), {":2:", "key 'dt'", dt});
+  for (const char* dt : {"0.0001", "10"}) {
+    const ProblemConfig c = load_problem_config(
+        write_temp("dt.yaml", replace(kGood, "dt: 0.1", std::string("dt: ") + dt)));
+    const MpcProblem p = build_problem(c, VehicleParams{});
+    // The outer loop is a double integrator: A = [I, dt I; 0, I] to rounding (the
+    // 0.99999976 of dt = 1e10 is far outside), and B is not zero at either end of the range.
+    EXPECT_NEAR(p.A(0, 0), 1.0, 1e-12) << dt;
+    EXPECT_NEAR(p.A(0, 3), c.dt, 1e-12 * c.dt) << dt;
+    EXPECT_GT(p.B.cwiseAbs().maxCoeff(), 0.0) << dt;
+  }
+}
+
+// The discretization is not trusted where the model times dt is large: a vehicle whose
+// inertia is tiny makes an inner-loop model with huge gains, and the error names dt.
+TEST(Config, DiscretizationOfAStiffModelIsRefused) {
+  ProblemConfig c = load_problem_config(write_temp("stiff.yaml", kGood));
+  c.model = "inner_loop";
+  c.state_weight = Vec::Ones(6);
+  c.input_lower.resize(0);
+  c.input_upper.resize(0);
+  c.state_bounds.clear();
+  VehicleParams v;
+  v.inertia = Mat3::Identity() * 1e-6;
+  try {
+    build_problem(c, v);
+    ADD_FAILURE() << "a stiff model was discretized";
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(":2: key 'dt'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("loses its accuracy"), std::string::npos) << msg;
+  }
+}
+
+// gravity: 0 was reported at the inertia (line 7 of the vehicle file): the check is now at
+// the key that is wrong.
+TEST(Config, GravityIsCheckedAtItsOwnLine) {
+  const std::string text = std::string(kVehicle) + "gravity: 0\n";
+  expect_vehicle_error(text, {":10:", "key 'gravity'", "0.1..100"});
+  expect_vehicle_error(std::string(kVehicle) + "gravity: 1e308\n", {":10:", "key 'gravity'"});
+}
+
+// Every number a config gives is finite and at most 1e9 in magnitude, printed back as the
+// file wrote it, never as 300 digits.
+TEST(Config, HugeNumbersAreRefusedInShortForm) {
+  for (const char* v : {"1e308", "-1e300", ".nan", ".inf", "1e10"}) {
+    const std::string text =
+        replace(kGood, "input: [0.1, 0.1, 0.1]", std::string("input: [0.1, ") + v + ", 0.1]");
+    const std::string path = write_temp("huge.yaml", text);
+    try {
+      load_problem_config(path);
+      ADD_FAILURE() << v;
+    } catch (const ConfigError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("key 'weights.input[1]'"), std::string::npos) << msg;
+      EXPECT_LT(msg.size(), 300u) << msg;
+    }
+  }
+}
+
+// yaml-cpp keeps the first of two equal keys silently and ignores a second document: both
+// are refused, the duplicate with both lines.
+TEST(Config, DuplicateKeysAndSecondDocumentsAreRefused) {
+  expect_error(kGood + std::string("horizon: 20\n"),
+               {":11:", "duplicate key 'horizon'", "first given at line 3"});
+  expect_error(replace(kGood, "  input: [0.1, 0.1, 0.1]\n",
+                       "  input: [0.1, 0.1, 0.1]\n  state: [1, 1, 1, 1, 1, 1]\n"),
+               {":7:", "duplicate key 'state'", "line 5"});
+  expect_error(kGood + std::string("---\nhorizon: 20\n"), {"second YAML document"});
+  // A UTF-8 byte order mark is not part of the first key.
+  const ProblemConfig c =
+      load_problem_config(write_temp("bom.yaml", std::string("\xef\xbb\xbf") + kGood));
+  EXPECT_EQ(c.horizon, 10);
+}
+
+// A "billion laughs" document: ten levels of ten aliases expand to 1e10 nodes; the loader
+// stops after its node budget, in well under a second, instead of walking them.
+TEST(Config, AliasBombsStopAtTheNodeBudget) {
+  std::string text = "a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n";
+  for (int i = 1; i < 10; ++i) {
+    text += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 10; ++k) text += std::string(k ? ", " : "") + "*a" + std::to_string(i - 1);
+    text += "]\n";
+  }
+  expect_error(kGood + text, {"more than 100000 YAML nodes"});
+  // Aliases themselves are fine.
+  const ProblemConfig c = load_problem_config(write_temp(
+      "alias.yaml", replace(kGood, "  state: [10, 10, 10, 1, 1, 1]\n  input: [0.1, 0.1, 0.1]",
+                            "  state: &w [10, 10, 10, 1, 1, 1]\n  terminal_state: *w\n  input: "
+                            "[0.1, 0.1, 0.1]")));
+  EXPECT_EQ(c.terminal_state_weight.size(), 6);
 }
 
 }  // namespace

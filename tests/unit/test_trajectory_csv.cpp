@@ -354,5 +354,113 @@ TEST(TrajectoryYaml, ErrorsNameFileLineAndKey) {
                     {"bad.yaml:3:", "'trajectories[0].yaw_mode'", "'velocity'"});
 }
 
+// `rows` rows t = k * step, px = value at row `at` (0 elsewhere), py = pz = 0.
+std::string rows_csv(int rows, double step, int at = -1, const std::string& value = "0") {
+  std::ostringstream os;
+  os.precision(17);
+  os << "t,px,py,pz\n";
+  for (int k = 0; k < rows; ++k) os << k * step << "," << (k == at ? value : "0") << ",0,0\n";
+  return os.str();
+}
+
+// One px = 1e300 cell gave infinite reference accelerations (and a 300-digit error); a
+// 1e-300 s step a non-finite simulator state; samples 1e7 s apart a flight of years. Each
+// is refused at its line and column, with numbers in short form.
+TEST(CsvTrajectory, LimitsOnValuesStepsAndDurationNameTheLine) {
+  expect_csv_error(rows_csv(10, 0.1, 4, "1e300"),
+                   {"bad.csv:6:", "column 'px'", "at most 10000", "got '1e300'"});
+  expect_csv_error("t,px,py,pz,yaw\n0,0,0,0,0\n0.1,0,0,0,1e5\n", {"bad.csv:3:", "column 'yaw'"});
+  expect_csv_error("t,px,py,pz,vx,vy,vz\n0,0,0,0,0,0,0\n0.1,0,0,0,0,500,0\n",
+                   {"bad.csv:3:", "column 'vy'", "at most 100"});
+  expect_csv_error("t,px,py,pz\n0,0,0,0\n1e-300,0,0,0\n",
+                   {"bad.csv:3:", "column 't'", "time step in 0.0001..10 s", "1e-300"});
+  expect_csv_error("t,px,py,pz\n0,0,0,0\n1e7,0,0,0\n", {"bad.csv:3:", "column 't'", "1e+07"});
+  // 400 rows 9.5 s apart: every step allowed, the flight (3790.5 s) not.
+  expect_csv_error(rows_csv(400, 9.5), {"bad.csv:381:", "more than 3600 s"});
+  // Positions in bounds whose smoothed derivative is not a multirotor's: a 9 km step between
+  // samples 1 ms apart (9 km in one step).
+  std::string jump = "t,px,py,pz\n";
+  for (int k = 0; k < 200; ++k)
+    jump += std::to_string(k * 0.001) + "," + (k < 100 ? "0" : "9000") + ",0,0\n";
+  expect_csv_error(jump, {"bad.csv:", "the smoothed reference reaches v", "max_speed"});
+  // A strictly decreasing time prints the earlier time in short form.
+  expect_csv_error("t,px,py,pz\n0.1234567890123,0,0,0\n0.1,0,0,0\n",
+                   {"bad.csv:3:", "0.1 after 0.123457"});
+}
+
+// The row limit is checked while reading, before anything grows with the row count; raising
+// it (CsvOptions::limits, a family's limits block) lets the same file through.
+TEST(CsvTrajectory, RowLimitIsCheckedWhileReading) {
+  CsvOptions small;
+  small.limits.max_samples = 50;
+  const std::string text = rows_csv(51, 0.01);
+  try {
+    CsvTrajectory::parse(text, "rows.csv", small);
+    ADD_FAILURE() << "51 rows read under a limit of 50";
+  } catch (const CsvError& e) {
+    EXPECT_NE(std::string(e.what()).find("rows.csv:52: more than 50 rows"), std::string::npos)
+        << e.what();
+  }
+  small.limits.max_samples = 51;
+  EXPECT_EQ(CsvTrajectory::parse(text, "rows.csv", small).rows(), 51);
+  EXPECT_EQ(ReferenceLimits{}.max_samples, 1000000);
+}
+
+// A UTF-8 byte order mark before the header is skipped, not read as part of "t".
+TEST(CsvTrajectory, ByteOrderMarkIsSkipped) {
+  const CsvTrajectory c = CsvTrajectory::parse("\xef\xbb\xbf" + rows_csv(8, 0.1), "bom.csv");
+  EXPECT_EQ(c.rows(), 8);
+  EXPECT_EQ(c.columns().front(), "t");
+}
+
+// A cutoff above half the sample rate has nothing to keep, and would make a spline with a
+// knot count unrelated to the data.
+TEST(CsvTrajectory, CutoffAboveNyquistIsRefused) {
+  CsvOptions o;
+  o.cutoff_hz = 1e6;
+  try {
+    CsvTrajectory::parse(rows_csv(10, 0.1), "fast.csv", o);
+    ADD_FAILURE();
+  } catch (const CsvError& e) {
+    EXPECT_NE(std::string(e.what()).find("above half the sample rate (5 Hz)"), std::string::npos)
+        << e.what();
+  }
+}
+
+// A family's duration past limits.max_duration fails at its key before anything is flown;
+// a planned family whose plan flies longer fails at the family; the limits block raises the
+// bound; counts are bounded.
+TEST(TrajectoryYaml, DurationsAndCountsAreBounded) {
+  expect_yaml_error("  - family: circle\n    duration: 1e9\n",
+                    {"bad.yaml:3:", "'trajectories[0].duration'", "at most 3600 s"});
+  expect_yaml_error("  - family: circle\n    duration: 3601\n",
+                    {"bad.yaml:3:", "'trajectories[0].duration'"});
+  expect_yaml_error("  - family: step\n    steps: 3\n    hold: 2000\n",
+                    {"bad.yaml:2:", "'trajectories[0]'", "flies 6000 s", "max_duration"});
+  expect_yaml_error("  - family: circle\n    count: 2000000000\n",
+                    {"bad.yaml:3:", "'trajectories[0].count'", "at most 100000"});
+  expect_yaml_error("  - family: circle\n    limits: {max_sped: 1}\n",
+                    {"bad.yaml:3:", "unknown key 'trajectories[0].limits.max_sped'"});
+  expect_yaml_error(
+      "  - family: csv\n    files: [a.csv]\n    limits: {min_step: 1, max_step: 0.5}\n",
+      {"bad.yaml:4:", "'trajectories[0].limits'", "min_step <= max_step"});
+  const std::vector<TrajectoryFamily> fams = load_yaml(
+      "long.yaml",
+      "trajectories:\n  - family: circle\n    duration: 7200\n    limits: {max_duration: 7200}\n");
+  EXPECT_EQ(fams.at(0).make(0)->duration(), 7200);
+  EXPECT_EQ(fams.at(0).spec().limits.max_duration, 7200);
+}
+
+// A csv family passes its limits to the reader: a file over the family's row limit fails.
+TEST(TrajectoryYaml, CsvFamilyLimitsReachTheReader) {
+  write_temp("rows_60.csv", rows_csv(60, 0.01));
+  const std::vector<TrajectoryFamily> fams =
+      load_yaml("csvlim.yaml",
+                "trajectories:\n  - family: csv\n    files: [epc_test_traj_rows_60.csv]\n"
+                "    limits: {max_samples: 40}\n");
+  EXPECT_EQ(fams.at(0).spec().csv.limits.max_samples, 40);
+  EXPECT_THROW(fams.at(0).make(0), CsvError);
+}
+
 }  // namespace
 }  // namespace epc::compiler

@@ -21,6 +21,7 @@
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/inner_exploration.hpp"
 #include "epc/io/artifact.hpp"
+#include "options.hpp"
 #include "progress.hpp"
 #include "summary.hpp"
 #include "timestamp.hpp"
@@ -319,8 +320,9 @@ void register_build(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("-o,--output", g_build.output, "Artifact to write (HDF5)")->required();
   sub->add_option("--threads", g_build.threads, "Worker threads (default: all cores)")
-      ->check(CLI::Range(1, 1024));
+      ->check(IntegerIn(1, 1024));
   sub->add_option("--seed", g_build.seed, "Seed of the flights' start offsets and estimate noise")
+      ->check(Uint64Decimal())
       ->capture_default_str();
   sub->add_option("--shard", g_build.shard,
                   "Explore the deterministic slice I/N (trajectories i with i % N == I)")
@@ -331,7 +333,7 @@ void register_build(CLI::App& app) {
                   "Checkpoint file (default: OUTPUT.checkpoint)");
   sub->add_option("--checkpoint-interval", g_build.checkpoint_interval,
                   "Seconds between checkpoints (default: the exploration config's)")
-      ->check(CLI::PositiveNumber);
+      ->check(FiniteNumber(0, 1e9, true));
   sub->add_option("--name", g_build.name,
                   "Name of the database inside the artifact (default: the problem's model)");
   sub->add_flag("--no-evaluation", g_build.no_evaluation,

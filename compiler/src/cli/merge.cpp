@@ -10,6 +10,7 @@
 #include "epc/db/builder.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
+#include "options.hpp"
 #include "timestamp.hpp"
 
 namespace epc::cli {
@@ -110,7 +111,7 @@ void register_merge(CLI::App& app) {
   sub->add_option("-o,--output", g_merge.output, "Artifact to write")->required();
   sub->add_option("--max-per-table", g_merge.max_per_table,
                   "Keep at most this many entries per table (most visited)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(IntegerIn(0, 2147483647));
   sub->callback([] { set_command([] { return run_merge(g_merge); }); });
 }
 

@@ -18,6 +18,7 @@
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
+#include "options.hpp"
 #include "report_io.hpp"
 
 namespace epc::cli {
@@ -288,7 +289,7 @@ void register_report(CLI::App& app) {
   sub->add_option("--name", g_report.name, "Database inside the artifact (default: the first)");
   sub->add_option("--threads", g_report.threads,
                   "Replay threads (1 keeps the latency figures undisturbed)")
-      ->check(CLI::Range(1, 1024));
+      ->check(IntegerIn(1, 1024));
   sub->add_flag("--no-figures", g_report.no_figures, "Write report.json and the logs only");
   sub->callback([] { set_command([] { return run_report(g_report); }); });
 }

@@ -13,6 +13,7 @@
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/flight.hpp"
 #include "epc/io/artifact.hpp"
+#include "options.hpp"
 
 namespace epc::cli {
 namespace {
@@ -129,17 +130,20 @@ void register_simulate(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   sub->add_option("--trajectory", g_sim.trajectory, "circle or line")->capture_default_str();
-  sub->add_option("--radius", g_sim.radius, "Circle radius [m]")->check(CLI::PositiveNumber);
-  sub->add_option("--speed", g_sim.speed, "Circle speed [m/s]")->check(CLI::PositiveNumber);
-  sub->add_option("--length", g_sim.length, "Line length [m]")->check(CLI::PositiveNumber);
+  sub->add_option("--radius", g_sim.radius, "Circle radius [m]")->check(FiniteNumber(0, 1e4, true));
+  sub->add_option("--speed", g_sim.speed, "Circle speed [m/s]")->check(FiniteNumber(0, 100, true));
+  sub->add_option("--length", g_sim.length, "Line length [m]")->check(FiniteNumber(0, 1e4, true));
   sub->add_option("--segment-time", g_sim.segment_time, "Line: time per leg [s]")
-      ->check(CLI::PositiveNumber);
-  sub->add_option("--duration", g_sim.duration, "Flight time [s]")->check(CLI::PositiveNumber);
+      ->check(FiniteNumber(0, 3600, true));
+  sub->add_option("--duration", g_sim.duration, "Flight time [s]")
+      ->check(FiniteNumber(0, 3600, true));
   sub->add_option("--plant", g_sim.plant,
                   "rigid_body or double_integrator (default: the config's simulator)");
   sub->add_option("--database", g_sim.database, "Fly under this artifact's first database")
       ->check(CLI::ExistingFile);
-  sub->add_option("--seed", g_sim.seed, "Seed of the estimate noise")->capture_default_str();
+  sub->add_option("--seed", g_sim.seed, "Seed of the estimate noise")
+      ->check(Uint64Decimal())
+      ->capture_default_str();
   sub->callback([] { set_command([] { return run_simulate(g_sim); }); });
 }
 

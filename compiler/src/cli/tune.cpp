@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "epc/compiler/config.hpp"
 #include "epc/compiler/tune/gain_fit.hpp"
+#include "options.hpp"
 
 namespace epc::cli {
 namespace {
@@ -489,12 +490,12 @@ void register_tune(CLI::App& app) {
   sub->add_option("-o,--output", g_tune.output,
                   "Problem config to write: the config's problem file with the fitted weights");
   sub->add_option("--horizon", g_tune.horizon, "Horizon N of the fit (default: the problem's)")
-      ->check(CLI::Range(1, 200));
+      ->check(IntegerIn(1, 200));
   sub->add_option("--starts", g_tune.starts, "Starting points of the multistart")
-      ->check(CLI::Range(1, 100))
+      ->check(IntegerIn(1, 100))
       ->capture_default_str();
   sub->add_option("--eps", g_tune.eps, "Smoothing of |d| (pseudo-Huber), relative to max |K_des|")
-      ->check(CLI::Range(1e-12, 1.0))
+      ->check(FiniteNumber(1e-12, 1.0))
       ->capture_default_str();
   sub->callback([] { set_command([] { return run_tune(g_tune); }); });
 }

@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "epc/compiler/validate/artifact.hpp"
 #include "epc/compiler/validate/json.hpp"
+#include "options.hpp"
 
 namespace epc::cli {
 namespace {
@@ -163,8 +164,8 @@ void register_validate(CLI::App& app) {
                   "Build or project config whose problem hash every database must have");
   sub->add_option("--samples", g_validate.samples,
                   "Random parameters near the witnesses compared against a fresh QP solve")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--seed", g_validate.seed, "Seed of the random samples");
+      ->check(IntegerIn(0, 100000000));
+  sub->add_option("--seed", g_validate.seed, "Seed of the random samples")->check(Uint64Decimal());
   sub->add_flag("--json", g_validate.json, "Write a JSON document to stdout (summary to stderr)");
   sub->callback([] { set_command([] { return run_validate(g_validate); }); });
 }

@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "epc/compiler/sim/noise.hpp"
 #include "epc/compiler/sim/wind_field.hpp"
+#include "options.hpp"
 
 namespace epc::cli {
 namespace {
@@ -140,12 +141,14 @@ void register_wind_field(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--y-range", g_wind.y_range, "Grid y extent LO,HI in m (e.g. -5,5)")
       ->capture_default_str();
-  sub->add_option("--step", g_wind.step, "Grid spacing in m")->capture_default_str();
+  sub->add_option("--step", g_wind.step, "Grid spacing in m")
+      ->check(FiniteNumber(0, 1e6, true))
+      ->capture_default_str();
   sub->add_option("-o,--out", g_wind.out, "CSV file to write (default: stdout)");
   sub->add_option("--seed", g_wind.seed,
                   "Add the eq. 4.11 noise, one sample per point from this seed (default: the "
                   "mean field)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(IntegerIn(0, 999999999999));
   sub->callback([] { set_command([] { return run_wind(g_wind); }); });
 }
 

@@ -61,8 +61,11 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
         const std::unique_ptr<Trajectory> traj = source_.make(item);
         const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
         const std::unique_ptr<Plant> plant = plants_->make(stream);
-        results[static_cast<std::size_t>(j)] =
-            fliers_[static_cast<std::size_t>(w)]->fly(*traj, *plant, settings_.flight, stream);
+        FlightExperience f = fliers_[static_cast<std::size_t>(w)]->fly(
+            *traj, *plant, settings_.flight, stream, cancel);
+        // A flight cut short by a signal is not merged: the batch is flown again on resume.
+        if (cancel && cancel->load()) return;
+        results[static_cast<std::size_t>(j)] = std::move(f);
       },
       cancel);
   for (const auto& r : results)

@@ -66,7 +66,8 @@ std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std:
 }
 
 FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
-                                      const FlightOptions& options, std::uint64_t stream) {
+                                      const FlightOptions& options, std::uint64_t stream,
+                                      const std::atomic<bool>* cancel) {
   const MpcProblem& p = base_.problem;
   TickParameters former(base_, options.feedforward);
   if (plant.state_size() != former.state_size() || plant.input_size() != p.nu)
@@ -89,7 +90,10 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
   const double period = plant.period();
   const long ticks = flight_ticks(traj, options, period);
   bool chain = false;
-  for (long k = 0; k < ticks; ++k) {
+  long k = 0;
+  for (; k < ticks; ++k) {
+    // A signal stops a long flight between ticks, not after it (the flight is discarded).
+    if (cancel && cancel->load(std::memory_order_relaxed)) break;
     const double t = static_cast<double>(k) * period;
     plant.estimate(x);
     former.form(x, traj, t, th);
@@ -135,7 +139,7 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
     out.max_abs_velocity = out.max_abs_velocity.cwiseMax(truth.segment<3>(3).cwiseAbs());
     plant.apply(PlantCommand{plan.head(plan_size), p.dt, &ref});
   }
-  out.ticks = ticks;
+  out.ticks = k;
   out.saturated_steps = plant.saturated_steps();
   out.content = builder.finish();
   return out;

@@ -48,10 +48,17 @@ struct PolytopicRow {
   std::vector<int> steps;  ///< empty = every step
 };
 
+/// The prediction steps a problem config may give [s]: below 0.1 ms the discrete input
+/// matrix rounds towards zero, above 10 s a multirotor's motion is not predicted at all.
+constexpr double kMinDt = 1e-4, kMaxDt = 10.0;
+/// Gravity a vehicle config may give [m/s^2]: any planet a multirotor flies on, not 0.
+constexpr double kMinGravity = 0.1, kMaxGravity = 100.0;
+
 struct ProblemConfig {
   std::string file;   ///< where it was read from (for messages)
   std::string model;  ///< "outer_loop", "inner_loop" or "full_state"
-  double dt = 0.0;    ///< prediction step [s]
+  double dt = 0.0;    ///< prediction step [s], kMinDt..kMaxDt
+  int dt_line = 0;    ///< line of `dt` in `file` (for messages)
   int horizon = 0;
   Vec state_weight;              ///< diagonal of Q_k (nx)
   Vec input_weight;              ///< diagonal of R_k (nu)
@@ -100,7 +107,8 @@ ProblemConfig load_problem_config(const std::string& path);
 
 /// The MPC problem: the model discretized (exact ZOH) about hover at the origin with the
 /// config's prediction step, weights and constraints. `horizon` overrides the config's
-/// horizon when positive. Throws ConfigError when the result does not validate.
+/// horizon when positive. Throws ConfigError when the result does not validate, or when the
+/// discretization cannot be trusted at that step (not finite, B = 0, or |A dt| above 1e3).
 MpcProblem build_problem(const ProblemConfig& config, const VehicleParams& vehicle,
                          int horizon = 0);
 

@@ -39,6 +39,21 @@ class Trajectory {
   virtual double duration() const = 0;
 };
 
+/// Bounds on a reference that keep a build finite and its numbers meaningful
+/// (docs/trajectories.md, "Limits"). The defaults hold for any multirotor flight; a family's
+/// `limits:` block raises (or lowers) them where a reference needs it.
+struct ReferenceLimits {
+  double max_duration = 3600;  ///< flight length [s]: a longer one is refused up front
+  long max_samples = 1000000;  ///< CSV rows: checked while reading, before any fit
+  double min_step = 1e-4;      ///< least time between CSV rows [s] (10 kHz)
+  double max_step = 10;        ///< most time between CSV rows [s]
+  double max_position = 1e4;   ///< |px|, |py|, |pz| [m], given in a CSV
+  double max_yaw = 1e4;        ///< |yaw| [rad], given in a CSV
+  /// |v| and |a| per axis [m/s, m/s^2], given in a CSV or derived from its positions by the
+  /// smoothing; the higher derivatives given in a CSV are bounded by 1e9.
+  double max_speed = 100, max_acceleration = 1000;
+};
+
 /// How a planar generator sets yaw.
 enum class YawMode {
   kConstant,  ///< yaw = the given angle, zero rates

@@ -5,7 +5,9 @@
 // first other line is the header; then one row per sample. SI units, world frame, z up.
 // Required columns t, px, py, pz; optional vx vy vz, ax ay az, jx jy jz, sx sy sz (each a
 // complete triple), yaw, yaw_rate, yaw_acc (the rates only with yaw), in any order. Time
-// strictly increasing; at least 4 rows.
+// strictly increasing; at least 4 rows. A UTF-8 byte order mark before the header is
+// skipped. Rows, time steps, duration and magnitudes are bounded (ReferenceLimits): a file
+// past a bound is refused with its line, never read into memory without end.
 //
 // Every channel goes through the same minimum-snap smoothing spline (degree 7, see
 // compiler/src/trajectory_smoothing.hpp for the filter it acts as); a derivative that the
@@ -16,6 +18,7 @@
 //
 // Time is shifted so that the first row is t = 0. Before 0 and after duration() the
 // trajectory holds the smoothed first / last position and yaw at rest.
+#include <istream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -36,11 +39,14 @@ struct CsvOptions {
   /// keeps the motion a multirotor reference has (well below 1.5 Hz for the report's
   /// flights) and removes the sensor noise above it.
   double cutoff_hz = 0;
+  /// Rows, spacing, duration and magnitudes a file may have (ReferenceLimits).
+  ReferenceLimits limits;
 };
 
 class CsvTrajectory final : public Trajectory {
  public:
-  /// Reads and smooths `path`. Throws CsvError (file, line, column) for a bad file.
+  /// Reads and smooths `path`. Throws CsvError (file, line, column) for a bad file, and for
+  /// one that does not fit in memory.
   static CsvTrajectory load(const std::string& path, const CsvOptions& options = {});
   /// The same from text in memory; `name` stands for the file in messages.
   static CsvTrajectory parse(const std::string& text, const std::string& name,
@@ -63,6 +69,7 @@ class CsvTrajectory final : public Trajectory {
  private:
   struct Fit;
   CsvTrajectory();
+  static CsvTrajectory read(std::istream& in, const std::string& name, const CsvOptions& options);
 
   std::unique_ptr<Fit> fit_;
   std::vector<std::string> columns_;

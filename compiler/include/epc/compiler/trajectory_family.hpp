@@ -108,6 +108,9 @@ struct TrajectoryFamilySpec {
   // csv: one member per file, in order
   std::vector<std::string> files;
   CsvOptions csv;
+
+  /// Bounds of every member (make() refuses a longer flight); csv members use csv.limits.
+  ReferenceLimits limits;
 };
 
 class TrajectoryFamily {
@@ -120,7 +123,8 @@ class TrajectoryFamily {
   int count() const { return spec_.count; }
   const TrajectoryFamilySpec& spec() const { return spec_; }
   /// Member i (0 <= i < count(), else std::out_of_range): a pure function of (spec, i).
-  /// csv members read their file each time (CsvError when it is bad).
+  /// csv members read their file each time (CsvError when it is bad). Throws
+  /// std::invalid_argument for a member that flies longer than limits.max_duration.
   std::unique_ptr<Trajectory> make(int i) const;
   /// One line naming member i and the parameters it drew, e.g.
   /// "circle[3] radius=1.82 speed=0.91 height=1.37 center=(0,0) yaw=constant 0".

@@ -6,6 +6,7 @@
 // returns the same optimal command as the QP, what is flown is the same either way, and
 // flights become independent, so they run in parallel and merge in a fixed order
 // (DatabaseBuilder::absorb) into exactly the database a sequential Alg. 3 would build.
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -65,9 +66,10 @@ class ExperienceFlier {
   /// std::invalid_argument for a model other than "outer_loop" or "full_state".
   explicit ExperienceFlier(const DatabaseData& base);
   /// Throws std::invalid_argument when the plant does not fly the problem's model (state and
-  /// input sizes).
+  /// input sizes). Once `cancel` is set (a signal) the flight stops at the next tick and
+  /// returns what it flew so far: a partial experience for the caller to discard.
   FlightExperience fly(const Trajectory& traj, Plant& plant, const FlightOptions& options,
-                       std::uint64_t stream);
+                       std::uint64_t stream, const std::atomic<bool>* cancel = nullptr);
 
  private:
   DatabaseData base_;
