@@ -150,6 +150,7 @@ DatabaseData make_database(std::mt19937& rng, const std::string& name, const Mpc
   db.vehicle_name = "hexarotor-3.86kg";
   db.problem = p;
   db.fallback = FallbackSpec{3, 2.5e4, 40};
+  db.limits = ParameterLimits{250.0, 3e3, 40.0, 7e5, 1e5};  // not the defaults
   const CondensedMpc mpc(p);
   const BlockStructure bs = decompose(mpc);
   ParameterLayout layout;
@@ -223,6 +224,12 @@ std::string difference(const DatabaseData& a, const DatabaseData& b, bool compar
       !bits_equal(&a.fallback.slack_weight, &b.fallback.slack_weight, 1) ||
       a.fallback.max_iterations != b.fallback.max_iterations)
     return "fallback";
+  {
+    const ParameterLimits &l = a.limits, &m = b.limits;
+    const double la[5] = {l.reference, l.c, l.uref, l.gx, l.gu};
+    const double lb[5] = {m.reference, m.c, m.uref, m.gx, m.gu};
+    if (!bits_equal(la, lb, 5)) return "limits";
+  }
   if (a.statistics.size() != b.statistics.size()) return "statistics";
   for (std::size_t i = 0; i < a.statistics.size(); ++i)
     if (a.statistics[i].first != b.statistics[i].first ||
@@ -968,6 +975,34 @@ TEST_F(DamagedArtifact, SchemaVersions) {
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_EQ(r.schema_version, "1.7");
   EXPECT_EQ(difference(dbs_[0], r.databases[0], true), "");
+}
+
+// A file of schema 1.0 has no parameter_limits: it loads, and its databases get the defaults.
+TEST_F(DamagedArtifact, OlderMinorWithoutParameterLimitsGetsTheDefaults) {
+  const std::string path = dir_.file("older.h5");
+  write_bytes(path, read_bytes(good_));
+  {
+    H5File f(path);
+    ASSERT_EQ(H5Ldelete(f.id, "/databases/outer/parameter_limits", H5P_DEFAULT), 0);
+    ASSERT_EQ(H5Ldelete(f.id, "/databases/coupled_2/parameter_limits", H5P_DEFAULT), 0);
+    set_string_attribute(f.id, "/", "epc_schema_version", "1.0");
+  }
+  restamp(path);
+  const LoadResult r = read_artifact(path);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.schema_version, "1.0");
+  DatabaseData expected = dbs_[0];
+  expected.limits = ParameterLimits{};
+  EXPECT_EQ(difference(expected, r.databases[0], true), "");
+  // The same file claiming 1.1 is missing a dataset of its version.
+  {
+    H5File f(path);
+    set_string_attribute(f.id, "/", "epc_schema_version", "1.1");
+  }
+  restamp(path);
+  const LoadResult r11 = read_artifact(path);
+  EXPECT_FALSE(r11.ok);
+  EXPECT_TRUE(Contains(r11.error, "parameter_limits"));
 }
 
 TEST_F(DamagedArtifact, TableArraysThatDisagree) {
