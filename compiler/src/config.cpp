@@ -163,7 +163,8 @@ std::vector<int> parse_steps(const YamlReader& node, int lo, int hi) {
 
 ProblemConfig load_problem_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
-  root.allow_only({"model", "dt", "horizon", "weights", "constraints", "fallback", "feedforward"});
+  root.allow_only({"model", "dt", "horizon", "weights", "constraints", "fallback", "feedforward",
+                   "parameter_limits"});
   ProblemConfig c;
   c.file = path;
   const YamlReader model = root.at("model");
@@ -257,6 +258,21 @@ ProblemConfig load_problem_config(const std::string& path) {
   }
   if (root.has("feedforward"))
     c.feedforward = read_feedforward(root.at("feedforward"), c.feedforward);
+  if (root.has("parameter_limits")) {
+    const YamlReader pl = root.at("parameter_limits");
+    pl.allow_only({"reference", "c", "uref", "gx", "gu"});
+    const std::pair<const char*, double*> fields[] = {{"reference", &c.limits.reference},
+                                                      {"c", &c.limits.c},
+                                                      {"uref", &c.limits.uref},
+                                                      {"gx", &c.limits.gx},
+                                                      {"gu", &c.limits.gu}};
+    for (const auto& [key, value] : fields) {
+      if (!pl.has(key)) continue;
+      const YamlReader v = pl.at(key);
+      *value = v.as_double();
+      if (!(*value > 0)) v.fail("a positive magnitude (the largest |entry| a tick may carry)");
+    }
+  }
   return c;
 }
 
@@ -369,6 +385,7 @@ DatabaseData database_data(const VehicleConfig& vehicle, const ProblemConfig& pr
   d.problem = build_problem(problem, vehicle.params, horizon);
   d.fallback.horizon = problem.fallback_horizon;
   d.fallback.slack_weight = problem.fallback_slack_weight;
+  d.limits = problem.limits;
   return d;
 }
 

@@ -11,14 +11,19 @@
 
 #include <cfloat>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <random>
+
+#include <unistd.h>
 
 #include "epc/compiler/closed_loop.hpp"
 #include "epc/compiler/config.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/db/query.hpp"
+#include "epc/io/artifact.hpp"
 #include "epc/qp/soft_qp.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/flights.hpp"
@@ -365,6 +370,60 @@ TEST(QueryHostile, MagnitudeLimitsNameTheField) {
     f.field[field][f.size[field] - 1] = limit_of(l, field);
     EXPECT_NE(ws.query(p, QueryOptions{}, u0).status, QueryStatus::kRejectedInput);
   }
+}
+
+// The limits come from the problem config's `parameter_limits` block, travel through the
+// artifact and come back; a bad value is a config error naming the key.
+TEST(ParameterLimits, FromTheProblemConfigThroughTheArtifact) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("epc_limits_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ifstream in(EPC_SOURCE_DIR "/datasets/problems/outer_loop.yaml");
+  const std::string base((std::istreambuf_iterator<char>(in)), {});
+  auto write = [&](const std::string& name, const std::string& extra) {
+    std::ofstream(dir / name) << base << extra;
+    return (dir / name).string();
+  };
+  const compiler::VehicleConfig v =
+      compiler::load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
+  const compiler::ProblemConfig pc = compiler::load_problem_config(
+      write("good.yaml", "parameter_limits: {reference: 500, gu: 20}\n"));
+  DatabaseData d = DatabaseBuilder(compiler::database_data(v, pc, 10)).finish();
+  EXPECT_EQ(d.limits.reference, 500.0);
+  EXPECT_EQ(d.limits.gu, 20.0);
+  EXPECT_EQ(d.limits.c, ParameterLimits{}.c);  // absent: the default
+  std::string err;
+  ASSERT_TRUE(io::write_artifact((dir / "a.h5").string(), {d}, &err)) << err;
+  const io::LoadResult r = io::read_artifact((dir / "a.h5").string());
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.databases[0].limits.reference, 500.0);
+  EXPECT_EQ(r.databases[0].limits.gu, 20.0);
+  EXPECT_EQ(r.databases[0].limits.gx, ParameterLimits{}.gx);
+  // The loaded database rejects what the limit says.
+  auto db = Database::create(r.databases[0], &err);
+  ASSERT_TRUE(db) << err;
+  QueryWorkspace ws(*db);
+  MpcParameters p = MpcParameters::nominal(db->data().problem);
+  Vec u0(3);
+  p.r(0) = 499.0;
+  EXPECT_NE(ws.query(p, QueryOptions{}, u0).status, QueryStatus::kRejectedInput);
+  p.r(0) = 501.0;
+  EXPECT_EQ(ws.query(p, QueryOptions{}, u0).status, QueryStatus::kRejectedInput);
+  for (const char* bad : {"parameter_limits: {reference: -1}\n", "parameter_limits: {c: 0}\n",
+                          "parameter_limits: {speed: 3}\n"}) {
+    try {
+      compiler::load_problem_config(write("bad.yaml", bad));
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const compiler::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("bad.yaml"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("parameter_limits"), std::string::npos) << e.what();
+    }
+  }
+  // Database::create refuses a limit that is not positive.
+  d.limits.uref = 0.0;
+  EXPECT_FALSE(Database::create(d, &err));
+  EXPECT_NE(err.find("limits.uref"), std::string::npos) << err;
+  fs::remove_all(dir);
 }
 
 // The bar of the guarantee: over 10^6 hostile queries, with the limits as built and with them

@@ -68,6 +68,9 @@ struct ProblemConfig {
   std::vector<PolytopicRow> polytopic;
   int fallback_horizon = 0;
   double fallback_slack_weight = 0.0;
+  /// `parameter_limits: {reference, c, uref, gx, gu}`: the largest |entry| the query accepts
+  /// per field (ParameterLimits, recorded in the artifact); absent keys keep the defaults.
+  ParameterLimits limits;
   /// `feedforward: {input: true, state: true}` (both default on): which references the
   /// controller forms from the trajectory's derivatives (FeedforwardSwitch).
   FeedforwardSwitch feedforward;
