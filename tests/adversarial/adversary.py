@@ -8,6 +8,7 @@ prints one line per case and closes with 'N passed, N failed', exiting 1 on any 
 """
 import json
 import os
+import re
 import shutil
 import signal
 import struct
@@ -87,7 +88,7 @@ class Suite:
                     "std::bad_alloc", "Segmentation", "AddressSanitizer", "runtime error:"):
             if raw in err:
                 problems.append(f"stderr shows raw '{raw}'")
-        if any(len(tok) > 40 and any(c.isdigit() for c in tok) for tok in err.split()):
+        if re.search(r"[0-9][0-9.]{39,}", err):
             problems.append("stderr prints a number of more than 40 characters")
         if leftovers_in is not None:
             extra = sorted(set(os.listdir(leftovers_in)) - set(allowed))
