@@ -1623,5 +1623,126 @@ TEST(ArtifactFuzz, KnownLibhdf5LocalHeapFailureIsKeptOut) {
   RecordProperty("libhdf5_crashed", outcome[0] == kLibhdf5Crash ? 1 : 0);
 }
 
+// Values a forger with recomputed digests can store that contradict the rest of the file:
+// the loader refuses each, naming the dataset, before the problem hash is compared.
+TEST_F(DamagedArtifact, SemanticContradictionsAreRefused) {
+  const std::string pp = "/databases/outer/problem/";
+  // Nominal bounds no input satisfies: every tick would be infeasible.
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<double>(f, pp + "gu", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, [](auto& v) {
+          for (double& x : v) x = -x;
+        });
+      },
+      {pp + "gu: gu[0]: no input u_0 satisfies the 6 input rows of step 0"});
+  // Row 20 is the first input row, +e_0 of u_0 (20 state rows come first).
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<int8_t>(f, pp + "row_box_sign", H5T_STD_I8LE, H5T_NATIVE_INT8,
+                             [](auto& v) { v[20] = -1; });
+      },
+      {pp + "row_box_sign: row 20 says -e_0 (a box row of u_0[0])"});
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<double>(f, pp + "Gx", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                             [](auto& v) { v[3] = 2.0; });  // row 0 is +e_3 of x_1
+      },
+      {pp + "row_box_index: row 0 says +e_3 (a box row of x_1[3])"});
+  expect_rejected(
+      [&](hid_t f) {
+        const double dt = 1e20;
+        replace_dataset(f, pp + "dt", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, &dt, sizeof dt, "s");
+      },
+      {pp + "dt: 1e+20 s, expected a prediction step in [0.0001, 10] s"});
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<double>(f, pp + "B", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
+                             [](auto& v) { std::fill(v.begin(), v.end(), 0.0); });
+      },
+      {pp + "B: all zero"});
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<int32_t>(f, "/databases/outer/fallback/max_iterations", H5T_STD_I32LE,
+                              H5T_NATIVE_INT32, [](auto& v) { v[0] = 1000000; });
+      },
+      {"/databases/outer/fallback/max_iterations: 1000000, expected 1..10000"});
+  // Every cached M_a negated: still symmetric, no longer positive definite.
+  const ControllerTableData& t0 = dbs_[0].tables[0];
+  long first = -1;
+  for (long e = 0; e < t0.entries() && first < 0; ++e)
+    if (t0.active_offsets[static_cast<std::size_t>(e) + 1] >
+        t0.active_offsets[static_cast<std::size_t>(e)])
+      first = e;
+  ASSERT_GE(first, 0);
+  expect_rejected(
+      [&](hid_t f) {
+        edit_dataset<double>(f, "/databases/outer/tables/0/matrices", H5T_IEEE_F64LE,
+                             H5T_NATIVE_DOUBLE, [](auto& v) {
+                               for (double& x : v) x = -x;
+                             });
+      },
+      {"/databases/outer/tables/0/matrices: entry " + std::to_string(first) +
+       " is not positive definite"});
+}
+
+// ---- tests: write errors --------------------------------------------------------------------
+
+// A write that fails with EFBIG (a file-size limit; a full disk is the same path) is an error
+// naming the file; nothing is left behind, no HDF5 object stays open, and the process exits
+// normally afterwards (the library's exit-time cleanup once crashed on a file whose close
+// had failed). Run in a child: the limit and the exit belong to it.
+TEST(Artifact, WriteErrorIsAnErrorNotACrash) {
+  TempDir dir;
+  const std::vector<DatabaseData> dbs = two_databases();
+  const std::string path = dir.file("big.h5");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::signal(SIGXFSZ, SIG_IGN);
+    struct rlimit old {};
+    ::getrlimit(RLIMIT_FSIZE, &old);
+    struct rlimit lim = old;
+    lim.rlim_cur = 1024;
+    ::setrlimit(RLIMIT_FSIZE, &lim);
+    std::string error;
+    int code = 0;
+    if (write_artifact(path, dbs, &error))
+      code = 10;
+    else if (!Contains(error, path) || !Contains(error, "File too large"))
+      code = 11;
+    else if (dir.entries() != std::vector<std::string>{})
+      code = 12;
+    else if (H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) != 0)
+      code = 13;
+    ::setrlimit(RLIMIT_FSIZE, &old);
+    // The library is still usable: the same write now succeeds and loads.
+    if (code == 0 && !write_artifact(path, dbs, &error)) code = 14;
+    if (code == 0 && !read_artifact(path).ok) code = 15;
+    if (code == 0 && H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) != 0) code = 16;
+    std::exit(code);  // exit, not _exit: libhdf5's atexit cleanup runs
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child died of signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0)
+      << "10: the write succeeded; 11: the error does not name the file and EFBIG; 12: files "
+         "left behind; 13/16: HDF5 objects left open; 14/15: the next write or load failed";
+}
+
+// Paths that are not regular files are refused, and stay what they were.
+TEST(Artifact, SpecialFilesAreNotReplaced) {
+  TempDir dir;
+  const std::vector<DatabaseData> dbs = two_databases();
+  const std::string fifo = dir.file("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::string error;
+  EXPECT_FALSE(write_artifact(fifo, dbs, &error));
+  EXPECT_TRUE(Contains(error, "fifo: is a FIFO")) << error;
+  struct stat st {};
+  ASSERT_EQ(::lstat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"fifo"});
+}
+
 }  // namespace
 }  // namespace epc

@@ -3,6 +3,8 @@
 // strategies, fallback, bad input, and no allocation on the query path.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <functional>
 #include <memory>
 #include <random>
 
@@ -336,6 +338,67 @@ TEST(Database, CreateRejectsInconsistentTables) {
   bad.fallback.horizon = 0;
   EXPECT_FALSE(Database::create(bad, &err));
   EXPECT_NE(err.find("fallback.horizon"), std::string::npos) << err;
+}
+
+// What a forger who recomputes every digest can still store: semantic contradictions that
+// the runtime would otherwise act on (the input clip and safe input read the box metadata,
+// the law's sign test reads M_a, the fallback's time per tick reads max_iterations).
+TEST(Database, CreateRejectsContradictoryProblemsAndCachedMatrices) {
+  const DatabaseData d = trained(6);
+  std::string err;
+  ASSERT_TRUE(Database::create(d, &err)) << err;
+  auto refused = [&](const std::function<void(DatabaseData&)>& edit, const std::string& part) {
+    DatabaseData bad = d;
+    edit(bad);
+    std::string e;
+    EXPECT_FALSE(Database::create(bad, &e)) << part;
+    EXPECT_NE(e.find(part), std::string::npos) << e;
+  };
+  // Nominal bounds no input (state) satisfies: u <= -14.6 and u >= 14.6.
+  refused([](DatabaseData& b) { b.problem.gu[0] = -b.problem.gu[0]; }, "gu[0]: no input u_0");
+  refused([](DatabaseData& b) { b.problem.gx[2] = -b.problem.gx[2] - Vec::Ones(4); },
+          "gx[3]: no state x_3");
+  // Box metadata that contradicts the stored row (+e_0 of u_0).
+  ASSERT_EQ(d.problem.input_rows[0][0].box_index, 0);
+  ASSERT_EQ(d.problem.input_rows[0][0].box_sign, 1);
+  refused([](DatabaseData& b) { b.problem.input_rows[0][0].box_sign = -1; }, "row_box_sign: row");
+  refused([](DatabaseData& b) { b.problem.input_rows[0][0].box_index = 1; }, "row_box_index: row");
+  refused([](DatabaseData& b) { b.problem.Gu[0](0, 0) = 2.0; }, "row_box_index: row");
+  // The discretization: dt outside the documented range, dynamics that are no ZOH model.
+  refused([](DatabaseData& b) { b.problem.dt = 1e20; }, "dt: 1e+20 s, expected");
+  refused([](DatabaseData& b) { b.problem.A.setZero(); }, "A: singular");
+  refused([](DatabaseData& b) { b.problem.B.setZero(); }, "B: all zero");
+  // Fallback limits.
+  refused([](DatabaseData& b) { b.fallback.max_iterations = 2147483647; },
+          "fallback.max_iterations: expected 1..10000");
+  refused([](DatabaseData& b) { b.fallback.slack_weight = 1e300; }, "fallback.slack_weight");
+  // M_a negated, indefinite and zero (the symmetry check alone passes all three).
+  long entry = -1;
+  const ControllerTableData& t0 = d.tables[0];
+  for (long e = 0; e < t0.entries() && entry < 0; ++e)
+    if (t0.active_offsets[static_cast<std::size_t>(e) + 1] -
+            t0.active_offsets[static_cast<std::size_t>(e)] >=
+        2)
+      entry = e;
+  ASSERT_GE(entry, 0);
+  const auto ue = static_cast<std::size_t>(entry);
+  const auto na = static_cast<Index>(t0.active_offsets[ue + 1] - t0.active_offsets[ue]);
+  const std::string what =
+      "tables[0].matrices: entry " + std::to_string(entry) + " is not positive definite";
+  auto edit_m = [&](const std::function<void(Eigen::Map<Mat>)>& f) {
+    return [&, f](DatabaseData& b) {
+      f(Eigen::Map<Mat>(b.tables[0].matrices.data() + b.tables[0].matrix_offsets[ue], na, na));
+    };
+  };
+  refused(edit_m([](Eigen::Map<Mat> M) { M = -M; }), what);
+  refused(edit_m([](Eigen::Map<Mat> M) { M.setZero(); }), what);
+  refused(edit_m([](Eigen::Map<Mat> M) {
+            Eigen::SelfAdjointEigenSolver<Mat> es(M);
+            Vec w = es.eigenvalues();
+            w(0) = -w(0);
+            M = es.eigenvectors() * w.asDiagonal() * es.eigenvectors().transpose();
+          }),
+          what);
 }
 
 TEST(Database, ProblemHashChangesWithTheProblem) {

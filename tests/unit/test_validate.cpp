@@ -2,6 +2,7 @@
 // of deliberately broken artifacts made from it is caught by the check that names the
 // problem, with the exit code CI gates on (0 valid, 1 invalid, 2 unusable).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -155,7 +156,7 @@ TEST_F(Validate, AValidDatabasePassesEveryCheck) {
   const ValidationReport r = compiler::validate_artifact(file("good.h5"), quick());
   EXPECT_EQ(r.verdict, Verdict::kValid) << r.error;
   EXPECT_EQ(r.exit_code(), 0);
-  ASSERT_EQ(r.checks.size(), 11u);
+  ASSERT_EQ(r.checks.size(), 12u);
   for (const compiler::CheckResult& c : r.checks) {
     EXPECT_TRUE(c.passed) << c.name << ": " << c.message << " / " << c.worst.detail;
     EXPECT_FALSE(c.skipped) << c.name;
@@ -173,12 +174,13 @@ TEST_F(Validate, AValidDatabasePassesEveryCheck) {
   EXPECT_EQ(r.databases[0].hash, hash_hex(problem_hash(*data_)));
 }
 
-TEST_F(Validate, AFlippedCachedMatrixValueIsCaughtByRecomputation) {
+TEST_F(Validate, AChangedCachedMatrixValueIsCaughtByRecomputation) {
   DatabaseData d = *data_;
   const auto [t, e] = entry_with_rows(d, 1);
   ASSERT_GE(t, 0);
   auto& tb = d.tables[static_cast<std::size_t>(t)];
-  tb.matrices[static_cast<std::size_t>(tb.matrix_offsets[static_cast<std::size_t>(e)])] *= -1.0;
+  // A larger diagonal keeps M_a positive definite (a negated one the loader refuses).
+  tb.matrices[static_cast<std::size_t>(tb.matrix_offsets[static_cast<std::size_t>(e)])] *= 2.0;
   // write_artifact stamps fresh digests: only the recomputation can see the change.
   const ValidationReport r = compiler::validate_artifact(write("flipped.h5", d), quick());
   expect_caught(r, names::kCachedMatrices,
@@ -327,6 +329,26 @@ TEST_F(Validate, FilesThatAreNotArtifactsAreUnusable) {
   }
 }
 
+// A FIFO is refused by the loader without being opened; the verdict must not open it either
+// (to look for the magic of a short file), or validate blocks until a writer appears. Run in
+// a child that an alarm ends, so that a regression fails instead of hanging the suite.
+TEST_F(Validate, AFifoIsUnusableWithoutBlocking) {
+  const std::string fifo = file("fifo.h5");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::alarm(10);
+    const ValidationReport r = compiler::validate_artifact(fifo, quick());
+    ::_exit(r.verdict == Verdict::kUnusable && !r.error.empty() ? 0 : 1);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFEXITED(status)) << "the child was killed (signal "
+                                 << (WIFSIGNALED(status) ? WTERMSIG(status) : 0) << ")";
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 0);
+}
+
 TEST_F(Validate, InspectCountsWhatTheDatabaseHolds) {
   const compiler::DatabaseInspection in = compiler::inspect_database(*data_);
   EXPECT_EQ(in.nx, 6);
@@ -346,6 +368,89 @@ TEST_F(Validate, InspectCountsWhatTheDatabaseHolds) {
 }
 
 // The CLI next to this test's build: <build>/tests/<this> and <build>/compiler/epc.
+// A forger who recomputes the digests and the hash: a stored dt that the stored A and B do
+// not belong to, a vehicle no multirotor has. The loader accepts both (nothing misbehaves at
+// once); the model check re-discretizes the stored model and names the dataset.
+TEST_F(Validate, DynamicsThatAreNotTheStoredModelAtTheStoredDtAreCaught) {
+  DatabaseData d = *data_;
+  d.problem.dt *= 2;
+  ValidationReport r = compiler::validate_artifact(write("dt.h5", d), quick());
+  expect_caught(r, names::kModel, {names::kDimensions, names::kChecksums});
+  EXPECT_NE(r.find(names::kModel)
+                ->worst.detail.find("/databases/outer_loop/problem/A: A(0,3) "
+                                    "stored 0.1, the outer_loop model at dt = "
+                                    "0.2 s gives 0.2"),
+            std::string::npos)
+      << r.find(names::kModel)->worst.detail;
+  d = *data_;
+  d.problem.B *= 1.5;
+  r = compiler::validate_artifact(write("b.h5", d), quick());
+  expect_caught(r, names::kModel);
+  EXPECT_NE(r.find(names::kModel)->worst.detail.find("/problem/B: B("), std::string::npos)
+      << r.find(names::kModel)->worst.detail;
+  d = *data_;
+  d.vehicle.mass = 1e300;
+  r = compiler::validate_artifact(write("mass.h5", d), quick());
+  expect_caught(r, names::kModel);
+  EXPECT_NE(r.find(names::kModel)->worst.detail.find("/vehicle/mass: 1e+300 kg"), std::string::npos)
+      << r.find(names::kModel)->worst.detail;
+  d = *data_;
+  d.vehicle.inertia = Vec3(0.01, 0.01, 1.0).asDiagonal();
+  r = compiler::validate_artifact(write("inertia.h5", d), quick());
+  expect_caught(r, names::kModel);
+  EXPECT_NE(r.find(names::kModel)->worst.detail.find("/vehicle/inertia: principal moments"),
+            std::string::npos)
+      << r.find(names::kModel)->worst.detail;
+}
+
+// Rules the loader enforces (and the writer with it) reach validate_databases only for data
+// handed over in memory: Database::create refuses them and the dimensions check fails.
+TEST_F(Validate, InfeasibleNominalBoundsFailTheDimensionsCheck) {
+  DatabaseData d = *data_;
+  d.problem.gu[0] = -d.problem.gu[0];
+  std::string error;
+  EXPECT_FALSE(io::write_artifact(file("infeasible.h5"), {d}, &error));
+  EXPECT_NE(error.find("/databases/outer_loop/problem/gu: gu[0]: no input u_0 satisfies"),
+            std::string::npos)
+      << error;
+  const ValidationReport r = compiler::validate_databases("memory", {d}, quick());
+  expect_caught(r, names::kDimensions);
+  EXPECT_NE(r.find(names::kDimensions)->message.find("gu[0]: no input u_0"), std::string::npos)
+      << r.find(names::kDimensions)->message;
+}
+
+// A config that builds two databases (outer and inner): both must be there, and each
+// database must be one of them.
+TEST_F(Validate, EveryDatabaseTheConfigBuildsMustBeThere) {
+  const std::vector<compiler::ExpectedDatabase> cascaded =
+      compiler::config_databases(EPC_SOURCE_DIR "/datasets/configs/cascaded_ci.yaml");
+  ASSERT_EQ(cascaded.size(), 2u);
+  const auto cfg = compiler::load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
+  EXPECT_EQ(cascaded[0].hash, problem_hash(compiler::database_data(cfg.vehicle, cfg.problem)));
+  EXPECT_NE(cascaded[1].what.find("inner_loop"), std::string::npos);
+  EXPECT_EQ(compiler::config_databases(EPC_SOURCE_DIR "/datasets/configs/ci_small.yaml").size(),
+            1u);
+
+  // The artifact holds the outer database only.
+  ValidateOptions o = quick();
+  o.expected_hash_source = "cascaded.yaml";
+  o.expected_databases = {{"the outer_loop database", problem_hash(*data_)}, cascaded[1]};
+  ValidationReport r = compiler::validate_artifact(file("good.h5"), o);
+  expect_caught(r, names::kProblemHash, {names::kWitness, names::kModel});
+  EXPECT_EQ(r.find(names::kProblemHash)->failed, 1);
+  EXPECT_NE(
+      r.find(names::kProblemHash)
+          ->worst.detail.find("missing database: cascaded.yaml builds the inner_loop database"),
+      std::string::npos)
+      << r.find(names::kProblemHash)->worst.detail;
+  // With the inner one expected no more, the same artifact passes.
+  o.expected_databases.pop_back();
+  EXPECT_TRUE(compiler::validate_artifact(file("good.h5"), o).valid());
+  // A database the config does not build fails as before.
+  o.expected_databases = {cascaded[1]};
+  expect_caught(compiler::validate_artifact(file("good.h5"), o), names::kProblemHash);
+}
+
 TEST_F(Validate, TheCliExitsWithTheVerdict) {
   std::error_code ec;
   const fs::path epc =

@@ -133,7 +133,7 @@ int run_validate(const ValidateCliOptions& o) {
   bool config_ok = true;
   if (!o.config.empty()) {
     try {
-      options.expected_hash = compiler::config_problem_hash(o.config);
+      options.expected_databases = compiler::config_databases(o.config);
       options.expected_hash_source = o.config;
     } catch (const std::exception& e) {  // ConfigError, or a file the config names
       report.file = o.file;

@@ -41,6 +41,10 @@ void check_ordering(const Database& db, Tally& tally);
 void check_samples(const Database& db, const ValidateOptions& options, std::uint64_t seed,
                    Tally& tally, long& hits, long& fallbacks);
 
+/// A, B against the stored model re-discretized at the stored vehicle and dt; the vehicle
+/// physically plausible.
+void check_model(const Database& db, const ValidationTolerances& tol, Tally& tally);
+
 /// A number for a message: three significant digits. Allocates.
 std::string fmt(double v);
 

@@ -3,9 +3,11 @@
 // failed and whether the file is an artifact at all (docs/validate.md, "Exit codes").
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <string>
 
 #include "epc/compiler/validate/validate.hpp"
+#include "epc/io/output_file.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -15,6 +17,7 @@ bool has(const std::string& s, const char* part) {
 }
 
 bool starts_with_magic(const std::string& file, const char* magic) {
+  if (!io::check_input_file(file).empty()) return false;  // a FIFO would block the open
   std::ifstream f(file, std::ios::binary);
   char buf[8] = {};
   if (!f.read(buf, sizeof buf)) return false;
@@ -26,18 +29,23 @@ struct Classified {
 };
 
 // Order matters: the more specific phrases first.
-Classified classify(const std::string& what, bool magic_ok) {
+// magic_ok is asked only for a short file: the loader refused anything but a regular file
+// without opening it, and opening a FIFO to read its magic would block.
+Classified classify(const std::string& what, const std::function<bool()>& magic_ok) {
   using namespace check_name;
   // read_file's messages (no HDF5 path in front): the file could not be read at all.
   const bool file_level =
       what.rfind("cannot open:", 0) == 0 || what.rfind("cannot stat:", 0) == 0 ||
       what.rfind("cannot read ", 0) == 0 || what.rfind("the file has", 0) == 0 ||
-      has(what, "is a directory") || has(what, "not a regular file");
+      has(what, "is a directory") || has(what, "not a regular file") ||
+      // io::check_input_file: "does not exist", "is a FIFO (named pipe), expected ...".
+      what.rfind("does not exist", 0) == 0 || what.rfind("cannot be used:", 0) == 0 ||
+      (what.rfind("is a ", 0) == 0 && has(what, "expected a"));
   if (file_level || has(what, "expected the magic") || has(what, "libhdf5 cannot open the file") ||
       has(what, "cannot set up the file image"))
     return {};
   if (has(what, "header: header version")) return {kSchema};
-  if (has(what, "fewer than its")) return magic_ok ? Classified{kChecksums} : Classified{};
+  if (has(what, "fewer than its")) return magic_ok() ? Classified{kChecksums} : Classified{};
   if (what.rfind("header:", 0) == 0 || has(what, "digest mismatch")) return {kChecksums};
   if (has(what, "problem_hash") || has(what, "was built for problem")) return {kProblemHash};
   if (has(what, "finite value")) return {kFinite};
@@ -82,10 +90,11 @@ ValidationReport load_failure_report(const std::string& file, const std::string&
   r.file = file;
   const std::string prefix = file + ": ";
   const std::string what = error.rfind(prefix, 0) == 0 ? error.substr(prefix.size()) : error;
-  const Classified c = classify(what, magic && starts_with_magic(file, magic));
+  const Classified c =
+      classify(what, [&] { return magic != nullptr && starts_with_magic(file, magic); });
   using namespace check_name;
   for (const char* name : {kSchema, kDimensions, kChecksums, kFinite, kProblemHash, kHessian,
-                           kCachedMatrices, kIndependence, kWitness, kOrdering, kSamples}) {
+                           kCachedMatrices, kIndependence, kWitness, kOrdering, kSamples, kModel}) {
     CheckResult check;
     check.name = name;
     if (c.check && std::strcmp(name, c.check) == 0) {

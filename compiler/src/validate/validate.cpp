@@ -91,7 +91,8 @@ ValidationReport validate_databases(const std::string& file,
     report.checks.push_back(loader_check(name, n));
 
   Tally hash(kProblemHash), hessian(kHessian), cached(kCachedMatrices), independent(kIndependence),
-      witness(kWitness), ordering(kOrdering), samples(kSamples);
+      witness(kWitness), ordering(kOrdering), samples(kSamples), model(kModel);
+  std::vector<char> expected_found(options.expected_databases.size(), 0);
   Tally dims(kDimensions);
   long hits = 0, fallbacks = 0;
   const ValidationTolerances& tol = options.tolerances;
@@ -121,7 +122,22 @@ ValidationReport validate_databases(const std::string& file,
       continue;
     }
     dims.add(true, 0, detail::offender(*db, -1, -1, 0, 0, "database builds"));
-    if (options.expected_hash) {
+    if (!options.expected_databases.empty()) {
+      std::string expected;
+      bool ok = false;
+      for (std::size_t e = 0; e < options.expected_databases.size(); ++e) {
+        const ExpectedDatabase& x = options.expected_databases[e];
+        expected += (expected.empty() ? "" : ", ") + x.what + " " + hash_hex(x.hash);
+        if (x.hash == h) {
+          ok = true;
+          expected_found[e] = 1;
+        }
+      }
+      hash.add(ok, 0,
+               detail::offender(*db, -1, -1, 0, 0,
+                                "database hash " + s.hash + ", " + options.expected_hash_source +
+                                    " builds " + expected));
+    } else if (options.expected_hash) {
       const bool ok = h == *options.expected_hash;
       hash.add(ok, 0,
                detail::offender(*db, -1, -1, 0, 0,
@@ -142,13 +158,26 @@ ValidationReport validate_databases(const std::string& file,
     detail::check_witnesses(*db, tol, witness);
     detail::check_ordering(*db, ordering);
     detail::check_samples(*db, options, options.seed + k, samples, hits, fallbacks);
+    detail::check_model(*db, tol, model);
+  }
+  // A database the config builds and the artifact lacks (the cascaded inner one, say).
+  for (std::size_t e = 0; e < options.expected_databases.size(); ++e) {
+    if (expected_found[e]) continue;
+    const ExpectedDatabase& x = options.expected_databases[e];
+    Offender o;
+    o.present = true;
+    o.detail = "missing database: " + options.expected_hash_source + " builds " + x.what +
+               " (problem hash " + hash_hex(x.hash) + "); the artifact holds no database with it";
+    hash.fail(o);
   }
   // The dimension check also covers the database build (normally implied by the load).
   if (!dims.result().passed) {
     report.checks[1] = dims.result();
     report.checks[1].message = "a database does not build: " + dims.result().worst.detail;
   }
-  summarize(hash, "databases");
+  summarize(hash, options.expected_databases.empty()
+                      ? "databases"
+                      : "problem hashes (the databases, and those the config builds)");
   summarize(hessian, "Hessians (condensed and per block)");
   summarize(cached, "cached matrices");
   summarize(independent, "active sets");
@@ -157,7 +186,8 @@ ValidationReport validate_databases(const std::string& file,
   summarize(samples, "database answers compared");
   samples.result().message += " (" + std::to_string(hits + fallbacks) + " samples, " +
                               std::to_string(fallbacks) + " not answered by the database)";
-  for (Tally* t : {&hash, &hessian, &cached, &independent, &witness, &ordering, &samples})
+  summarize(model, "model and vehicle checks");
+  for (Tally* t : {&hash, &hessian, &cached, &independent, &witness, &ordering, &samples, &model})
     report.checks.push_back(t->result());
   bool valid = true;
   for (const CheckResult& c : report.checks) valid = valid && c.passed;
@@ -165,19 +195,31 @@ ValidationReport validate_databases(const std::string& file,
   return report;
 }
 
-std::uint64_t config_problem_hash(const std::string& path) {
+std::vector<ExpectedDatabase> config_databases(const std::string& path) {
   // A build config names an exploration as well; try it first, then a project config.
   try {
     const BuildConfig cfg = load_build_config(path);
-    return problem_hash(database_data(cfg.project.vehicle, cfg.project.problem));
+    std::vector<ExpectedDatabase> out{
+        {"the " + cfg.project.problem.model + " database (problem " + cfg.project.problem_file +
+             ")",
+         problem_hash(database_data(cfg.project.vehicle, cfg.project.problem))}};
+    if (cfg.has_inner)
+      out.push_back({"the inner_loop database (inner_problem " + cfg.inner_problem_file + ")",
+                     problem_hash(database_data(cfg.project.vehicle, cfg.inner_problem))});
+    return out;
   } catch (const ConfigError& build_error) {
     try {
       const ProjectConfig cfg = load_project_config(path);
-      return problem_hash(database_data(cfg.vehicle, cfg.problem));
+      return {{"the " + cfg.problem.model + " database (problem " + cfg.problem_file + ")",
+               problem_hash(database_data(cfg.vehicle, cfg.problem))}};
     } catch (const ConfigError&) {
       throw build_error;
     }
   }
+}
+
+std::uint64_t config_problem_hash(const std::string& path) {
+  return config_databases(path).front().hash;
 }
 
 }  // namespace epc::compiler

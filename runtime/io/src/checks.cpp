@@ -8,7 +8,9 @@
 #include "encoding.hpp"
 #include "epc/control/parametric_qp.hpp"
 #include "epc/db/blocks.hpp"
+#include "epc/db/database.hpp"
 #include "epc/mpc/condensed.hpp"
+#include "epc/mpc/limits.hpp"
 
 namespace epc::io::detail {
 namespace {
@@ -24,11 +26,21 @@ Ds problem_dataset(const std::string& message) {
     Ds id;
   };
   static const Prefix prefixes[] = {
-      {"nx", Ds::kDatabase_problem_nx},  {"horizon", Ds::kDatabase_problem_N},
-      {"dt", Ds::kDatabase_problem_dt},  {"A:", Ds::kDatabase_problem_A},
-      {"B:", Ds::kDatabase_problem_B},   {"Q[", Ds::kDatabase_problem_Q},
-      {"R[", Ds::kDatabase_problem_R},   {"Gx[", Ds::kDatabase_problem_Gx},
-      {"Gu[", Ds::kDatabase_problem_Gu}, {"gx", Ds::kDatabase_problem_gx},
+      {"nx", Ds::kDatabase_problem_nx},
+      {"horizon", Ds::kDatabase_problem_N},
+      {"dt", Ds::kDatabase_problem_dt},
+      {"A:", Ds::kDatabase_problem_A},
+      {"B:", Ds::kDatabase_problem_B},
+      {"Q[", Ds::kDatabase_problem_Q},
+      {"R[", Ds::kDatabase_problem_R},
+      {"Gx[", Ds::kDatabase_problem_Gx},
+      {"Gu[", Ds::kDatabase_problem_Gu},
+      {"gx", Ds::kDatabase_problem_gx},
+      {"gu[", Ds::kDatabase_problem_gu},
+      {"row_side", Ds::kDatabase_problem_row_side},
+      {"row_step", Ds::kDatabase_problem_row_step},
+      {"row_box_index", Ds::kDatabase_problem_row_box_index},
+      {"row_box_sign", Ds::kDatabase_problem_row_box_sign},
   };
   for (const Prefix& p : prefixes)
     if (message.compare(0, std::strlen(p.text), p.text) == 0) return p.id;
@@ -37,39 +49,6 @@ Ds problem_dataset(const std::string& message) {
 
 bool has_nul(const std::string& s) {
   return s.find('\0') != std::string::npos;
-}
-
-std::string check_rows(const DatabaseData& db) {
-  const MpcProblem& p = db.problem;
-  std::size_t row = 0;
-  for (int side = 0; side < 2; ++side) {
-    const auto& per_step = side == 0 ? p.state_rows : p.input_rows;
-    const int dim = side == 0 ? p.nx : p.nu;
-    for (std::size_t k = 0; k < per_step.size(); ++k) {
-      const int expected_step = side == 0 ? static_cast<int>(k) + 1 : static_cast<int>(k);
-      for (const ConstraintRow& r : per_step[k]) {
-        std::ostringstream os;
-        if (static_cast<int>(r.side) != side) {
-          os << at(Ds::kDatabase_problem_row_side, db.name) << "row " << row << " is "
-             << static_cast<int>(r.side) << ", expected " << side
-             << (side == 0 ? " (a state row)" : " (an input row)");
-        } else if (r.step != expected_step) {
-          os << at(Ds::kDatabase_problem_row_step, db.name) << "row " << row << " is " << r.step
-             << ", expected " << expected_step << " (the step of the rows it belongs to)";
-        } else if (r.box_index < -1 || r.box_index >= dim) {
-          os << at(Ds::kDatabase_problem_row_box_index, db.name) << "row " << row << " is "
-             << r.box_index << ", expected -1 or a variable in [0, " << dim << ")";
-        } else if (r.box_sign < -1 || r.box_sign > 1 || (r.box_sign == 0) != (r.box_index == -1)) {
-          os << at(Ds::kDatabase_problem_row_box_sign, db.name) << "row " << row << " is "
-             << r.box_sign
-             << ", expected +1 or -1 for a box row and 0 exactly when box_index is -1";
-        }
-        if (!os.str().empty()) return os.str();
-        ++row;
-      }
-    }
-  }
-  return {};
 }
 
 // Offsets into a flat array: start at 0, non-decreasing, end at `total`.
@@ -304,8 +283,14 @@ std::string check_problem(const DatabaseData& db) {
   if (has_nul(db.vehicle_name)) return base + ": attribute vehicle_name contains a NUL character";
   const MpcProblem& p = db.problem;
   std::string e = p.validate();
-  if (!e.empty()) return at(problem_dataset(e), db.name) + e;
-  if (!(e = check_rows(db)).empty()) return e;
+  if (!e.empty()) {
+    // "dt: ..." under /problem/dt reads "/problem/dt: ...": the field once.
+    const Ds id = problem_dataset(e);
+    const std::string path = full_path(id, db.name, 0);
+    const std::string leaf = path.substr(path.rfind('/') + 1) + ": ";
+    if (e.compare(0, leaf.size(), leaf) == 0) e.erase(0, leaf.size());
+    return path + ": " + e;
+  }
 
   e = db.vehicle.validate();
   if (!e.empty()) {
@@ -319,12 +304,12 @@ std::string check_problem(const DatabaseData& db) {
   if (f.horizon < 1 || f.horizon > p.N) {
     os << at(Ds::kDatabase_fallback_horizon, db.name) << f.horizon << ", expected 1..N (" << p.N
        << ")";
-  } else if (!(f.slack_weight > 0.0) || !std::isfinite(f.slack_weight)) {
+  } else if (!(f.slack_weight > 0.0) || !(f.slack_weight <= kMaxFallbackSlackWeight)) {
     os << at(Ds::kDatabase_fallback_slack_weight, db.name) << f.slack_weight
-       << ", expected a finite value > 0";
-  } else if (f.max_iterations < 1) {
-    os << at(Ds::kDatabase_fallback_max_iterations, db.name) << f.max_iterations
-       << ", expected >= 1";
+       << ", expected a penalty in (0, " << kMaxFallbackSlackWeight << "]";
+  } else if (f.max_iterations < 1 || f.max_iterations > kMaxFallbackIterations) {
+    os << at(Ds::kDatabase_fallback_max_iterations, db.name) << f.max_iterations << ", expected 1.."
+       << kMaxFallbackIterations << " (the fallback's add/drop steps per tick)";
   } else {
     for (std::size_t i = 0; i < db.statistics.size(); ++i) {
       const std::string& k = db.statistics[i].first;
@@ -404,6 +389,18 @@ std::string check_tables(const DatabaseData& db, std::uint64_t max_condensed_byt
       }
     }
   }
+  // What Database::create checks beyond the above (every cached M_a symmetric positive
+  // definite), so that a file that loads also builds. Its messages read
+  // "tables[T].FIELD: ..." with FIELD the table's dataset.
+  const std::string e = validate_tables(db, bs, layout);
+  if (e.rfind("tables[", 0) == 0) {
+    const std::size_t close = e.find("].");
+    const std::size_t colon = e.find(": ", close);
+    if (close != std::string::npos && colon != std::string::npos)
+      return database_path(db.name) + "/tables/" + e.substr(7, close - 7) + "/" +
+             e.substr(close + 2, colon - close - 2) + e.substr(colon);
+  }
+  if (!e.empty()) return database_path(db.name) + ": " + e;
   return {};
 }
 

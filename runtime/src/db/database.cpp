@@ -1,5 +1,6 @@
 #include "epc/db/database.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -7,6 +8,7 @@
 #include <sstream>
 
 #include "epc/db/problem_hash.hpp"
+#include "epc/mpc/limits.hpp"
 
 namespace epc {
 namespace {
@@ -102,6 +104,21 @@ std::string validate_tables(const DatabaseData& data, const BlockStructure& bloc
     if (static_cast<std::size_t>(tb.matrix_offsets.back()) != tb.matrices.size())
       return table_error(t, "matrices", "size disagrees with matrix_offsets");
     if (!all_finite(tb.matrices)) return table_error(t, "matrices", "non-finite value");
+    // M_a must be symmetric positive definite for the check to mean anything: it is
+    // (Gamma_a H^-1 Gamma_a')^-1 of independent rows, and a negated, indefinite or zero one
+    // turns the multiplier sign test upside down.
+    for (std::size_t e = 0; e < E; ++e) {
+      const auto na = static_cast<Index>(tb.active_offsets[e + 1] - tb.active_offsets[e]);
+      if (na == 0) continue;
+      const Eigen::Map<const Mat> M(tb.matrices.data() + tb.matrix_offsets[e], na, na);
+      if ((M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1 + M.cwiseAbs().maxCoeff()))
+        return table_error(t, "matrices", "entry " + std::to_string(e) + " is not symmetric");
+      if (Eigen::LLT<Mat>(M).info() != Eigen::Success)
+        return table_error(t, "matrices",
+                           "entry " + std::to_string(e) +
+                               " is not positive definite, expected M_a = (Gamma_a H^-1 "
+                               "Gamma_a')^-1 of linearly independent rows");
+    }
     if (tb.witness_theta.size() != E * ts)
       return table_error(t, "witness_theta", "expected E x " + std::to_string(ts));
     if (tb.witness_bounds.size() != E * gs)
@@ -167,9 +184,22 @@ std::string Database::build(const DatabaseOptions& options) {
   if (!err.empty()) return "vehicle: " + err;
   if (data_.fallback.horizon < 1 || data_.fallback.horizon > p.N)
     return "fallback.horizon: expected 1..N (" + std::to_string(p.N) + ")";
-  if (!(data_.fallback.slack_weight > 0) || !std::isfinite(data_.fallback.slack_weight))
-    return "fallback.slack_weight: expected a positive finite penalty";
-  if (data_.fallback.max_iterations < 1) return "fallback.max_iterations: expected >= 1";
+  if (!(data_.fallback.slack_weight > 0) ||
+      !(data_.fallback.slack_weight <= kMaxFallbackSlackWeight)) {
+    std::ostringstream os;
+    os << "fallback.slack_weight: expected a penalty in (0, " << kMaxFallbackSlackWeight << "]";
+    return os.str();
+  }
+  if (data_.fallback.max_iterations < 1 || data_.fallback.max_iterations > kMaxFallbackIterations)
+    return "fallback.max_iterations: expected 1.." + std::to_string(kMaxFallbackIterations);
+  {
+    const ParameterLimits& l = data_.limits;
+    const std::pair<const char*, double> limits[] = {
+        {"reference", l.reference}, {"c", l.c}, {"uref", l.uref}, {"gx", l.gx}, {"gu", l.gu}};
+    for (const auto& [name, v] : limits)
+      if (!(v > 0.0))
+        return std::string("limits.") + name + ": expected a positive magnitude (or +inf)";
+  }
 
   mpc_ = std::make_unique<CondensedMpc>(p);
   blocks_ = decompose(*mpc_);
@@ -180,20 +210,6 @@ std::string Database::build(const DatabaseOptions& options) {
   block_qps_.clear();
   for (const BlockStructure::Block& b : blocks_.blocks)
     block_qps_.emplace_back(*mpc_, b.vars, b.rows);
-
-  // M_a must be symmetric positive definite for the check to mean anything.
-  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
-    const ControllerTableData& tb = data_.tables[t];
-    for (int64_t e = 0; e < tb.entries(); ++e) {
-      const Index na = static_cast<Index>(tb.active_offsets[static_cast<std::size_t>(e) + 1] -
-                                          tb.active_offsets[static_cast<std::size_t>(e)]);
-      const Eigen::Map<const Mat> M(
-          tb.matrices.data() + tb.matrix_offsets[static_cast<std::size_t>(e)], na, na);
-      if (na > 0 &&
-          (M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1 + M.cwiseAbs().maxCoeff()))
-        return table_error(t, "matrices", "entry " + std::to_string(e) + " is not symmetric");
-    }
-  }
 
   // Importance order of Alg. 1 (ties by id, so that the order is deterministic).
   importance_order_.assign(data_.tables.size(), {});

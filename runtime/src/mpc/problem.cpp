@@ -2,9 +2,13 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 #include <limits>
 #include <sstream>
+
+#include "epc/mpc/limits.hpp"
+#include "epc/qp/dual_active_set.hpp"
 
 namespace epc {
 namespace {
@@ -45,6 +49,56 @@ std::string check_weight(const Mat& W, Index dim, const char* name, int k, bool 
     return os.str();
   }
   return {};
+}
+
+// The metadata of row i of G (x_{step} for state rows, u_{step} for input rows) against the
+// row itself. `row` numbers the row in the stacked order of the artifact (state rows of every
+// step, then input rows) so that a message points at the element of row_side, row_step,
+// row_box_index and row_box_sign. A box row must be exactly box_sign * e_box_index: the
+// runtime reads its bound as the variable's bound (input clip, safe input, robust margins).
+std::string check_row(const ConstraintRow& r, ConstraintSide side, int step, const Mat& G, Index i,
+                      int row) {
+  const Index dim = G.cols();
+  const char* what = side == ConstraintSide::kState ? "x_" : "u_";
+  std::ostringstream os;
+  if (r.side != side) {
+    os << "row_side: row " << row << " is " << static_cast<int>(r.side) << ", expected "
+       << static_cast<int>(side)
+       << (side == ConstraintSide::kState ? " (a state row)" : " (an input row)");
+  } else if (r.step != step) {
+    os << "row_step: row " << row << " is " << r.step << ", expected " << step
+       << " (the step of the rows it belongs to)";
+  } else if (r.box_index < -1 || r.box_index >= dim) {
+    os << "row_box_index: row " << row << " is " << r.box_index
+       << ", expected -1 or a variable in [0, " << dim << ")";
+  } else if (r.box_sign < -1 || r.box_sign > 1 || (r.box_sign == 0) != (r.box_index == -1)) {
+    os << "row_box_sign: row " << row << " is " << r.box_sign
+       << ", expected +1 or -1 for a box row and 0 exactly when box_index is -1";
+  } else if (r.box_index >= 0) {
+    const Vec expected = r.box_sign * Vec::Unit(dim, r.box_index);
+    if (G.row(i).transpose() != expected) {
+      // Name the metadata that the stored coefficients contradict.
+      const bool sign_only = G.row(i).transpose() == -expected;
+      os << (sign_only ? "row_box_sign: row " : "row_box_index: row ") << row << " says "
+         << (r.box_sign > 0 ? "+" : "-") << "e_" << r.box_index << " (a box row of " << what << step
+         << "[" << r.box_index << "]), but its coefficients are not "
+         << (sign_only ? "of that sign" : "that unit vector")
+         << "; expected box metadata equal to the row, or -1/0 for a general row";
+    }
+  }
+  return os.str();
+}
+
+// Whether {z : G z <= g} is non-empty: the dual active-set method on min 1/2 |z|^2 subject to
+// the rows either finds the minimum-norm point or proves the rows inconsistent.
+bool nonempty(const Mat& G, const Vec& g) {
+  if (G.rows() == 0) return true;
+  const auto n = static_cast<int>(G.cols()), m = static_cast<int>(G.rows());
+  QpSettings settings;
+  settings.max_iterations = 10 * (n + m);
+  DualActiveSetQp qp(n, m, settings);
+  if (!qp.setup(Mat::Identity(n, n), G)) return false;
+  return qp.solve(Vec::Zero(n), g) == QpStatus::kOptimal;
 }
 
 }  // namespace
@@ -160,13 +214,30 @@ std::string MpcProblem::validate() const {
   std::ostringstream os;
   if (nx <= 0 || nu <= 0) return "nx, nu: expected positive dimensions";
   if (N <= 0) return "horizon: expected a positive integer";
-  if (!(dt > 0.0) || !std::isfinite(dt)) return "dt: expected a positive finite prediction step";
+  if (!(dt >= kMinPredictionStep && dt <= kMaxPredictionStep)) {
+    os << "dt: " << dt << " s, expected a prediction step in [" << kMinPredictionStep << ", "
+       << kMaxPredictionStep << "] s";
+    return os.str();
+  }
   if (A.rows() != nx || A.cols() != nx || !all_finite(A)) {
     os << "A: expected a finite " << nx << "x" << nx << " matrix";
     return os.str();
   }
+  // A zero-order-hold A = e^{Ac dt} is never singular; one with an exactly zero pivot is no
+  // discretization (a stable mode at a long dt may be tiny, so only zero counts).
+  Eigen::FullPivLU<Mat> lu(A);
+  lu.setThreshold(std::numeric_limits<double>::min());
+  if (lu.rank() < nx) {
+    os << "A: singular " << nx << "x" << nx
+       << " matrix, expected a discretized state matrix e^{Ac dt} (invertible)";
+    return os.str();
+  }
   if (B.rows() != nx || B.cols() != nu || !all_finite(B)) {
     os << "B: expected a finite " << nx << "x" << nu << " matrix";
+    return os.str();
+  }
+  if (B.isZero(0.0)) {
+    os << "B: all zero, expected an input matrix through which the inputs act";
     return os.str();
   }
   const auto n = static_cast<std::size_t>(N);
@@ -193,6 +264,35 @@ std::string MpcProblem::validate() const {
     // Bounds may be +inf-free only: an infinite bound is expressed by omitting the row.
     if (!gx[k].allFinite() || !gu[k].allFinite()) {
       os << "gx/gu at step " << k << ": expected finite bounds (omit a row instead of inf)";
+      return os.str();
+    }
+  }
+  int row = 0;
+  for (int side = 0; side < 2; ++side)
+    for (int k = 0; k < N; ++k) {
+      const bool state = side == 0;
+      const auto ks = static_cast<std::size_t>(k);
+      const std::vector<ConstraintRow>& rows = state ? state_rows[ks] : input_rows[ks];
+      for (std::size_t i = 0; i < rows.size(); ++i, ++row) {
+        std::string e = state ? check_row(rows[i], ConstraintSide::kState, k + 1, Gx[ks],
+                                          static_cast<Index>(i), row)
+                              : check_row(rows[i], ConstraintSide::kInput, k, Gu[ks],
+                                          static_cast<Index>(i), row);
+        if (!e.empty()) return e;
+      }
+    }
+  // Nominal bounds that no state or input satisfies make every tick infeasible: the database
+  // never answers and the fallback only trades violations.
+  for (int k = 0; k < N; ++k) {
+    const auto ks = static_cast<std::size_t>(k);
+    if (!nonempty(Gx[ks], gx[ks])) {
+      os << "gx[" << k + 1 << "]: no state x_" << k + 1 << " satisfies the " << Gx[ks].rows()
+         << " state rows of step " << k + 1 << ", expected feasible nominal bounds";
+      return os.str();
+    }
+    if (!nonempty(Gu[ks], gu[ks])) {
+      os << "gu[" << k << "]: no input u_" << k << " satisfies the " << Gu[ks].rows()
+         << " input rows of step " << k << ", expected feasible nominal bounds";
       return os.str();
     }
   }

@@ -75,7 +75,11 @@ struct MpcProblem {
   void deviation_state_bounds(ConstVecRef x_nom, VecRef gx_out) const;
 
   /// Empty string if consistent; otherwise a message naming the first bad field and
-  /// what was expected (sizes, symmetry, positive (semi)definiteness, finiteness).
+  /// what was expected: dt in [kMinPredictionStep, kMaxPredictionStep] (epc/mpc/limits.hpp),
+  /// A finite and invertible, B finite and nonzero, sizes, symmetry, positive
+  /// (semi)definiteness, finiteness, row metadata equal to the rows (side, step, and a box row
+  /// exactly box_sign * e_box_index), and per step nominal bounds that some state and some
+  /// input satisfy (a small QP per step). Allocates.
   std::string validate() const;
 };
 

@@ -22,6 +22,7 @@ inline constexpr const char* kIndependence = "linear_independence";  ///< active
 inline constexpr const char* kWitness = "witness";                   ///< Ipopt at each witness
 inline constexpr const char* kOrdering = "markov_ordering";          ///< Omega vs Phi, cold order
 inline constexpr const char* kSamples = "random_samples";            ///< query vs a fresh QP solve
+inline constexpr const char* kModel = "model";  ///< A, B re-discretized; vehicle plausible
 }  // namespace check_name
 
 /// The worst case a check saw (its closest call when it passed). Fields that do not apply
@@ -82,6 +83,16 @@ struct ValidationTolerances {
   double multiplier = 1e-6;     ///< lambda_i > this * max(1, max lambda): strongly active
   double tight = 1e-6;          ///< |Gamma_i U - gamma_i| <= this * max(1, |gamma_i|): tight
   double plan = 1e-6;           ///< max|U - U*| <= this * max(1, max|U*|)
+  /// max|A - A_d|, max|B - B_d| <= this * max(1, max|A_d|) (resp. B_d): A_d, B_d the stored
+  /// model re-discretized at the stored vehicle and dt.
+  double model = 1e-9;
+  double max_mass = 1e3;  ///< vehicle mass [kg] above which no multirotor is meant
+};
+
+/// A database a config builds: what it is (for messages) and the problem hash it must have.
+struct ExpectedDatabase {
+  std::string what;
+  std::uint64_t hash = 0;
 };
 
 struct ValidateOptions {
@@ -94,6 +105,10 @@ struct ValidateOptions {
   /// against the content.
   std::optional<std::uint64_t> expected_hash;
   std::string expected_hash_source;  ///< where it came from (a config path), for messages
+  /// The databases a config builds (config_databases): when not empty, every one must be in
+  /// the artifact and every database of the artifact must be one of them (by problem hash);
+  /// replaces expected_hash.
+  std::vector<ExpectedDatabase> expected_databases;
   ValidationTolerances tolerances;
 };
 

@@ -2,9 +2,10 @@
 // Validation of compiled controller databases (`epc validate`, docs/validate.md): the
 // loader's verdict sorted into named checks, then independent recomputations of what the
 // artifact claims: H positive definite, every cached M_a, linear independence of every
-// active set, every witness re-solved by Ipopt, Omega against Phi, and the query against a
-// fresh QP solve on random parameters near the witnesses. Offline; allocates; never throws
-// for a bad database (only config_problem_hash throws, for a bad config).
+// active set, every witness re-solved by Ipopt, Omega against Phi, the query against a
+// fresh QP solve on random parameters near the witnesses, and A, B against the stored model.
+// Offline; allocates; never throws for a bad database (only config_problem_hash throws, for a bad
+// config).
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -32,5 +33,10 @@ ValidationReport load_failure_report(const std::string& file, const std::string&
 /// exploration) or a project config (vehicle and problem only); either is accepted.
 /// Throws ConfigError when the file is neither.
 std::uint64_t config_problem_hash(const std::string& path);
+
+/// The databases a build or project config builds: the problem's, and with an
+/// `inner_problem` the inner (attitude) one as well. Throws ConfigError like
+/// config_problem_hash.
+std::vector<ExpectedDatabase> config_databases(const std::string& path);
 
 }  // namespace epc::compiler
