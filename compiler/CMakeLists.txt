@@ -35,7 +35,7 @@ if(TARGET yaml-cpp::yaml-cpp)
 else()
   set(EPC_YAML_TARGET yaml-cpp)
 endif()
-target_link_libraries(epc_compiler PUBLIC epc::runtime epc::snapshot PkgConfig::IPOPT ${EPC_YAML_TARGET}
+target_link_libraries(epc_compiler PUBLIC epc::runtime epc::io epc::snapshot PkgConfig::IPOPT ${EPC_YAML_TARGET}
   Threads::Threads PRIVATE Boost::serialization epc_suitesparse epc_warnings)
 
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)

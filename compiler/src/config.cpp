@@ -295,8 +295,8 @@ ProjectConfig load_project_config(const std::string& path) {
   const std::string dir = std::filesystem::path(path).parent_path().string();
   ProjectConfig c;
   c.file = path;
-  c.vehicle_file = path_from(dir, root.at("vehicle").as_string());
-  c.problem_file = path_from(dir, root.at("problem").as_string());
+  c.vehicle_file = root.at("vehicle").as_file(dir);
+  c.problem_file = root.at("problem").as_file(dir);
   c.vehicle = load_vehicle_config(c.vehicle_file);
   c.problem = load_problem_config(c.problem_file);
   c.problem.feedforward = with_vehicle_thrust_limit(c.problem.feedforward, c.vehicle);

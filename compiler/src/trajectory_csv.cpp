@@ -9,6 +9,7 @@
 #include <optional>
 #include <sstream>
 
+#include "epc/io/output_file.hpp"
 #include "trajectory_smoothing.hpp"
 #include "yaml_reader.hpp"
 
@@ -74,6 +75,8 @@ CsvTrajectory& CsvTrajectory::operator=(CsvTrajectory&&) noexcept = default;
 CsvTrajectory::~CsvTrajectory() = default;
 
 CsvTrajectory CsvTrajectory::load(const std::string& path, const CsvOptions& options) {
+  if (const std::string bad = io::check_input_file(path); !bad.empty())
+    throw CsvError(path + ": " + bad + " (expected a CSV file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CsvError(path + ": cannot open the file (expected a readable CSV file)");
   try {

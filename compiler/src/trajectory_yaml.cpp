@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "epc/io/output_file.hpp"
+
 namespace epc::compiler {
 namespace {
 
@@ -164,7 +166,8 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
     for (std::size_t k = 0; k < files.size(); ++k) {
       const YamlReader name = files.at(k);
       const std::string path = normalized_path_from(base_dir, name.as_string());
-      if (!std::ifstream(path)) name.fail("a readable CSV file (looked for '" + path + "')");
+      if (const std::string bad = io::check_input_file(path); !bad.empty())
+        name.fail("a readable CSV file ('" + path + "' " + bad + ")");
       s.files.push_back(path);
     }
     s.count = static_cast<int>(s.files.size());

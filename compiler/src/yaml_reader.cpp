@@ -1,5 +1,7 @@
 #include "yaml_reader.hpp"
 
+#include "epc/io/output_file.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -71,6 +73,9 @@ void check_document(const YAML::Node& root, const std::string& path) {
 }  // namespace
 
 YamlReader YamlReader::load(const std::string& path) {
+  // A folder, FIFO or device would open and then fail (or block) inside the parser.
+  if (const std::string bad = io::check_input_file(path); !bad.empty())
+    throw ConfigError(path + ": " + bad + " (expected a YAML file)");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open the file (expected a readable YAML file)");
   try {
@@ -90,6 +95,13 @@ YamlReader YamlReader::load(const std::string& path) {
     os << path << ":" << e.mark.line + 1 << ": YAML syntax error: " << e.msg;
     throw ConfigError(os.str());
   }
+}
+
+std::string YamlReader::as_file(const std::string& dir) const {
+  const std::string path = path_from(dir, as_string());
+  if (const std::string bad = io::check_input_file(path); !bad.empty())
+    fail("a readable file ('" + path + "' " + bad + ")");
+  return path;
 }
 
 YamlReader::YamlReader(std::string file, YAML::Node node, std::string key)

@@ -49,6 +49,9 @@ class YamlReader {
   int as_int() const;
   bool as_bool() const;
   std::string as_string() const;
+  /// The value as a path relative to `dir` (absolute paths as they are) that names a
+  /// regular file; a missing file, folder, FIFO or device fails naming this key.
+  std::string as_file(const std::string& dir) const;
   /// A sequence of numbers; with expected >= 0 its length must match.
   Vec as_vector(int expected = -1) const;
   /// A sequence of equal-length number sequences.

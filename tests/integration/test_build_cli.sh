@@ -202,7 +202,7 @@ no_artifact() {
     case $f in
       "$CKPT") ;;
       # kill -9 can land inside a checkpoint write; its temporary is not an artifact.
-      "$CKPT.tmp") echo "  note: $tag: the interrupted checkpoint write left $f" ;;
+      "$CKPT".tmp.*) echo "  note: $tag: the interrupted checkpoint write left $f" ;;
       *) fail "$tag: leftover file $f after the interruption" ;;
     esac
   done

@@ -562,17 +562,17 @@ TEST(Artifact, FailedWritesLeaveNothingBehind) {
     expect_refused(bad, "/databases/outer/tables: 1 tables");
   }
   expect_refused({}, "at least one database");
-  // A failure after the temporary file was written (the rename onto a directory): it is
-  // removed, the directory left as it was.
+  // A directory at the path is refused before anything is written (io::check_output_path),
+  // the directory left as it was.
   ASSERT_EQ(::mkdir(dir.file("adir").c_str(), 0700), 0);
   EXPECT_FALSE(write_artifact(dir.file("adir"), dbs, &error));
-  EXPECT_TRUE(Contains(error, "cannot rename"));
+  EXPECT_TRUE(Contains(error, "adir: is a directory")) << error;
   EXPECT_EQ(dir.entries(), (std::vector<std::string>{"adir", "keep.h5"}));
   ASSERT_EQ(::rmdir(dir.file("adir").c_str()), 0);
   // A read-only directory: the temporary file cannot be created.
   if (::geteuid() != 0) {
     ASSERT_EQ(::chmod(dir.path().c_str(), 0500), 0);
-    expect_refused(dbs, "cannot create");
+    expect_refused(dbs, "is not writable");
     ::chmod(dir.path().c_str(), 0700);
   }
 }
@@ -840,7 +840,7 @@ TEST_F(DamagedArtifact, RawEditsAreCaughtByTheHeader) {
 TEST_F(DamagedArtifact, MissingOrSpecialFiles) {
   LoadResult r = read_artifact(dir_.file("nope.h5"));
   EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(Contains(r.error, "nope.h5: cannot open"));
+  EXPECT_TRUE(Contains(r.error, "nope.h5: does not exist")) << r.error;
   r = read_artifact(dir_.path());
   EXPECT_FALSE(r.ok);
   EXPECT_TRUE(Contains(r.error, "is a directory"));
@@ -848,7 +848,7 @@ TEST_F(DamagedArtifact, MissingOrSpecialFiles) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   r = read_artifact(fifo);
   EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(Contains(r.error, "not a regular file"));
+  EXPECT_TRUE(Contains(r.error, "is a FIFO (named pipe), expected a regular file")) << r.error;
   // A plain HDF5 file without the header.
   const std::string plain = dir_.file("plain.h5");
   {

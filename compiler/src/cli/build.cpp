@@ -21,6 +21,7 @@
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/inner_exploration.hpp"
 #include "epc/io/artifact.hpp"
+#include "epc/io/output_file.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "summary.hpp"
@@ -84,6 +85,33 @@ bool parse_shard(const std::string& s, int& index, int& count) {
   return count >= 1 && index >= 0 && index < count;
 }
 
+// Every file a build reads: an output must be none of them.
+std::vector<std::string> build_inputs(const compiler::BuildConfig& cfg) {
+  std::vector<std::string> in{cfg.file, cfg.project.vehicle_file, cfg.project.problem_file,
+                              cfg.exploration_file, cfg.inner_problem_file};
+  for (const auto& f : cfg.trajectories)
+    in.insert(in.end(), f.spec().files.begin(), f.spec().files.end());
+  if (cfg.has_evaluation) {
+    in.push_back(cfg.evaluation.file);
+    for (const auto& f : cfg.evaluation.trajectories)
+      in.insert(in.end(), f.spec().files.begin(), f.spec().files.end());
+  }
+  return in;
+}
+
+// The artifact and the checkpoint against the rules of io::check_output_path and each
+// other; prints the first problem.
+bool outputs_usable(const std::string& output, const std::string& ckpt,
+                    std::vector<std::string> inputs) {
+  inputs.push_back(ckpt);
+  std::string bad = io::check_output_path(output, inputs);
+  inputs.back() = output;
+  if (bad.empty()) bad = io::check_output_path(ckpt, inputs);
+  if (bad.empty()) return true;
+  std::fprintf(stderr, "epc build: %s\n", bad.c_str());
+  return false;
+}
+
 int run_build(const BuildOptions& o) {
   using namespace epc::compiler;
   const auto t0 = std::chrono::steady_clock::now();
@@ -93,7 +121,12 @@ int run_build(const BuildOptions& o) {
                  o.shard.c_str());
     return 2;
   }
+  const std::string ckpt = o.checkpoint.empty() ? o.output + ".checkpoint" : o.checkpoint;
+  // The outputs before anything is read or flown: a missing folder, a device or folder at
+  // the output, or an output that is an input would otherwise surface after the build.
+  if (!outputs_usable(o.output, ckpt, {o.config})) return 2;
   const BuildConfig cfg = load_build_config(o.config);
+  if (!outputs_usable(o.output, ckpt, build_inputs(cfg))) return 2;
   ExplorationSettings settings = cfg.settings;
   settings.seed = o.seed;
   settings.shard_index = shard_index;
@@ -111,10 +144,12 @@ int run_build(const BuildOptions& o) {
   const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
   Exploration ex(base, interleave(cfg.trajectories), plants, settings);
 
-  const std::string ckpt = o.checkpoint.empty() ? o.output + ".checkpoint" : o.checkpoint;
   const double interval =
       o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
   if (o.resume) {
+    // Temporaries of a build that was killed while writing (its process is gone).
+    io::remove_stale_temporaries(o.output);
+    io::remove_stale_temporaries(ckpt);
     if (!std::filesystem::exists(ckpt)) {
       // Said even with --quiet: a resume that starts over should not go unnoticed.
       std::fprintf(stderr, "epc build: no checkpoint at %s; starting from the beginning\n",
@@ -233,7 +268,6 @@ int run_build(const BuildOptions& o) {
   }
   std::error_code ec;
   std::filesystem::remove(ckpt, ec);
-  std::filesystem::remove(ckpt + ".tmp", ec);  // left by a kill in the middle of a save
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (o.quiet) return 0;

@@ -11,6 +11,7 @@
 #include "epc/compiler/config_error.hpp"
 #include "epc/compiler/experiment/experiment.hpp"
 #include "epc/io/artifact.hpp"
+#include "epc/io/output_file.hpp"
 
 namespace epc::cli {
 namespace {
@@ -28,29 +29,35 @@ std::string slug(const std::string& s) {
   return out;
 }
 
-bool write_csv(const std::string& dir, const compiler::FlightRecord& r) {
+// Empty or "<file>: why".
+std::string write_csv(const std::string& dir, const compiler::FlightRecord& r) {
   namespace fs = std::filesystem;
-  fs::create_directories(dir);
   const fs::path path = fs::path(dir) / (slug(r.controller) + "__" + slug(r.reference) + ".csv");
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp);
-    f << "t,x,y,z,x_ref,y_ref,z_ref,roll,pitch,yaw\n";
-    char line[256];
-    for (std::size_t k = 0; k < r.t.size(); ++k) {
-      std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n",
-                    r.t[k], r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1),
-                    r.p_ref[k](2), r.roll[k], r.pitch[k], r.yaw[k]);
-      f << line;
-    }
-    if (!f) return false;
+  std::string text = "t,x,y,z,x_ref,y_ref,z_ref,roll,pitch,yaw\n";
+  char line[256];
+  for (std::size_t k = 0; k < r.t.size(); ++k) {
+    std::snprintf(line, sizeof line, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", r.t[k],
+                  r.p[k](0), r.p[k](1), r.p[k](2), r.p_ref[k](0), r.p_ref[k](1), r.p_ref[k](2),
+                  r.roll[k], r.pitch[k], r.yaw[k]);
+    text += line;
   }
-  fs::rename(tmp, path);
-  return true;
+  if (std::string bad = io::check_output_path(path.string(), {}); !bad.empty()) return bad;
+  return io::write_output_file(path.string(), text);
 }
 
 int run_experiment_command(const ExperimentOptions& o) {
   using namespace epc::compiler;
+  if (!o.csv_dir.empty()) {
+    // The folder before the flights: created now (a regular file of its name refused).
+    std::error_code ec;
+    std::filesystem::create_directories(o.csv_dir, ec);
+    const std::string bad = io::check_output_path(o.csv_dir, {o.file}, io::OutputKind::kFolder);
+    if (ec || !bad.empty()) {
+      std::fprintf(stderr, "epc experiment: --csv: %s\n",
+                   !bad.empty() ? bad.c_str() : (o.csv_dir + ": " + ec.message()).c_str());
+      return 2;
+    }
+  }
   ExperimentSpec spec;
   try {
     spec = load_experiment(o.file);
@@ -108,9 +115,9 @@ int run_experiment_command(const ExperimentOptions& o) {
   std::fputs(format_experiment(spec, records).c_str(), stdout);
   if (!o.csv_dir.empty())
     for (const FlightRecord& r : records)
-      if (!write_csv(o.csv_dir, r)) {
-        std::fprintf(stderr, "epc experiment: cannot write %s\n", o.csv_dir.c_str());
-        return 2;
+      if (const std::string e = write_csv(o.csv_dir, r); !e.empty()) {
+        std::fprintf(stderr, "epc experiment: --csv: %s\n", e.c_str());
+        return 1;
       }
   return 0;
 }

@@ -10,6 +10,7 @@
 #include "epc/db/builder.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
+#include "epc/io/output_file.hpp"
 #include "options.hpp"
 #include "timestamp.hpp"
 
@@ -23,7 +24,20 @@ struct MergeOptions {
 };
 MergeOptions g_merge;
 
+// "A.h5, B.h5 and C.h5": the inputs summed so far.
+std::string merged_names(const std::vector<std::string>& inputs, std::size_t upto) {
+  std::string s;
+  for (std::size_t k = 0; k <= upto && k < inputs.size(); ++k)
+    s += (k == 0 ? "" : k == upto ? " and " : ", ") + inputs[k];
+  return s;
+}
+
 int run_merge(const MergeOptions& o) {
+  // Before anything is loaded: the output must be writable and none of the inputs.
+  if (const std::string bad = io::check_output_path(o.output, o.inputs); !bad.empty()) {
+    std::fprintf(stderr, "epc merge: %s\n", bad.c_str());
+    return 2;
+  }
   std::vector<io::LoadResult> in;
   for (const std::string& f : o.inputs) {
     in.push_back(io::read_artifact(f));
@@ -55,8 +69,8 @@ int run_merge(const MergeOptions& o) {
         return 2;
       }
       if (const std::string e = b.absorb(*other); !e.empty()) {
-        std::fprintf(stderr, "epc merge: %s: database '%s': %s\n", o.inputs[k].c_str(),
-                     first.name.c_str(), e.c_str());
+        std::fprintf(stderr, "epc merge: merging %s: database '%s': %s\n",
+                     merged_names(o.inputs, k).c_str(), first.name.c_str(), e.c_str());
         return 2;
       }
     }

@@ -18,6 +18,7 @@
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
+#include "epc/io/output_file.hpp"
 #include "options.hpp"
 #include "report_io.hpp"
 
@@ -125,6 +126,14 @@ int run_report(const ReportOptions& o) {
                  o.compare_strategy.c_str());
     return 2;
   }
+  // The report folder before the replay: a file of its name, a missing parent folder or an
+  // input in its place would otherwise be found after all the flights.
+  if (const std::string bad = io::check_output_path(
+          o.output, {o.database, o.eval, o.config, o.compare}, io::OutputKind::kFolder);
+      !bad.empty()) {
+    std::fprintf(stderr, "epc report: -o %s\n", bad.c_str());
+    return 2;
+  }
   EvaluationConfig eval;
   try {
     eval = load_eval(o.eval);
@@ -221,7 +230,14 @@ int run_report(const ReportOptions& o) {
     runs[r].label = fs::path(runs[r].artifact).filename().string() + " / " + runs[r].strategy;
   }
 
-  fs::create_directories(o.output);
+  // Everything is made in a temporary folder beside the output and moved into place at
+  // the end: a failure (a full disk) leaves no partial report.
+  io::OutputFolder folder(o.output);
+  std::string error;
+  if (error = folder.open(); !error.empty()) {
+    std::fprintf(stderr, "epc report: %s\n", error.c_str());
+    return 1;
+  }
   ReportContext ctx;
   ctx.eval = eval.file;
   ctx.plant = plants->describe() + " from the " + plant_source;
@@ -236,9 +252,12 @@ int run_report(const ReportOptions& o) {
     s.total = r.total;
     ctx.runs.push_back(std::move(s));
   }
-  std::string error;
-  if (!write_report(o.output, ctx, &error)) {
-    std::fprintf(stderr, "epc report: %s\n", error.c_str());
+  if (!write_report(folder.temp_path(), ctx, &error)) {
+    // The file inside the report (ticks/run0_000.csv), not the temporary folder's name.
+    const std::string prefix = folder.temp_path() + "/";
+    if (error.compare(0, prefix.size(), prefix) == 0) error.erase(0, prefix.size());
+    std::fprintf(stderr, "epc report: -o %s: nothing written: %s\n", o.output.c_str(),
+                 error.c_str());
     return 1;
   }
   const ReportFigures& t = runs[0].total;
@@ -253,8 +272,16 @@ int run_report(const ReportOptions& o) {
   std::printf("  tracking MAE [m]  x %.4f y %.4f z %.4f   constraint violations %ld (worst %.3g)\n",
               t.tracking_mae_m[0], t.tracking_mae_m[1], t.tracking_mae_m[2],
               t.constraint_violations, t.worst_violation);
+  // Without figures, or when the figure script fails, the report.json and the logs are
+  // still kept.
+  const bool figures = !o.no_figures && render_html(folder.temp_path(), &error);
+  if (!figures) fs::remove(fs::path(folder.temp_path()) / "report.html.tmp");
+  if (const std::string e = folder.commit(); !e.empty()) {
+    std::fprintf(stderr, "epc report: %s\n", e.c_str());
+    return 1;
+  }
   if (o.no_figures) return 0;
-  if (!render_html(o.output, &error)) {
+  if (!figures) {
     std::fprintf(stderr, "epc report: figures and report.html not made: %s\n", error.c_str());
     return 1;
   }

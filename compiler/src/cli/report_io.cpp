@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "epc/compiler/report/markov_json.hpp"
+#include "epc/io/output_file.hpp"
 
 namespace epc::cli {
 namespace {
@@ -18,22 +19,9 @@ using compiler::json_number;
 using compiler::json_quote;
 
 bool write_file(const fs::path& path, const std::string& text, std::string* error) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    if (!out) {
-      if (error) *error = path.string() + ": cannot write";
-      return false;
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    if (error) *error = path.string() + ": " + ec.message();
-    return false;
-  }
-  return true;
+  const std::string e = io::write_output_file(path.string(), text);
+  if (!e.empty() && error) *error = e;
+  return e.empty();
 }
 
 std::string ticks_csv(const compiler::TrajectoryLog& log) {

@@ -232,7 +232,21 @@ std::string same_problem(const MpcProblem& a, const MpcProblem& b) {
 
 int run_tune(const TuneOptions& o) {
   using namespace epc::compiler;
+  if (!o.output.empty())
+    if (const std::string bad = io::check_output_path(o.output, {o.config}); !bad.empty()) {
+      std::fprintf(stderr, "epc tune: -o %s; nothing written\n", bad.c_str());
+      return 2;
+    }
   const ProjectConfig project = load_project_config(o.config);
+  if (!o.output.empty()) {
+    // Rewriting the problem config in place is the usual wish, and fine: it is read
+    // completely before the new file replaces it. The vehicle and the build config are not.
+    const std::string bad = io::check_output_path(o.output, {o.config, project.vehicle_file});
+    if (!bad.empty()) {
+      std::fprintf(stderr, "epc tune: -o %s; nothing written\n", bad.c_str());
+      return 2;
+    }
+  }
   const ProblemConfig& problem = project.problem;
   const std::vector<std::string> axes = axis_names(problem.model);
   if (axes.empty()) {
@@ -432,22 +446,15 @@ int run_tune(const TuneOptions& o) {
          << ".\n";
   head << "# command: " << command << "\n";
 
-  const std::string tmp = o.output + ".tmp";
-  std::error_code ec;
   auto give_up = [&](const std::string& why, int code) {
-    std::filesystem::remove(tmp, ec);
     std::fprintf(stderr, "epc tune: -o %s: %s; nothing written\n", o.output.c_str(), why.c_str());
     return code;
   };
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return give_up("cannot create " + tmp, 2);
-    out << head.str() << body;
-    out.close();
-    if (!out) return give_up("cannot write " + tmp, 2);
-  }
+  io::OutputFile out(o.output);  // removes its temporary on every early return
+  if (std::string e = out.open(); !e.empty()) return give_up(e, 2);
+  if (std::string e = out.write(head.str() + body); !e.empty()) return give_up(e, 1);
   try {
-    ProblemConfig back = load_problem_config(tmp);
+    ProblemConfig back = load_problem_config(out.temp_path());
     back.file = problem.file;  // messages of build_problem name the original
     const bool weights_equal = same(back.state_weight, written.state) &&
                                same(back.input_weight, written.input) &&
@@ -464,8 +471,7 @@ int run_tune(const TuneOptions& o) {
     return give_up(std::string("internal error: the rewritten config does not load: ") + e.what(),
                    1);
   }
-  std::filesystem::rename(tmp, o.output, ec);
-  if (ec) return give_up("cannot rename " + tmp + ": " + ec.message(), 2);
+  if (std::string e = out.commit(); !e.empty()) return give_up(e, 1);
   std::printf("  wrote            %s\n", o.output.c_str());
   return 0;
 }

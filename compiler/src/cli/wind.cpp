@@ -3,10 +3,14 @@
 // whole (a temporary renamed into place) so a reader never sees half a grid. Without --seed
 // the mean field is written; with it, each grid point gets one noisy sample of eq. 4.11
 // drawn from that seed, row by row, so the same seed gives the same file.
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -16,6 +20,7 @@
 #include "commands.hpp"
 #include "epc/compiler/sim/noise.hpp"
 #include "epc/compiler/sim/wind_field.hpp"
+#include "epc/io/output_file.hpp"
 #include "options.hpp"
 
 namespace epc::cli {
@@ -85,21 +90,26 @@ void write_rows(std::FILE* f, const compiler::WindField& field, const Range& xr,
 
 int write_file(const WindOptions& o, const compiler::WindField& field, const Range& xr,
                const Range& yr) {
-  const std::string tmp = o.out + ".tmp";
-  std::error_code ec;
   auto give_up = [&](const std::string& why) {
-    std::filesystem::remove(tmp, ec);
-    std::fprintf(stderr, "epc wind-field: --out %s: %s; nothing written\n", o.out.c_str(),
-                 why.c_str());
+    std::fprintf(stderr, "epc wind-field: --out %s; nothing written\n", why.c_str());
     return 2;
   };
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return give_up("cannot create " + tmp);
+  io::OutputFile out(o.out);  // removes its temporary on every early return
+  if (std::string e = out.open(); !e.empty()) return give_up(e);
+  // Streamed through stdio on a duplicate of the temporary's descriptor: the grid can be
+  // large; the temporary itself is synced and renamed by commit().
+  const int fd = ::dup(out.fd());
+  std::FILE* f = fd >= 0 ? ::fdopen(fd, "wb") : nullptr;
+  if (!f) {
+    if (fd >= 0) ::close(fd);
+    return give_up(o.out + ": cannot write: " + std::strerror(errno));
+  }
   write_rows(f, field, xr, yr, o.step, o.seed);
-  const bool write_failed = std::ferror(f) != 0;
-  if (std::fclose(f) != 0 || write_failed) return give_up("cannot write " + tmp);
-  std::filesystem::rename(tmp, o.out, ec);
-  if (ec) return give_up("cannot rename " + tmp + ": " + ec.message());
+  const bool write_failed = std::ferror(f) != 0 || std::fflush(f) != 0;
+  const int err = errno;
+  if (std::fclose(f) != 0 || write_failed)
+    return give_up(o.out + ": cannot write: " + std::strerror(err));
+  if (std::string e = out.commit(); !e.empty()) return give_up(e);
   return 0;
 }
 
@@ -120,6 +130,11 @@ int run_wind(const WindOptions& o) {
                  n, kMaxGridPoints);
     return 2;
   }
+  if (!o.out.empty())
+    if (const std::string bad = io::check_output_path(o.out, {o.config}); !bad.empty()) {
+      std::fprintf(stderr, "epc wind-field: --out %s; nothing written\n", bad.c_str());
+      return 2;
+    }
   // The config is read (and any error raised) before anything is written.
   const compiler::WindField field(compiler::load_wind_config(o.config));
   if (o.out.empty()) {

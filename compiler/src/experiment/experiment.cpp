@@ -162,7 +162,7 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
   s.kind = c.at("kind").as_string();
   s.plant = c.has("simulator") ? load_plant(c.at("simulator")) : plant;
   if (s.kind == "mpc" || s.kind == "epc") {
-    s.problem = load_problem_config(path_from(dir, c.at("problem").as_string()));
+    s.problem = load_problem_config(c.at("problem").as_file(dir));
     if (s.problem.model != "outer_loop" && s.problem.model != "full_state")
       c.at("problem").fail("an outer_loop or full_state problem");
     s.feedforward = s.problem.feedforward;
@@ -190,7 +190,7 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
     if (s.kind != "pd" && s.problem.model != "outer_loop")
       in.fail("no inner loop: the full-state controller has none");
     s.has_inner = true;
-    s.inner_problem = load_problem_config(path_from(dir, in.at("problem").as_string()));
+    s.inner_problem = load_problem_config(in.at("problem").as_file(dir));
     if (s.inner_problem.model != "inner_loop") in.at("problem").fail("an inner_loop problem");
     if (in.has("database")) {
       const std::string d = in.at("database").as_string();
@@ -457,7 +457,7 @@ ExperimentSpec load_experiment(const std::string& path) {
   ExperimentSpec s;
   s.file = path;
   s.title = root.has("title") ? root.at("title").as_string() : path;
-  s.vehicle = load_vehicle_config(path_from(dir, root.at("vehicle").as_string()));
+  s.vehicle = load_vehicle_config(root.at("vehicle").as_file(dir));
   const PlantConfig plant =
       root.has("simulator") ? load_plant(root.at("simulator")) : PlantConfig{};
   if (root.has("seed")) {

@@ -133,8 +133,8 @@ BuildConfig load_build_config(const std::string& path) {
   BuildConfig c;
   c.file = path;
   c.project.file = path;
-  c.project.vehicle_file = path_from(dir, root.at("vehicle").as_string());
-  c.project.problem_file = path_from(dir, root.at("problem").as_string());
+  c.project.vehicle_file = root.at("vehicle").as_file(dir);
+  c.project.problem_file = root.at("problem").as_file(dir);
   c.project.vehicle = load_vehicle_config(c.project.vehicle_file);
   c.project.problem = load_problem_config(c.project.problem_file);
   c.project.problem.feedforward =
@@ -145,12 +145,12 @@ BuildConfig load_build_config(const std::string& path) {
         "an outer_loop or full_state problem (exploration flies one of "
         "them; " +
         c.project.problem_file + " has model '" + model + "')");
-  c.exploration_file = path_from(dir, root.at("exploration").as_string());
+  c.exploration_file = root.at("exploration").as_file(dir);
   if (root.has("inner_problem")) {
     if (model != "outer_loop")
       root.at("inner_problem").fail("no inner problem: only an outer_loop problem is cascaded");
     c.has_inner = true;
-    c.inner_problem_file = path_from(dir, root.at("inner_problem").as_string());
+    c.inner_problem_file = root.at("inner_problem").as_file(dir);
     c.inner_problem = load_problem_config(c.inner_problem_file);
     if (c.inner_problem.model != "inner_loop")
       root.at("inner_problem")
@@ -241,8 +241,7 @@ BuildConfig load_build_config(const std::string& path) {
 
   if (root.has("evaluation")) {
     c.has_evaluation = true;
-    c.evaluation = load_evaluation_config(path_from(dir, root.at("evaluation").as_string()),
-                                          c.settings.flight);
+    c.evaluation = load_evaluation_config(root.at("evaluation").as_file(dir), c.settings.flight);
     digest_file(h, c.evaluation.file);
     digest_families(h, c.evaluation.trajectories);
   }

@@ -1,17 +1,15 @@
 #include "epc/compiler/explore/checkpoint.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <boost/archive/text_iarchive.hpp>
 #include <boost/archive/text_oarchive.hpp>
 #include <boost/serialization/deque.hpp>
 #include <boost/serialization/string.hpp>
 #include <boost/serialization/vector.hpp>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
+
+#include "epc/io/output_file.hpp"
 
 namespace boost::serialization {
 
@@ -58,29 +56,11 @@ bool save_checkpoint(const std::string& path, const ExplorationState& state, std
   char header[96];
   std::snprintf(header, sizeof header, "%s %d %016llx %zu\n", kMagic, kFormat,
                 static_cast<unsigned long long>(fnv1a(body)), body.size());
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  auto fail = [&](const std::string& what) {
-    if (error) *error = path + ": " + what;
-    if (fd >= 0) ::close(fd);
-    std::remove(tmp.c_str());
-    return false;
-  };
-  if (fd < 0) return fail("cannot create the checkpoint's temporary file");
-  const std::string all = std::string(header) + body;
-  std::size_t off = 0;
-  while (off < all.size()) {
-    const ssize_t w = ::write(fd, all.data() + off, all.size() - off);
-    if (w <= 0) return fail("write failed");
-    off += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0) return fail("fsync failed");
-  ::close(fd);
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    if (error) *error = path + ": rename failed: " + ec.message();
+  // An exclusive, unique temporary (never a planted file or symlink, never another
+  // build's) renamed onto the checkpoint: a kill leaves the previous checkpoint whole.
+  std::string e = io::write_output_file(path, std::string(header) + body);
+  if (!e.empty()) {
+    if (error) *error = e;
     return false;
   }
   return true;
@@ -91,6 +71,8 @@ bool load_checkpoint(const std::string& path, ExplorationState* state, std::stri
     if (error) *error = path + ": " + what;
     return false;
   };
+  if (const std::string bad = io::check_input_file(path); !bad.empty())
+    return fail(bad + " (expected a checkpoint to resume from)");
   std::ifstream in(path, std::ios::binary);
   if (!in) return fail("no checkpoint to resume from (file missing or unreadable)");
   std::string magic;

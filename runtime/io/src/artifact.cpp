@@ -4,7 +4,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <ctime>
@@ -13,6 +12,7 @@
 
 #include "encoding.hpp"
 #include "epc/db/problem_hash.hpp"
+#include "epc/io/output_file.hpp"
 #include "h5.hpp"
 
 namespace epc::io {
@@ -41,28 +41,6 @@ bool valid_timestamp(const std::string& s) {
   return true;
 }
 
-// Removes the temporary file unless the write was committed.
-class TempFile {
- public:
-  explicit TempFile(std::string path) : path_(std::move(path)) {}
-  ~TempFile() {
-    if (!committed_) ::unlink(path_.c_str());
-  }
-  TempFile(const TempFile&) = delete;
-  TempFile& operator=(const TempFile&) = delete;
-  const std::string& path() const { return path_; }
-  void commit() { committed_ = true; }
-
- private:
-  std::string path_;
-  bool committed_ = false;
-};
-
-std::string temp_name(const std::string& path) {
-  static std::atomic<unsigned> counter{0};
-  return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-}
-
 bool read_all(int fd, unsigned char* p, std::size_t n, off_t offset) {
   while (n > 0) {
     const ssize_t r = ::pread(fd, p, n, offset);
@@ -75,59 +53,12 @@ bool read_all(int fd, unsigned char* p, std::size_t n, off_t offset) {
   return true;
 }
 
-bool write_all(int fd, const unsigned char* p, std::size_t n, off_t offset) {
-  while (n > 0) {
-    const ssize_t w = ::pwrite(fd, p, n, offset);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<std::size_t>(w);
-    offset += w;
-  }
-  return true;
-}
-
-// Fills the user-block header of the closed HDF5 file and syncs it to storage.
-std::string seal(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd < 0) return "cannot reopen " + path + ": " + errno_text();
-  struct stat st {};
-  std::string e;
-  if (::fstat(fd, &st) != 0 || st.st_size < static_cast<off_t>(sv::kUserBlockSize)) {
-    e = "unexpected size of " + path;
-  } else {
-    std::vector<unsigned char> image(static_cast<std::size_t>(st.st_size));
-    if (!read_all(fd, image.data(), image.size(), 0)) {
-      e = "cannot read back " + path + ": " + errno_text();
-    } else {
-      detail::stamp_header(image.data(), image.size());
-      if (!write_all(fd, image.data(), sv::kUserBlockSize, 0))
-        e = "cannot write the header of " + path + ": " + errno_text();
-      else if (::fsync(fd) != 0)
-        e = "cannot sync " + path + ": " + errno_text();
-    }
-  }
-  if (::close(fd) != 0 && e.empty()) e = "cannot close " + path + ": " + errno_text();
-  return e;
-}
-
-// Best effort: makes the rename itself durable. The file is complete either way.
-void sync_directory(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "."
-                          : slash == 0               ? "/"
-                                                     : path.substr(0, slash);
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-}
-
 // The whole file into memory, refusing anything but a regular file within the limit.
 std::string read_file(const std::string& path, std::uint64_t max_bytes,
                       std::vector<unsigned char>& out) {
-  // O_NONBLOCK: opening a FIFO must not wait for a writer.
+  if (std::string e = check_input_file(path); !e.empty()) return e;
+  // O_NONBLOCK and the second look at the type: the path may have been replaced by a FIFO
+  // since, and opening one must not wait for a writer.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) return "cannot open: " + errno_text();
   struct stat st {};
@@ -135,7 +66,7 @@ std::string read_file(const std::string& path, std::uint64_t max_bytes,
   if (::fstat(fd, &st) != 0) {
     e = "cannot stat: " + errno_text();
   } else if (!S_ISREG(st.st_mode)) {
-    e = S_ISDIR(st.st_mode) ? "is a directory, expected an artifact file" : "is not a regular file";
+    e = "is not a regular file (it changed while being opened)";
   } else if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {
     e = "the file has " + std::to_string(st.st_size) + " bytes, above the limit of " +
         std::to_string(max_bytes);
@@ -213,10 +144,11 @@ std::string check_database_name(const std::string& name) {
 
 bool write_artifact(const std::string& path, const std::vector<DatabaseData>& databases,
                     std::string* error, const WriteOptions& options) {
-  auto failed = [&](const std::string& what) {
-    if (error) *error = path + ": " + what;
+  auto failed_as_is = [&](const std::string& what) {
+    if (error) *error = what;
     return false;
   };
+  auto failed = [&](const std::string& what) { return failed_as_is(path + ": " + what); };
   try {
     std::vector<EncodedDatabase> encoded;
     std::string e = check_for_write(databases, options, encoded);
@@ -225,17 +157,21 @@ bool write_artifact(const std::string& path, const std::vector<DatabaseData>& da
     const std::string generator =
         options.generator.empty() ? std::string("epc ") + EPC_IO_VERSION : options.generator;
 
-    TempFile temp(temp_name(path));
+    // A path that is not a regular file would be replaced by the rename (a device node
+    // turned into a file), so it is refused here too, not only by the tools.
+    if (std::string bad = check_output_path(path, {}); !bad.empty()) return failed_as_is(bad);
+    std::vector<unsigned char> image;
     {
       detail::Hdf5Guard guard;
-      e = detail::write_hdf5(temp.path(), encoded, generator, created);
+      e = detail::write_hdf5(encoded, generator, created, image);
     }
-    if (e.empty()) e = seal(temp.path());
-    if (e.empty() && ::rename(temp.path().c_str(), path.c_str()) != 0)
-      e = "cannot rename " + temp.path() + " onto the artifact: " + errno_text();
     if (!e.empty()) return failed(e);
-    temp.commit();
-    sync_directory(path);
+    detail::stamp_header(image.data(), image.size());
+    OutputFile out(path);
+    if (e.empty()) e = out.open();
+    if (e.empty()) e = out.write(image.data(), image.size());
+    if (e.empty()) e = out.commit();
+    if (!e.empty()) return failed_as_is(e);
     if (error) error->clear();
     return true;
   } catch (const std::bad_alloc&) {

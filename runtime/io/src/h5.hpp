@@ -73,10 +73,11 @@ struct FileInfo {
   std::string created_utc;
 };
 
-/// Writes the databases into a new HDF5 file at `path` (which must not exist), with the
-/// user block reserved but not yet filled. Returns an error message or empty.
-std::string write_hdf5(const std::string& path, const std::vector<EncodedDatabase>& dbs,
-                       const std::string& generator, const std::string& created_utc);
+/// Builds the HDF5 file of the databases in memory into `image`, with the user block
+/// reserved but not yet filled (stamp_header fills it). Touches no file. Returns an error
+/// message or empty.
+std::string write_hdf5(const std::vector<EncodedDatabase>& dbs, const std::string& generator,
+                       const std::string& created_utc, std::vector<unsigned char>& image);
 
 /// Reads an in-memory file image (header already verified) into datasets. Each dataset is
 /// checked for link type, dtype, rank, storage layout, extents against `payload_bytes` and

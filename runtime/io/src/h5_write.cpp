@@ -170,21 +170,27 @@ std::string attribute_value(sv::Attr id, const EncodedDatabase* db, const std::s
 
 }  // namespace
 
-std::string write_hdf5(const std::string& path, const std::vector<EncodedDatabase>& dbs,
-                       const std::string& generator, const std::string& created_utc) {
+std::string write_hdf5(const std::vector<EncodedDatabase>& dbs, const std::string& generator,
+                       const std::string& created_utc, std::vector<unsigned char>& image) {
   const ArtifactSchema& schema = artifact_schema();
-  Writer w;
-  if (!w.init()) return w.error;
   Hid fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
   Hid fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   // Oldest object formats that hold everything (readable by HDF5 1.8 and later), and the
-  // same ones on every build whatever the library's default.
+  // same ones on every build whatever the library's default. The file is built in memory
+  // (the core driver without a backing store): libhdf5 never writes to storage, so a full
+  // disk cannot fail inside it and leave a half-closed file in its tables; the caller
+  // writes the image. CLOSE_SEMI: closing the file fails instead of closing handles still
+  // open behind their owners' backs, so each handle is closed exactly once, by its owner.
   if (!fcpl.valid() || !fapl.valid() || H5Pset_userblock(fcpl.get(), sv::kUserBlockSize) < 0 ||
       H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_EARLIEST, H5F_LIBVER_V18) < 0 ||
-      H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG) < 0)
+      H5Pset_fapl_core(fapl.get(), std::size_t{1} << 20, 0) < 0 ||
+      H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI) < 0)
     return "/: cannot set up the file properties (" + hdf5_detail() + ")";
-  Hid file(H5Fcreate(path.c_str(), H5F_ACC_EXCL, fcpl.get(), fapl.get()), H5Fclose);
-  if (!file.valid()) return "cannot create " + path + " (" + hdf5_detail() + ")";
+  Hid file(H5Fcreate("epc-artifact-image", H5F_ACC_TRUNC, fcpl.get(), fapl.get()), H5Fclose);
+  if (!file.valid()) return "cannot create the file image (" + hdf5_detail() + ")";
+  // Declared after the file, so that its groups and property lists close before it.
+  Writer w;
+  if (!w.init()) return w.error;
 
   {
     Hid root(H5Gopen2(file.get(), "/", H5P_DEFAULT), H5Gclose);
@@ -235,7 +241,21 @@ std::string write_hdf5(const std::string& path, const std::vector<EncodedDatabas
       }
     }
   }
-  if (!file.close()) return "cannot close " + path + " (" + hdf5_detail() + ")";
+  w.close_groups();
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0)
+    return "cannot flush the file image (" + hdf5_detail() + ")";
+  const ssize_t size = H5Fget_file_image(file.get(), nullptr, 0);
+  if (size <= 0) return "cannot get the file image (" + hdf5_detail() + ")";
+  // The image is the HDF5 part: it starts with the superblock, and the user block (whose
+  // space the superblock's base address leaves) goes in front of it.
+  image.assign(sv::kUserBlockSize + static_cast<std::size_t>(size), 0);
+  if (H5Fget_file_image(file.get(), image.data() + sv::kUserBlockSize,
+                        static_cast<std::size_t>(size)) != size)
+    return "cannot copy the file image (" + hdf5_detail() + ")";
+  static const unsigned char kSignature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(image.data() + sv::kUserBlockSize, kSignature, sizeof kSignature) != 0)
+    return "the file image does not start with the HDF5 superblock";
+  if (!file.close()) return "cannot close the file image (" + hdf5_detail() + ")";
   return {};
 }
 

@@ -352,6 +352,39 @@ std::string DatabaseBuilder::absorb(const DatabaseData& other,
       plans[t].push_back(std::move(pl));
     }
   }
+  // Visits and Phi counts are summed in 64 bits. Inputs that come from builds are far below
+  // the limit; a sum that does not fit (forged or damaged counts) is refused here, before
+  // pass 2 changes anything, instead of wrapping.
+  for (std::size_t t = 0; t < data_.tables.size(); ++t) {
+    const ControllerTableData& src = other.tables[t];
+    const ControllerTableData& dst = data_.tables[t];
+    const int64_t per = src.symmetric() ? 2 : 1;
+    auto existing = [&](int64_t o) -> int64_t {  // the oriented entry it adds to; -1: a new one
+      const Plan& pl = plans[t][static_cast<std::size_t>(o / per)];
+      if (pl.existing < 0) return -1;
+      const int64_t k = o % per;
+      return per * pl.existing + (pl.flipped ? 1 - k : k);
+    };
+    const std::string table = "tables/" + std::to_string(t);
+    int64_t sum = 0;
+    for (int64_t o = 0; o < src.oriented(); ++o) {
+      const int64_t d = existing(o);
+      const int64_t a = d < 0 ? 0 : dst.visits[static_cast<std::size_t>(d)];
+      const int64_t b = src.visits[static_cast<std::size_t>(o)];
+      if (__builtin_add_overflow(a, b, &sum))
+        return table + "/visits[" + std::to_string(o) + "]: " + std::to_string(a) + " + " +
+               std::to_string(b) + " visits do not fit a 64-bit count";
+    }
+    for (std::size_t i = 0; i < src.phi_from.size(); ++i) {
+      const int64_t from = existing(src.phi_from[i]), to = existing(src.phi_to[i]);
+      if (from < 0 || to < 0) continue;  // a transition from or to a new entry is new
+      const auto it = phi_[t].find({static_cast<int>(from), static_cast<int>(to)});
+      if (it == phi_[t].end()) continue;
+      if (__builtin_add_overflow(it->second, src.phi_count[i], &sum))
+        return table + "/phi_count[" + std::to_string(i) + "]: " + std::to_string(it->second) +
+               " + " + std::to_string(src.phi_count[i]) + " transitions do not fit a 64-bit count";
+    }
+  }
   if (oriented_map) oriented_map->assign(data_.tables.size(), {});
   if (added) added->assign(data_.tables.size(), {});
   const std::size_t ts = static_cast<std::size_t>(layout_.theta_size());
