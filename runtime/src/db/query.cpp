@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <limits>
 
 namespace epc {
 
@@ -21,43 +22,77 @@ const char* to_string(QueryStatus s) {
 }
 
 namespace {
-// Copies src (n) to dst, adds x * 0 of every entry into two accumulators and returns the
-// largest |x|: x * 0 is 0 for a finite x and NaN for an infinity or a NaN, and a NaN survives
-// the sums (std::max skips a NaN, which the accumulators catch). The stacking, the finiteness
-// check and the magnitude in one vectorizable pass, no branches.
-inline double copy_finite(const double* __restrict src, double* __restrict dst, Index n,
-                          double& acc0, double& acc1) {
+// Copies src (n) to dst and adds (x k) * 0 of every entry into two accumulators: that is 0
+// when x k is finite and NaN when it overflows or x is not finite, and a NaN survives the
+// sums. With k = DBL_MAX / limit, x k overflows exactly when |x| exceeds the field's magnitude
+// limit (up to one rounding); k = 0 (no limit) still catches inf and NaN. The stacking, the
+// finiteness check and the magnitude check in one pass with one multiply more per entry.
+inline void copy_finite(const double* __restrict src, double* __restrict dst, Index n, double k,
+                        double& acc0, double& acc1) {
   double a0 = acc0, a1 = acc1;  // locals: kept in one register pair
-  double m0 = 0.0, m1 = 0.0;
   Index i = 0;
   for (; i + 2 <= n; i += 2) {
     const double x0 = src[i], x1 = src[i + 1];
     dst[i] = x0;
     dst[i + 1] = x1;
-    a0 += x0 * 0.0;
-    a1 += x1 * 0.0;
-    m0 = std::max(m0, std::abs(x0));
-    m1 = std::max(m1, std::abs(x1));
+    a0 += (x0 * k) * 0.0;
+    a1 += (x1 * k) * 0.0;
   }
   if (i < n) {
     dst[i] = src[i];
-    a0 += src[i] * 0.0;
-    m0 = std::max(m0, std::abs(src[i]));
+    a0 += (src[i] * k) * 0.0;
   }
   acc0 = a0;
   acc1 = a1;
-  return std::max(m0, m1);
 }
 
-// The field whose largest entry exceeds its magnitude limit (ParameterLimits), or nullptr.
-// Written as !(m <= limit) so that an infinite limit admits everything.
-const char* beyond_limits(const ParameterLimits& l, double r, double c, double uref, double gx,
-                          double gu) {
-  if (!(r <= l.reference)) return "reference: an entry beyond the artifact's limits/reference";
-  if (!(c <= l.c)) return "c: an entry beyond the artifact's limits/c";
-  if (!(uref <= l.uref)) return "uref: an entry beyond the artifact's limits/uref";
-  if (!(gx <= l.gx)) return "gx: an entry beyond the artifact's limits/gx";
-  if (!(gu <= l.gu)) return "gu: an entry beyond the artifact's limits/gu";
+// copy_finite for the input bounds, which run-time callers may only tighten: dst receives
+// min(x, nominal) and the return value is the sum of x - dst, positive exactly when a bound was
+// looser than the nominal one (the count is taken off this path, only then).
+inline double copy_tightened(const double* __restrict src, const double* __restrict nominal,
+                             double* __restrict dst, Index n, double k, double& acc0,
+                             double& acc1) {
+  double a0 = acc0, a1 = acc1, s0 = 0.0, s1 = 0.0;
+  Index i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const double x0 = src[i], x1 = src[i + 1];
+    const double y0 = std::min(x0, nominal[i]), y1 = std::min(x1, nominal[i + 1]);
+    dst[i] = y0;
+    dst[i + 1] = y1;
+    a0 += (x0 * k) * 0.0;
+    a1 += (x1 * k) * 0.0;
+    s0 += x0 - y0;
+    s1 += x1 - y1;
+  }
+  if (i < n) {
+    const double y = std::min(src[i], nominal[i]);
+    dst[i] = y;
+    a0 += (src[i] * k) * 0.0;
+    s0 += src[i] - y;
+  }
+  acc0 = a0;
+  acc1 = a1;
+  return s0 + s1;
+}
+
+// The scale of copy_finite for a magnitude limit.
+inline double overflow_scale(double limit) {
+  return std::numeric_limits<double>::max() / limit;
+}
+
+bool within(ConstVecRef v, double limit) {
+  return v.size() == 0 || v.cwiseAbs().maxCoeff() <= limit;
+}
+
+// The field with an entry beyond its magnitude limit (ParameterLimits), or nullptr; the exact
+// test behind copy_finite's, taken only when that one fired.
+const char* beyond_limits(const ParameterLimits& l, const MpcParameters& p) {
+  if (!within(p.r, l.reference))
+    return "reference: an entry beyond the artifact's limits/reference";
+  if (!within(p.c, l.c)) return "c: an entry beyond the artifact's limits/c";
+  if (!within(p.uref, l.uref)) return "uref: an entry beyond the artifact's limits/uref";
+  if (!within(p.gx, l.gx)) return "gx: an entry beyond the artifact's limits/gx";
+  if (!within(p.gu, l.gu)) return "gu: an entry beyond the artifact's limits/gu";
   return nullptr;
 }
 
@@ -107,6 +142,9 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
     stamp_.emplace_back(static_cast<std::size_t>(tb.oriented()), 0u);
   last_u0_ = db.safe_input();
   gu_nominal_ = MpcParameters::nominal(db.data().problem).gu;
+  const ParameterLimits& l = db.data().limits;
+  const double limits[5] = {l.reference, l.c, l.uref, l.gx, l.gu};
+  for (int f = 0; f < 5; ++f) limit_scale_[f] = overflow_scale(limits[f]);
 }
 
 void QueryWorkspace::reset() {
@@ -228,28 +266,21 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     const Index nr = L.N * L.nx;
     double acc0 = 0.0, acc1 = 0.0;
     double* th = theta_.data();
-    const double mr = copy_finite(p.r.data(), th, nr, acc0, acc1);
-    const double mc = copy_finite(p.c.data(), th + nr, L.nx, acc0, acc1);
-    const double mref = copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, acc0, acc1);
-    const double mgx = copy_finite(p.gx.data(), g_.data(), L.mx, acc0, acc1);
-    const double mgu = copy_finite(p.gu.data(), g_.data() + L.mx, L.mu, acc0, acc1);
-    if (!(acc0 + acc1 == 0.0))
-      bad = db.mpc().check_parameters(p);
-    else
-      bad = beyond_limits(db.data().limits, mr, mc, mref, mgx, mgu);
-  }
-  if (!bad) {
+    const double* k = limit_scale_;
+    copy_finite(p.r.data(), th, nr, k[0], acc0, acc1);
+    copy_finite(p.c.data(), th + nr, L.nx, k[1], acc0, acc1);
+    copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, k[2], acc0, acc1);
+    copy_finite(p.gx.data(), g_.data(), L.mx, k[3], acc0, acc1);
     // Run-time input bounds may only tighten the nominal ones (robust margins do): a looser
     // one would let a command leave the vehicle's input box, so it is replaced and counted.
-    double* gu = g_.data() + L.mx;
-    const double* nominal = gu_nominal_.data();
-    int clamped = 0;
-    for (Index i = 0; i < L.mu; ++i) {
-      const bool looser = gu[i] > nominal[i];
-      clamped += looser;
-      gu[i] = looser ? nominal[i] : gu[i];
+    const double looser =
+        copy_tightened(p.gu.data(), gu_nominal_.data(), g_.data() + L.mx, L.mu, k[4], acc0, acc1);
+    if (!(acc0 + acc1 == 0.0)) {
+      bad = db.mpc().check_parameters(p);
+      if (!bad) bad = beyond_limits(db.data().limits, p);
     }
-    result.clamped_bounds = clamped;
+    if (!bad && looser > 0.0)
+      for (Index i = 0; i < L.mu; ++i) result.clamped_bounds += p.gu(i) > gu_nominal_(i);
   }
   if (bad) {
     result.rejected_field = bad;

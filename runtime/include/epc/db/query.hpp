@@ -105,6 +105,7 @@ class QueryWorkspace {
   bool has_last_ = false;
   Vec last_u0_;
   Vec gu_nominal_;  // mu: the artifact's stacked input bounds, the loosest a tick may use
+  double limit_scale_[5] = {0, 0, 0, 0, 0};  // DBL_MAX / magnitude limit per field
 };
 
 }  // namespace epc
