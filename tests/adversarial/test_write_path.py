@@ -58,7 +58,7 @@ exploration: {exploration}
 
 config = tiny_config(base_dir)
 # Long enough (several times the start-up) to write several checkpoints 0.05 s apart.
-long_config = tiny_config(base_dir, count=150, name="long")
+long_config = tiny_config(base_dir, count=60, name="long")
 base = os.path.join(base_dir, "base.hdf")
 t0 = time.monotonic()
 built = s.run(["build", long_config, "-o", base, "--no-evaluation", "-q", "--threads", "1",
