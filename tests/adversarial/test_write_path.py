@@ -316,6 +316,11 @@ s.check("a build killed by SIGXFSZ in a write dies of that signal",
         r[0] == -signal.SIGXFSZ, f"rc {r[0]}")
 left = sorted(os.listdir(d))
 s.check("  ... leaving temporaries of its pid", any(".tmp." in n for n in left), f"left {left}")
+# A kill -9 in the final write leaves the artifact's temporary: one of a process that has
+# exited, by the name the writer gives it.
+gone = subprocess.Popen(["true"])
+gone.wait()
+write(os.path.join(d, "o.hdf.tmp.%d.0" % gone.pid), "half an artifact")
 # A temporary of a process that still runs (this one) is not stale and stays.
 live = os.path.join(d, "o.hdf.tmp.%d.live" % os.getpid())
 write(live, "in use\n")
