@@ -45,10 +45,13 @@ struct WriteOptions {
 /// '-'; strings without NUL; the problem validating; the tables consistent with the
 /// problem's block structure); nothing is written if one fails.
 ///
-/// The file is written under a unique temporary name in the same directory, synced, and
-/// renamed onto `path`, so `path` holds either its previous content or the complete new
-/// file, never a partial one. On failure the temporary file is removed, `path` is left
-/// untouched, false is returned and `*error` (if non-null) says why. Allocates.
+/// The file is built in memory, written under an exclusive, unique temporary name in the
+/// same directory (epc/io/output_file.hpp), synced, and renamed onto `path`, so `path`
+/// holds either its previous content or the complete new file, never a partial one. A
+/// `path` that exists and is not a regular file (a directory, FIFO, device, socket) is
+/// refused. On failure (also ENOSPC, EFBIG) the temporary file is removed, `path` is left
+/// untouched, false is returned and `*error` (if non-null) says why, naming `path`.
+/// Allocates.
 bool write_artifact(const std::string& path, const std::vector<DatabaseData>& databases,
                     std::string* error, const WriteOptions& options = {});
 
