@@ -20,7 +20,20 @@ add_custom_command(
   COMMENT "Generating the artifact schema tables from schema/artifact_v1.json"
   VERBATIM)
 
+# epc::files — the rules by which every tool reads its input files and writes its outputs
+# (epc/io/output_file.hpp). POSIX and the standard library only, so that the learner
+# snapshots (Boost) use the same rules without HDF5.
+add_library(epc_files STATIC ${CMAKE_CURRENT_SOURCE_DIR}/src/output_file.cpp)
+add_library(epc::files ALIAS epc_files)
+set_target_properties(epc_files PROPERTIES EXPORT_NAME files POSITION_INDEPENDENT_CODE ON)
+target_include_directories(epc_files PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(epc_files PRIVATE $<BUILD_INTERFACE:epc_warnings>)
+target_compile_features(epc_files PUBLIC cxx_std_17)
+
 file(GLOB EPC_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM EPC_IO_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/output_file.cpp)
 add_library(epc_io STATIC ${EPC_IO_SOURCES} ${EPC_SCHEMA_OUT}/schema_v1_tables.cpp)
 add_library(epc::io ALIAS epc_io)
 set_target_properties(epc_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
@@ -28,11 +41,12 @@ target_include_directories(epc_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${EPC_SCHEMA_OUT})
-target_link_libraries(epc_io PUBLIC epc::runtime PRIVATE HDF5::HDF5 $<BUILD_INTERFACE:epc_warnings>)
+target_link_libraries(epc_io PUBLIC epc::runtime epc::files PRIVATE HDF5::HDF5
+  $<BUILD_INTERFACE:epc_warnings>)
 target_compile_features(epc_io PUBLIC cxx_std_17)
 target_compile_definitions(epc_io PRIVATE EPC_IO_VERSION="${PROJECT_VERSION}")
 
-install(TARGETS epc_io EXPORT epcTargets
+install(TARGETS epc_files epc_io EXPORT epcTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/epc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

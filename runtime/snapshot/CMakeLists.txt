@@ -11,7 +11,7 @@ target_include_directories(epc_snapshot PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(epc_snapshot PUBLIC epc::runtime PRIVATE Boost::serialization
+target_link_libraries(epc_snapshot PUBLIC epc::runtime epc::files PRIVATE Boost::serialization
   $<BUILD_INTERFACE:epc_warnings>)
 target_compile_features(epc_snapshot PUBLIC cxx_std_17)
 

@@ -7,6 +7,7 @@
 // the measured values (stated next to each) with a margin of about 1.5x.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <Eigen/QR>
@@ -476,6 +477,39 @@ Lwpr trained_flight_learner() {
     return learner;
   }();
   return trained;
+}
+
+// A snapshot is written like every other output: a file or symlink planted at the old fixed
+// temporary name is neither followed nor left changed, and a FIFO given as a snapshot to load
+// is refused at once instead of blocking the reader.
+TEST(Lwpr, SnapshotsFollowTheOutputAndInputRules) {
+  const std::string path = temp_path("planted");
+  const std::string victim = temp_path("victim");
+  { std::ofstream(victim) << "precious\n"; }
+  std::filesystem::create_symlink(victim, path + ".tmp");
+  save_snapshot(trained_flight_learner(), path);
+  std::ifstream in(victim);
+  const std::string kept((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(kept, "precious\n");
+  Lwpr loaded;
+  load_snapshot(path, loaded);
+  EXPECT_EQ(loaded.updates(), trained_flight_learner().updates());
+  std::filesystem::remove(path + ".tmp");
+  std::filesystem::remove(path);
+  std::filesystem::remove(victim);
+
+  const std::string fifo = temp_path("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string e = runtime_error_of([&] { load_snapshot(fifo, loaded); });
+  std::filesystem::remove(fifo);
+  EXPECT_NE(e.find(fifo), std::string::npos) << e;
+  EXPECT_NE(e.find("FIFO"), std::string::npos) << e;
+  // An output that is a directory is refused with its name.
+  const std::string dir = temp_path("dir");
+  std::filesystem::create_directory(dir);
+  const std::string d = runtime_error_of([&] { save_snapshot(trained_flight_learner(), dir); });
+  std::filesystem::remove(dir);
+  EXPECT_NE(d.find(dir), std::string::npos) << d;
 }
 
 // The loaded learner predicts bit for bit the same, and keeps learning the same way (the

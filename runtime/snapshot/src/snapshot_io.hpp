@@ -1,18 +1,19 @@
 #pragma once
 // The snapshot file: one header line "epc-learner-snapshot <version> <kind>", then a Boost
-// text archive of the learner (its serialize() member). Written to a temporary file and
-// renamed; read back with every failure turned into a message naming the file.
+// text archive of the learner (its serialize() member). Written through epc::files (an
+// exclusive temporary renamed into place); read back, after a regular-file check, with every
+// failure turned into a message naming the file.
 #include <boost/archive/text_iarchive.hpp>
 #include <boost/archive/text_oarchive.hpp>
 #include <boost/serialization/vector.hpp>
 
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 
 #include "eigen_serialization.hpp"
+#include "epc/io/output_file.hpp"
 
 namespace epc::snapshot_detail {
 
@@ -21,34 +22,26 @@ constexpr int kVersion = 1;
 
 template <class Learner>
 void save(const Learner& learner, const char* kind, const std::string& path) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write the learner snapshot (" + tmp + ")");
-    out << kMagic << ' ' << kVersion << ' ' << kind << '\n';
-    try {
-      boost::archive::text_oarchive ar(out);
-      ar << learner;
-    } catch (const std::exception& e) {
-      out.close();
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": cannot serialize the " + kind + " snapshot: " + e.what());
-    }
-    out.flush();
-    if (!out) {
-      out.close();
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed (disk full?)");
-    }
+  // The archive is built in memory, then written through the tools' one output rule (an
+  // exclusive temporary beside `path`, never a planted file or symlink, renamed into place).
+  std::ostringstream out;
+  out << kMagic << ' ' << kVersion << ' ' << kind << '\n';
+  try {
+    boost::archive::text_oarchive ar(out);
+    ar << learner;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": cannot serialize the " + kind + " snapshot: " + e.what());
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the snapshot into place");
-  }
+  std::string error = io::check_output_path(path, {});
+  if (error.empty()) error = io::write_output_file(path, out.str());
+  if (!error.empty()) throw std::runtime_error(error);
 }
 
 template <class Learner>
 void load(const std::string& path, const char* kind, Learner& learner) {
+  // Checked without opening: a FIFO or device given as a snapshot must not block or react.
+  const std::string not_a_file = io::check_input_file(path);
+  if (!not_a_file.empty()) throw std::runtime_error(path + ": " + not_a_file);
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open the learner snapshot");
   std::string line;
