@@ -133,6 +133,8 @@ edit("exploration", "duration: 6\n", "duration: 3601\n")
 refused("family duration just over the limit", ["'trajectories[0].duration'", "3600 s"])
 edit("exploration", "hold: [1.0, 2.0]", "hold: 2000")
 refused("step plan longer than the limit", ["ci_small.yaml:", "'trajectories[2]'", "max_duration"])
+edit("exploration", "settle_time: 0.5", "settle_time: 1e8")
+refused("settle time 1e8", ["ci_small.yaml:", "'flight.settle_time'", "3600 s"])
 cfg, csv = csv_config("sparse", "t,px,py,pz\n0,0,0,1\n1e7,0,0,1\n2e7,0,0,1\n3e7,0,0,1\n")
 refused("CSV samples 1e7 s apart", [csv + ":3:", "column 't'", "time step"], config=cfg)
 

@@ -30,6 +30,8 @@ void digest_file(std::uint64_t& h, const std::string& path) {
   h *= 0x100000001b3ull;
 }
 
+constexpr double kMaxFlightSetting = 3600.0;  // s, settle_time and max_duration
+
 double positive(const YamlReader& r, bool allow_zero = false) {
   const double v = r.as_double();
   if (!(allow_zero ? v >= 0 : v > 0)) r.fail(allow_zero ? "a number >= 0" : "a positive number");
@@ -41,8 +43,15 @@ double positive(const YamlReader& r, bool allow_zero = false) {
 FlightOptions load_flight(const YamlReader& r, FlightOptions f) {
   r.allow_only(
       {"settle_time", "max_duration", "initial_position_offset", "initial_velocity_offset"});
-  if (r.has("settle_time")) f.settle_time = positive(r.at("settle_time"), true);
-  if (r.has("max_duration")) f.max_duration = positive(r.at("max_duration"), true);
+  // A flight is its reference plus the settle time: both are bounded like a reference's
+  // duration (ReferenceLimits::max_duration), so no setting makes a flight run for days.
+  auto seconds = [](const YamlReader& v) {
+    const double t = positive(v, true);
+    if (t > kMaxFlightSetting) v.fail("at most " + format_number(kMaxFlightSetting) + " s");
+    return t;
+  };
+  if (r.has("settle_time")) f.settle_time = seconds(r.at("settle_time"));
+  if (r.has("max_duration")) f.max_duration = seconds(r.at("max_duration"));
   if (r.has("initial_position_offset"))
     f.initial_position_offset = positive(r.at("initial_position_offset"), true);
   if (r.has("initial_velocity_offset"))
