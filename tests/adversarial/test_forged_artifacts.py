@@ -55,6 +55,13 @@ def setter(group, name, fn):
     return mutate
 
 
+def limits(fn):
+    def mutate(f):
+        db = first_database(f)
+        replace(db, "parameter_limits", fn(db["parameter_limits"][()]))
+    return mutate
+
+
 def table(t):
     return lambda f: first_database(f)["tables"][str(t)]
 
@@ -188,6 +195,15 @@ cases = [
     ("Omega id out of range", setter(table(0), "omega", out_of_range), ["tables/0/omega"], LOADER),
     ("mirror not an involution", setter(table(0), "mirror", not_an_involution),
      ["tables/0/mirror"], LOADER),
+    # the query's magnitude limits (parameter_limits: r, c, uref, gx, gu)
+    ("parameter limits zero", limits(lambda v: 0 * v), ["parameter_limits"], LOADER),
+    ("parameter limit NaN", limits(lambda v: np.where(np.arange(5) == 2, np.nan, v)),
+     ["parameter_limits"], LOADER),
+    ("parameter limits +inf", limits(lambda v: v * np.inf), ["parameter_limits"], LOADER),
+    ("parameter limits 1e300 (protection off)", limits(lambda v: 0 * v + 1e300),
+     ["parameter_limits"], VALIDATE_ONLY),
+    ("parameter limits below the witnesses", limits(lambda v: 0 * v + 1e-3),
+     ["parameter_limits", "witness"], VALIDATE_ONLY),
     # sizes that would make a careless loader allocate gigabytes
     ("N = 2^30", setter(problem, "N", lambda v: np.int32(2**30)), ["problem/"], LOADER),
     ("nx = 2^30", setter(problem, "nx", lambda v: np.int32(2**30)), ["problem/"], LOADER),

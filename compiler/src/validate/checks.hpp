@@ -45,6 +45,11 @@ void check_samples(const Database& db, const ValidateOptions& options, std::uint
 /// physically plausible.
 void check_model(const Database& db, const ValidationTolerances& tol, Tally& tally);
 
+/// The query's magnitude limits (parameter_limits): each in (0, kMaxParameterLimit], and
+/// every witness tick within them.
+constexpr double kMaxParameterLimit = 1e9;
+void check_parameter_limits(const Database& db, Tally& tally);
+
 /// A number for a message: three significant digits. Allocates.
 std::string fmt(double v);
 

@@ -87,3 +87,46 @@ void check_model(const Database& db, const ValidationTolerances& tol, Tally& tal
 }
 
 }  // namespace epc::compiler::detail
+
+namespace epc::compiler::detail {
+
+void check_parameter_limits(const Database& db, Tally& tally) {
+  const ParameterLimits& l = db.data().limits;
+  const char* names[5] = {"reference", "c", "uref", "gx", "gu"};
+  const double limits[5] = {l.reference, l.c, l.uref, l.gx, l.gu};
+  // Above 1e9 the rounding of the condensed products exceeds the KKT tolerances
+  // (docs/runtime.md): a limit there, or +inf, switches the protection off.
+  for (int f = 0; f < 5; ++f) {
+    const bool ok = limits[f] > 0 && limits[f] <= kMaxParameterLimit;
+    tally.add(
+        ok, limits[f] / kMaxParameterLimit,
+        offender(db, -1, -1, limits[f], kMaxParameterLimit,
+                 dataset(db, "parameter_limits") + ": " + names[f] + " limit " + fmt(limits[f]) +
+                     ", expected a magnitude in (0, " + fmt(kMaxParameterLimit) + "]"));
+  }
+  // Every stored controller's witness tick must be one the query accepts: a limit below
+  // what exploration flew would reject the database's own experience.
+  const ParameterLayout& L = db.layout();
+  const Index nr = static_cast<Index>(L.N) * L.nx, nc = L.nx, nref = static_cast<Index>(L.N) * L.nu;
+  const Index segments[5][2] = {{0, nr}, {nr, nc}, {nr + nc, nref}, {0, L.mx}, {L.mx, L.mu}};
+  for (std::size_t t = 0; t < db.data().tables.size(); ++t) {
+    const ControllerTableData& tb = db.data().tables[t];
+    for (long e = 0; e < static_cast<long>(tb.entries()); ++e) {
+      const double* theta = tb.witness_theta.data() + e * L.theta_size();
+      const double* g = tb.witness_bounds.data() + e * L.bound_size();
+      for (int f = 0; f < 5; ++f) {
+        const double* v = (f < 3 ? theta : g) + segments[f][0];
+        double m = 0;
+        for (Index i = 0; i < segments[f][1]; ++i) m = std::max(m, std::abs(v[i]));
+        tally.add(m <= limits[f], m / limits[f],
+                  offender(db, static_cast<int>(t), e, m, limits[f],
+                           dataset(db, "parameter_limits") + ": the witness of table " +
+                               std::to_string(t) + " entry " + std::to_string(e) + " has |" +
+                               names[f] + "| " + fmt(m) + ", beyond its limit " + fmt(limits[f]) +
+                               "; the query would reject it"));
+      }
+    }
+  }
+}
+
+}  // namespace epc::compiler::detail

@@ -159,6 +159,7 @@ ValidationReport validate_databases(const std::string& file,
     detail::check_ordering(*db, ordering);
     detail::check_samples(*db, options, options.seed + k, samples, hits, fallbacks);
     detail::check_model(*db, tol, model);
+    detail::check_parameter_limits(*db, model);
   }
   // A database the config builds and the artifact lacks (the cascaded inner one, say).
   for (std::size_t e = 0; e < options.expected_databases.size(); ++e) {
@@ -186,7 +187,7 @@ ValidationReport validate_databases(const std::string& file,
   summarize(samples, "database answers compared");
   samples.result().message += " (" + std::to_string(hits + fallbacks) + " samples, " +
                               std::to_string(fallbacks) + " not answered by the database)";
-  summarize(model, "model and vehicle checks");
+  summarize(model, "model, vehicle and parameter-limit checks");
   for (Tally* t : {&hash, &hessian, &cached, &independent, &witness, &ordering, &samples, &model})
     report.checks.push_back(t->result());
   bool valid = true;
