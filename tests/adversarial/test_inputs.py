@@ -160,6 +160,37 @@ s.check("SIGTERM stops a long flight between ticks",
         and os.path.exists(art + ".checkpoint") and not os.path.exists(art),
         f"rc {p.returncode}, {stop_s:.2f} s after the signal, stderr: {err[-400:]}")
 
+# SIGTERM during the evaluation after the artifact is written: the build ends at once with
+# the interrupt status, and the artifact it wrote is complete.
+cfg = family_config("evalsig", "  - family: circle\n    duration: 0.5\n")
+write(os.path.join(os.path.dirname(cfg), "evaluation.yaml"),
+      "trajectories:\n  - family: circle\n    count: 2\n    duration: 3000\n")
+with open(at(cfg), "a", encoding="utf-8") as f:
+    f.write("evaluation: evaluation.yaml\n")
+out = s.scratch("interrupt_evaluation")
+art = os.path.join(out, "db.h5")
+p = subprocess.Popen([s.epc, "build", cfg, "-o", art, "--threads", "1"],
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                     stdin=subprocess.DEVNULL, cwd=W)
+deadline = time.monotonic() + 60
+while not os.path.exists(art) and time.monotonic() < deadline and p.poll() is None:
+    time.sleep(0.05)
+time.sleep(0.5)
+t0 = time.monotonic()
+p.send_signal(signal.SIGTERM)
+try:
+    p.communicate(timeout=20)
+except subprocess.TimeoutExpired:
+    p.kill()
+    p.communicate()
+stop_s = time.monotonic() - t0
+inspected = s.run(["inspect", art]) if os.path.exists(art) else (-1, "", "no artifact")
+s.check("SIGTERM during the evaluation ends the build at once, the artifact complete",
+        p.returncode in (-signal.SIGTERM, 128 + signal.SIGTERM) and stop_s < 3.0
+        and inspected[0] == 0 and sorted(os.listdir(out)) == ["db.h5"],
+        f"rc {p.returncode}, {stop_s:.2f} s after the signal, inspect rc {inspected[0]}, "
+        f"folder {sorted(os.listdir(out))}")
+
 # ---- 8: huge finite CSV values and tiny steps ------------------------------------------
 cfg, csv = csv_config("huge", rows(10, 0.05, (4, "1e300")))
 refused("CSV px = 1e300", [csv + ":6:", "column 'px'", "got '1e300'"], config=cfg)

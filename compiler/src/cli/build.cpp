@@ -268,6 +268,15 @@ int run_build(const BuildOptions& o) {
   }
   std::error_code ec;
   std::filesystem::remove(ckpt, ec);
+  // The artifact is complete: from here a signal needs no checkpoint, so it ends the process
+  // at once (the evaluation flights below write nothing) instead of waiting for them.
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (g_cancel.load()) {
+    std::fprintf(stderr, "epc build: interrupted (signal %d) after writing %s\n",
+                 static_cast<int>(g_signal), o.output.c_str());
+    return 128 + static_cast<int>(g_signal);
+  }
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (o.quiet) return 0;
