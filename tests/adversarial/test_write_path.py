@@ -370,4 +370,20 @@ for column in ("visits", "phi_count"):
              s.run(["merge", a, b, "-o", out]), 2, names=[a, b, "tables/0/" + column],
              leftovers_in=d, allowed=here)
 
+# Two orientations of one entry, each near INT64_MAX / 2 + 1: their sum, which pruning
+# (--max-per-table) ranks entries by, must not overflow (UBSan would abort on it).
+
+
+def both_orientations_half_max(f):
+    t = first_database(f)["tables"]["0"]
+    v = np.array(t["visits"][()])
+    v[0] = v[1] = INT64_MAX // 2 + 1
+    replace(t, "visits", v)
+
+
+a = forge(base, os.path.join(d, "halves.hdf"), both_orientations_half_max)
+out = os.path.join(d, "halves_pruned.hdf")
+s.expect("merge --max-per-table 1 of an entry whose orientations sum past INT64_MAX",
+         s.run(["merge", a, base, "-o", out, "--max-per-table", "1"]), 0)
+
 s.finish()

@@ -1,6 +1,7 @@
 #include "epc/db/builder.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 #include <string>
 
@@ -206,9 +207,13 @@ std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool ad
     std::iota(map.begin(), map.end(), 0);
     if (E <= K) continue;
     const int per = tb.symmetric() ? 2 : 1;
+    // Saturating: two orientations of a forged (or very long-lived) entry near INT64_MAX must
+    // not overflow; the order among such entries is immaterial.
     auto entry_visits = [&](int64_t e) {
       int64_t v = 0;
-      for (int k = 0; k < per; ++k) v += tb.visits[static_cast<std::size_t>(per * e + k)];
+      for (int k = 0; k < per; ++k)
+        if (__builtin_add_overflow(v, tb.visits[static_cast<std::size_t>(per * e + k)], &v))
+          return std::numeric_limits<int64_t>::max();
       return v;
     };
     // The most visited entry added since the previous call (ties: the newest) is admitted
