@@ -11,6 +11,7 @@
 #include "epc/db/database_data.hpp"
 #include "epc/dynamics/model.hpp"
 #include "epc/dynamics/vehicle.hpp"
+#include "epc/mpc/limits.hpp"
 #include "epc/mpc/problem.hpp"
 
 namespace epc::compiler {
@@ -48,9 +49,9 @@ struct PolytopicRow {
   std::vector<int> steps;  ///< empty = every step
 };
 
-/// The prediction steps a problem config may give [s]: below 0.1 ms the discrete input
-/// matrix rounds towards zero, above 10 s a multirotor's motion is not predicted at all.
-constexpr double kMinDt = 1e-4, kMaxDt = 10.0;
+/// The prediction steps a problem config may give [s]: the range the runtime accepts in an
+/// artifact (epc/mpc/limits.hpp, which says why).
+constexpr double kMinDt = kMinPredictionStep, kMaxDt = kMaxPredictionStep;
 /// Gravity a vehicle config may give [m/s^2]: any planet a multirotor flies on, not 0.
 constexpr double kMinGravity = 0.1, kMaxGravity = 100.0;
 

@@ -6,11 +6,11 @@
 
 namespace epc {
 
-/// Prediction step dt [s], the range a problem config may give (compiler/include/epc/
-/// compiler/config.hpp, kMinDt and kMaxDt, holds the same numbers): below 0.1 ms the
-/// zero-order-hold input matrix B = O(dt) rounds towards zero next to A = I + O(dt); above
-/// 10 s a multirotor's motion is not predicted at all. A stored dt outside it (1e20 stored
-/// A = 0 and B = 0) is refused. The shipped problems use 0.005, 0.025 and 0.1 s.
+/// Prediction step dt [s], also the range a problem config may give (the compiler's kMinDt
+/// and kMaxDt are these): below 0.1 ms the zero-order-hold input matrix B = O(dt) rounds
+/// towards zero next to A = I + O(dt); above 10 s a multirotor's motion is not predicted at
+/// all. A stored dt outside it (1e20 stored A = 0 and B = 0) is refused. The shipped problems
+/// use 0.005, 0.025 and 0.1 s.
 inline constexpr double kMinPredictionStep = 1e-4;
 inline constexpr double kMaxPredictionStep = 10.0;
 
