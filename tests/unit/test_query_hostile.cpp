@@ -57,9 +57,25 @@ compiler::ClosedLoopResult fly(const MpcProblem& p, const compiler::Trajectory& 
   return compiler::run_outer_loop_mpc(p, t, x0, o);
 }
 
+// The database of two recorded flights (every tick observed) with `limits` in place of the
+// artifact's magnitude limits (infinite: the rejection layer is off), and their ticks.
+Fixture fixture(DatabaseBuilder& b, const ClosedLoopResult& a, const ClosedLoopResult& c,
+                const ParameterLimits& limits) {
+  observe_all(b, a);
+  observe_all(b, c);
+  DatabaseData data = b.finish();
+  data.limits = limits;
+  std::string err;
+  Fixture f;
+  f.db = Database::create(std::move(data), &err);
+  EXPECT_TRUE(f.db) << err;
+  for (const auto* r : {&a, &c})
+    f.ticks.insert(f.ticks.end(), r->parameters.begin(), r->parameters.end());
+  return f;
+}
+
 // The fixed benchmark problem (input box +-5) explored on a circle and a line, as in
-// tests/bench/bench_query.cpp, with its 2 x 700 recorded ticks. `limits` replaces the
-// artifact's magnitude limits (infinite: the rejection layer is off).
+// tests/bench/bench_query.cpp, with its 2 x 700 recorded ticks.
 Fixture benchmark_fixture(const ParameterLimits& limits) {
   const compiler::VehicleConfig v =
       compiler::load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml");
@@ -69,21 +85,10 @@ Fixture benchmark_fixture(const ParameterLimits& limits) {
                                     "/datasets/problems/benchmark_double_integrator.yaml"),
       10));
   const MpcProblem p = b.finish().problem;
-  const ClosedLoopResult circle =
-      fly(p, CircleTrajectory(2.0, 2.0, 1.0, 14), test::start(2, 0, 1), 700, 0.02);
-  const ClosedLoopResult line = fly(p, BackAndForthLine(Vec3(0, 0, 1), Vec3(4, 0, 0), 1.2, 14),
-                                    test::start(0, 0, 1), 700, 0.02);
-  observe_all(b, circle);
-  observe_all(b, line);
-  DatabaseData data = b.finish();
-  data.limits = limits;
-  std::string err;
-  Fixture f;
-  f.db = Database::create(std::move(data), &err);
-  EXPECT_TRUE(f.db) << err;
-  for (const auto* r : {&circle, &line})
-    f.ticks.insert(f.ticks.end(), r->parameters.begin(), r->parameters.end());
-  return f;
+  return fixture(b, fly(p, CircleTrajectory(2.0, 2.0, 1.0, 14), test::start(2, 0, 1), 700, 0.02),
+                 fly(p, BackAndForthLine(Vec3(0, 0, 1), Vec3(4, 0, 0), 1.2, 14),
+                     test::start(0, 0, 1), 700, 0.02),
+                 limits);
 }
 
 // The default outer-loop problem (three blocks, two sign-symmetric shared tables) explored on
@@ -91,21 +96,10 @@ Fixture benchmark_fixture(const ParameterLimits& limits) {
 Fixture default_fixture(const ParameterLimits& limits) {
   DatabaseBuilder b(test::base_data(10));
   const MpcProblem p = b.finish().problem;
-  const ClosedLoopResult circle =
-      test::fly(p, CircleTrajectory(2.0, 3.0, 1.0, 8), test::start(2, 0, 1), 800);
-  const ClosedLoopResult line = test::fly(
-      p, BackAndForthLine(Vec3(0, 0, 1), Vec3(3, 1, 0.5), 1.6, 8), test::start(0, 0, 1), 800);
-  observe_all(b, circle);
-  observe_all(b, line);
-  DatabaseData data = b.finish();
-  data.limits = limits;
-  std::string err;
-  Fixture f;
-  f.db = Database::create(std::move(data), &err);
-  EXPECT_TRUE(f.db) << err;
-  for (const auto* r : {&circle, &line})
-    f.ticks.insert(f.ticks.end(), r->parameters.begin(), r->parameters.end());
-  return f;
+  return fixture(b, test::fly(p, CircleTrajectory(2.0, 3.0, 1.0, 8), test::start(2, 0, 1), 800),
+                 test::fly(p, BackAndForthLine(Vec3(0, 0, 1), Vec3(3, 1, 0.5), 1.6, 8),
+                           test::start(0, 0, 1), 800),
+                 limits);
 }
 
 ParameterLimits no_limits() {
