@@ -47,7 +47,8 @@ InnerExplorationResult explore_inner(const DatabaseData& outer, const DatabaseDa
         auto ctl = std::make_shared<AttitudeMpcController>(inner, ao);
         const auto plants = rigid_body_plants(vehicle, plant.simulator, [ctl] { return ctl; });
         const auto pl = plants->make(stream);
-        fliers[static_cast<std::size_t>(w)]->fly(*traj, *pl, settings.flight, stream);
+        // A signal stops the flight at its next tick; everything flown is then discarded.
+        fliers[static_cast<std::size_t>(w)]->fly(*traj, *pl, settings.flight, stream, cancel);
         Flown& f = flown[static_cast<std::size_t>(i)];
         f.content = ctl->experience();
         f.counters = ctl->counters();
