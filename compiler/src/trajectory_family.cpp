@@ -61,6 +61,8 @@ const char* to_string(TrajectoryKind kind) {
       return "lemniscate";
     case TrajectoryKind::kCsv:
       return "csv";
+    case TrajectoryKind::kStochastic:
+      return "stochastic";
   }
   return "unknown";
 }
@@ -89,6 +91,17 @@ TrajectoryFamily::TrajectoryFamily(TrajectoryFamilySpec spec) : spec_(std::move(
       if (spec_.steps.lo < 1 || spec_.steps.hi < spec_.steps.lo)
         bad("steps need a count range with 1 <= lo <= hi");
       break;
+    case TrajectoryKind::kStochastic: {
+      const StochasticSpec& q = spec_.stochastic;
+      if (!(0 < q.speed_lo && q.speed_lo <= q.speed_hi) ||
+          !(0 <= q.vertical_lo && q.vertical_lo <= q.vertical_hi) ||
+          !(0 < q.band_lo && q.band_lo <= q.band_hi) ||
+          !(1 <= q.components_lo && q.components_lo <= q.components_hi) ||
+          !(q.max_acceleration > 0) || !(q.ramp > 0))
+        bad("a stochastic family needs positive speed, band, max_acceleration and ramp, at "
+            "least 1 component, and lo <= hi in each range");
+      break;
+    }
     default:
       break;
   }
@@ -205,6 +218,18 @@ std::unique_ptr<Trajectory> TrajectoryFamily::build(int i, std::string* descript
       os << " steps=" << n << " flight=" << traj->duration() << "s";
       break;
     }
+    case TrajectoryKind::kStochastic: {
+      const double cx = s.center_x.draw(rng);
+      const double cy = s.center_y.draw(rng);
+      const double height = s.height.draw(rng);
+      const double yaw = s.yaw.draw(rng);
+      double speed = 0, scale = 1;
+      traj = std::make_unique<StochasticTrajectory>(StochasticTrajectory::draw(
+          s.stochastic, rng, Vec3(cx, cy, height), s.duration, yaw, &speed, &scale));
+      os << " speed=" << speed << " scale=" << scale << " start=(" << cx << "," << cy << ","
+         << height << ") yaw=" << yaw;
+      break;
+    }
     case TrajectoryKind::kCsv: {
       const std::string& file = s.files[static_cast<std::size_t>(i)];
       os << " " << file;
@@ -215,6 +240,22 @@ std::unique_ptr<Trajectory> TrajectoryFamily::build(int i, std::string* descript
       traj = std::make_unique<CsvTrajectory>(CsvTrajectory::load(file, s.csv));
       break;
     }
+  }
+  if (s.recorded.enabled) {
+    // A stream of its own: the member's shape is the same with and without the block.
+    SplitMix64 noise = member_stream(s.seed ^ 0x7265636f72646564ULL, i);
+    CsvOptions csv;
+    csv.limits = s.limits;
+    std::string what;
+    try {
+      traj =
+          std::make_unique<CsvTrajectory>(record(*traj, s.recorded, noise, csv, os.str(), &what));
+    } catch (const CsvError& e) {
+      // A log past the family's limits (rows, step, magnitudes): a bad spec, not a bad file.
+      throw std::invalid_argument(std::string("recorded log ") + e.what() +
+                                  " (the family's 'recorded' rate or its 'limits' block)");
+    }
+    os << what;
   }
   if (traj->duration() > s.limits.max_duration) {
     std::ostringstream why;

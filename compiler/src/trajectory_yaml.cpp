@@ -109,6 +109,48 @@ ReferenceLimits read_limits(const YamlReader& f) {
   return l;
 }
 
+// The keys of a stochastic family (StochasticSpec; docs/trajectories.md).
+void read_stochastic(const YamlReader& f, StochasticSpec& q) {
+  const Range speed = read_range(f, "speed", {q.speed_lo, q.speed_hi}, Sign::kPositive);
+  const Range vertical =
+      read_range(f, "vertical_speed", {q.vertical_lo, q.vertical_hi}, Sign::kNonNegative);
+  const Range band = read_range(f, "band", {q.band_lo, q.band_hi}, Sign::kPositive);
+  const IntRange comps = read_int_range(f, "components", {q.components_lo, q.components_hi}, 1);
+  q.speed_lo = speed.lo;
+  q.speed_hi = speed.hi;
+  q.vertical_lo = vertical.lo;
+  q.vertical_hi = vertical.hi;
+  q.band_lo = band.lo;
+  q.band_hi = band.hi;
+  q.components_lo = comps.lo;
+  q.components_hi = comps.hi;
+  q.max_acceleration = read_number(f, "max_acceleration", q.max_acceleration, Sign::kPositive);
+  q.ramp = read_number(f, "ramp", q.ramp, Sign::kPositive);
+}
+
+// The `recorded:` block of a non-csv family (RecordedSpec; docs/trajectories.md).
+RecordedSpec read_recorded(const YamlReader& r) {
+  if (!r.is_map()) r.fail("a mapping with rate, position_noise and yaw_noise");
+  r.allow_only({"rate", "position_noise", "yaw_noise"});
+  RecordedSpec q;
+  q.enabled = true;
+  const Range rate = read_range(r, "rate", {q.rate_lo, q.rate_hi}, Sign::kPositive);
+  const Range noise = read_range(r, "position_noise", {q.position_noise_lo, q.position_noise_hi},
+                                 Sign::kNonNegative);
+  const Range yaw =
+      read_range(r, "yaw_noise", {q.yaw_noise_lo, q.yaw_noise_hi}, Sign::kNonNegative);
+  // Below 1 Hz a log no longer samples a multirotor's motion (and a short flight would
+  // have fewer than the 4 rows the CSV import needs).
+  if (rate.lo < 1) r.at("rate").fail("a rate of at least 1 Hz");
+  q.rate_lo = rate.lo;
+  q.rate_hi = rate.hi;
+  q.position_noise_lo = noise.lo;
+  q.position_noise_hi = noise.hi;
+  q.yaw_noise_lo = yaw.lo;
+  q.yaw_noise_hi = yaw.hi;
+  return q;
+}
+
 std::string normalized_path_from(const std::string& base_dir, const std::string& file) {
   return std::filesystem::path(path_from(base_dir, file)).lexically_normal().string();
 }
@@ -119,9 +161,9 @@ TrajectoryKind read_kind(const YamlReader& f) {
   for (TrajectoryKind k :
        {TrajectoryKind::kCircle, TrajectoryKind::kLine, TrajectoryKind::kPolynomial,
         TrajectoryKind::kRandomWaypoints, TrajectoryKind::kStep, TrajectoryKind::kLemniscate,
-        TrajectoryKind::kCsv})
+        TrajectoryKind::kCsv, TrajectoryKind::kStochastic})
     if (s == to_string(k)) return k;
-  v.fail("one of circle, line, polynomial, random_waypoints, step, lemniscate, csv");
+  v.fail("one of circle, line, polynomial, random_waypoints, step, lemniscate, csv, stochastic");
 }
 
 TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_dir) {
@@ -130,31 +172,36 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
   s.kind = read_kind(f);
   switch (s.kind) {
     case TrajectoryKind::kCircle:
-      f.allow_only({"family", "limits", "count", "seed", "duration", "radius", "speed", "height",
-                    "center_x", "center_y", "yaw_mode", "yaw"});
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "radius", "speed",
+                    "height", "center_x", "center_y", "yaw_mode", "yaw"});
       break;
     case TrajectoryKind::kLemniscate:
-      f.allow_only({"family", "limits", "count", "seed", "duration", "size", "period", "height",
-                    "center_x", "center_y", "yaw_mode", "yaw"});
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "size", "period",
+                    "height", "center_x", "center_y", "yaw_mode", "yaw"});
       break;
     case TrajectoryKind::kLine:
-      f.allow_only({"family", "limits", "count", "seed", "duration", "length", "direction", "climb",
-                    "segment_time", "start_x", "start_y", "height", "yaw"});
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "length",
+                    "direction", "climb", "segment_time", "start_x", "start_y", "height", "yaw"});
       break;
     case TrajectoryKind::kRandomWaypoints:
-      f.allow_only({"family", "limits", "count", "seed", "duration", "waypoints", "box",
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "waypoints", "box",
                     "max_speed", "max_acceleration", "yaw"});
       break;
     case TrajectoryKind::kStep:
-      f.allow_only(
-          {"family", "limits", "count", "seed", "duration", "steps", "box", "hold", "yaw"});
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "steps", "box",
+                    "hold", "yaw"});
       break;
     case TrajectoryKind::kPolynomial:
-      f.allow_only({"family", "limits", "count", "seed", "duration", "waypoints", "segment_times",
-                    "max_speed", "max_acceleration", "jitter"});
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "waypoints",
+                    "segment_times", "max_speed", "max_acceleration", "jitter"});
       break;
     case TrajectoryKind::kCsv:
       f.allow_only({"family", "limits", "files", "cutoff_hz"});
+      break;
+    case TrajectoryKind::kStochastic:
+      f.allow_only({"family", "limits", "recorded", "count", "seed", "duration", "speed",
+                    "vertical_speed", "band", "components", "max_acceleration", "ramp", "center_x",
+                    "center_y", "height", "yaw"});
       break;
   }
 
@@ -217,6 +264,8 @@ TrajectoryFamilySpec read_family(const YamlReader& f, const std::string& base_di
   s.max_acceleration = read_number(f, "max_acceleration", s.max_acceleration, Sign::kPositive);
   s.jitter = read_number(f, "jitter", s.jitter, Sign::kNonNegative);
 
+  if (s.kind == TrajectoryKind::kStochastic) read_stochastic(f, s.stochastic);
+  if (f.has("recorded")) s.recorded = read_recorded(f.at("recorded"));
   if (s.kind == TrajectoryKind::kRandomWaypoints) {
     s.waypoints = read_int_range(f, "waypoints", s.waypoints, 2);
   } else if (s.kind == TrajectoryKind::kPolynomial) {
@@ -258,8 +307,9 @@ std::vector<TrajectoryFamily> load_trajectory_families(const YamlReader& seq,
       // member is planned once here, so that one past limits.max_duration fails now, not
       // hours into a build. csv members are read by the build's own check.
       const TrajectoryKind k = out.back().spec().kind;
+      // Recorded-style members are made once too: their log must pass the CSV limits.
       if (k == TrajectoryKind::kPolynomial || k == TrajectoryKind::kRandomWaypoints ||
-          k == TrajectoryKind::kStep)
+          k == TrajectoryKind::kStep || out.back().spec().recorded.enabled)
         for (int m = 0; m < out.back().count(); ++m) out.back().describe(m);
     } catch (const std::invalid_argument& e) {
       std::ostringstream os;

@@ -1,6 +1,7 @@
 # Held-out evaluation set of the default build: seeds the exploration never used, a family
 # it never flew (lemniscate), the report's rest-to-rest examples, and recorded-style logs
-# (positions and yaw only, 20 Hz and 100 Hz, synthetic: see datasets/trajectories/).
+# (positions and yaw only, 20 Hz and 100 Hz, synthetic: see datasets/trajectories/; and
+# families flown as noisy 10-50 Hz logs through the CSV import, `recorded:`).
 seed: 9001
 flight:
   settle_time: 1.0
@@ -41,5 +42,23 @@ trajectories:
     waypoints: [[0, 0, 1], [0, 2.5, 1]]
     segment_times: [1.3]
     duration: 5
+  - family: random_waypoints   # as logs: 10-50 Hz, mm..cm noise, through the CSV import
+    count: 4
+    seed: 9106
+    waypoints: [4, 7]
+    box: {x: [-8, 8], y: [-8, 8], z: [0.5, 4]}
+    max_speed: 4.0
+    max_acceleration: 8.0
+    duration: 20
+    recorded: {rate: [10, 50], position_noise: [0.001, 0.02], yaw_noise: [0.002, 0.02]}
+  - family: circle             # fast climbing-free circles as 10-20 Hz logs
+    count: 3
+    seed: 9107
+    radius: [2.0, 6.0]
+    speed: [2.0, 5.0]
+    height: [1.0, 3.0]
+    yaw_mode: velocity
+    duration: 20
+    recorded: {rate: [10, 20], position_noise: [0.002, 0.02], yaw_noise: [0.005, 0.02]}
   - family: csv
     files: [../trajectories/synthetic_flight_20hz.csv, ../trajectories/synthetic_flight_100hz.csv]

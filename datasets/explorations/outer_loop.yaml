@@ -1,5 +1,9 @@
 # Exploration of the default outer-loop database (report Alg. 3): what is flown, through
 # which simulation, and when to stop. Families and their keys: docs/trajectories.md.
+# Besides the named shapes it flies what flown references do: band-limited random motion
+# (stochastic) past the velocity bound for tens of seconds, references as noisy 10-100 Hz
+# logs through the CSV import (recorded), and starts metres and bound-saturating speeds
+# away from the reference. What each buys: docs/RESULTS.md, "Coverage that transfers".
 simulator:
   plant: rigid_body          # nonlinear rigid body, attitude PD, rotor saturation
   physics_rate: 1000         # Hz, RK4
@@ -11,13 +15,12 @@ simulator:
   noise: {position: 0.005, velocity: 0.02}   # state-estimate noise (1 sigma)
 flight:
   settle_time: 1.5           # s flown after the reference ends
-  initial_position_offset: 0.5   # m, uniform per axis
-  initial_velocity_offset: 0.8   # m/s, uniform per axis
-stop:
-  target_coverage: 0.99995   # over the last coverage_window ticks
-  coverage_window: 200000
-  min_trajectories: 400
-max_controllers_per_table: 100   # least visited pruned at the end
+  initial_position_offset: 3.0   # m, uniform per axis: a take-off or a hand-over far away
+  initial_velocity_offset: 2.0   # m/s, uniform per axis: past the 1.65 m/s bound
+# No stop rule: coverage over the exploration's own families says nothing about the states
+# flown references reach (it stopped the previous 930-trajectory list after 713 at
+# 99.995 %); every trajectory of the list is flown.
+max_controllers_per_table: 1000  # least visited pruned at the end
 checkpoint_interval: 30      # s
 trajectories:
   - family: circle
@@ -77,3 +80,44 @@ trajectories:
     segment_times: [1.5, 1.3, 1.5]
     jitter: 1.5
     duration: 8
+  - family: stochastic     # band-limited random motion, 0.5-8 m/s rms, long
+    count: 150
+    seed: 108
+    speed: [0.5, 8.0]
+    vertical_speed: [0.1, 1.0]
+    band: [0.02, 0.5]
+    components: [4, 8]
+    max_acceleration: 12
+    height: [1, 4]
+    duration: 60
+  - family: stochastic     # the same statistics, as recorded logs (10-100 Hz, noise)
+    count: 100
+    seed: 109
+    speed: [0.5, 8.0]
+    vertical_speed: [0.1, 1.0]
+    band: [0.02, 0.5]
+    components: [4, 8]
+    max_acceleration: 12
+    height: [1, 4]
+    duration: 60
+    recorded: {rate: [10, 100], position_noise: [0.001, 0.03], yaw_noise: [0.002, 0.03]}
+  - family: random_waypoints   # fast, as recorded logs
+    count: 100
+    seed: 110
+    waypoints: [3, 6]
+    box: {x: [-10, 10], y: [-10, 10], z: [0.5, 6]}
+    max_speed: 5.0
+    max_acceleration: 12.0
+    duration: 15
+    recorded: {rate: [10, 100], position_noise: [0.001, 0.03], yaw_noise: [0.002, 0.03]}
+  - family: stochastic     # aggressive: reference accelerations past the input bound, fast climbs
+    count: 100
+    seed: 111
+    speed: [3.0, 9.0]
+    vertical_speed: [0.5, 2.5]
+    band: [0.05, 0.8]
+    components: [3, 6]
+    max_acceleration: 30
+    height: [1, 4]
+    duration: 40
+    recorded: {rate: [10, 100], position_noise: [0.001, 0.03], yaw_noise: [0.002, 0.03]}

@@ -13,6 +13,8 @@
 #include "epc/compiler/trajectory.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/compiler/trajectory_polynomial.hpp"
+#include "epc/compiler/trajectory_recorded.hpp"
+#include "epc/compiler/trajectory_stochastic.hpp"
 
 namespace epc::compiler {
 
@@ -65,9 +67,11 @@ enum class TrajectoryKind {
   kRandomWaypoints,
   kStep,
   kLemniscate,
-  kCsv
+  kCsv,
+  kStochastic
 };
-/// "circle", "line", "polynomial", "random_waypoints", "step", "lemniscate", "csv".
+/// "circle", "line", "polynomial", "random_waypoints", "step", "lemniscate", "csv",
+/// "stochastic".
 const char* to_string(TrajectoryKind kind);
 
 /// What a family draws. Each kind reads the fields listed with it; docs/trajectories.md
@@ -105,6 +109,12 @@ struct TrajectoryFamilySpec {
   std::vector<double> segment_times;
   double jitter = 0;
 
+  // stochastic: start (center_x, center_y, height), yaw, and the motion's statistics
+  StochasticSpec stochastic;
+
+  // every kind but csv: members as recorded logs (trajectory_recorded.hpp), when enabled
+  RecordedSpec recorded;
+
   // csv: one member per file, in order
   std::vector<std::string> files;
   CsvOptions csv;
@@ -124,7 +134,8 @@ class TrajectoryFamily {
   const TrajectoryFamilySpec& spec() const { return spec_; }
   /// Member i (0 <= i < count(), else std::out_of_range): a pure function of (spec, i).
   /// csv members read their file each time (CsvError when it is bad). Throws
-  /// std::invalid_argument for a member that flies longer than limits.max_duration.
+  /// std::invalid_argument for a member that flies longer than limits.max_duration, and for
+  /// a recorded-style member whose log does not pass the CSV import's limits.
   std::unique_ptr<Trajectory> make(int i) const;
   /// One line naming member i and the parameters it drew, e.g.
   /// "circle[3] radius=1.82 speed=0.91 height=1.37 center=(0,0) yaw=constant 0".
