@@ -96,7 +96,9 @@ TEST(StochasticTrajectory, MembersAreReproducibleAndIndependentOfTheCount) {
     EXPECT_EQ(ra.p, rb.p) << i;
     EXPECT_EQ(ra.s, rb.s) << i;
     EXPECT_GT((ra.p - c.make(i)->sample(12.3).p).norm(), 1e-3) << i;
-    if (i > 0) EXPECT_GT((ra.p - a.make(i - 1)->sample(12.3).p).norm(), 1e-3) << i;
+    if (i > 0) {
+      EXPECT_GT((ra.p - a.make(i - 1)->sample(12.3).p).norm(), 1e-3) << i;
+    }
   }
 }
 
