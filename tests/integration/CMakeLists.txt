@@ -24,7 +24,7 @@ endif()
 # test config. One entry per mode, each well under two minutes even in a sanitizer build;
 # they share no files (each mode cleans and uses build_cli/MODE).
 if(TARGET epc)
-  foreach(mode IN ITEMS determinism interrupt shards errors)
+  foreach(mode IN ITEMS determinism interrupt shards errors references)
     string(SUBSTRING ${mode} 0 1 first)
     string(TOUPPER ${first} first)
     string(SUBSTRING ${mode} 1 -1 rest)

@@ -5,12 +5,12 @@
 # merge, config errors that name file:line and key, help texts and the build summary.
 #
 # usage: test_build_cli.sh EPC SOURCE_DIR WORK_DIR [MODE...]
-#   MODE: determinism, interrupt, shards, errors, or all (default). Each mode works in its
+#   MODE: determinism, interrupt, shards, errors, references, or all (default). Each mode works in its
 #   own WORK_DIR/MODE, cleaned at its start, so the modes can run as separate CTest entries.
 set -u -o pipefail
 
 if [ $# -lt 3 ]; then
-  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|all]..." >&2
+  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|references|all]..." >&2
   exit 2
 fi
 EPC=$1
@@ -444,18 +444,116 @@ mode_errors() {
   pass "summary: coverage, fallback calls, candidates per hit, controllers; plain progress lines"
 }
 
+# ---------------------------------------------------------------------------------------
+# 5. --add-references: a user's logs explored after the config's families.
+# coverage_of NAME: the percentage of the first run line of `epc report`'s stdout in $D/NAME.out.
+coverage_of() {
+  sed -n 's/.* coverage \([0-9.]*\)%.*/\1/p' "$D/$1.out" | head -n 1
+}
+
+# stat_of ARTIFACT NAME: the value of statistic NAME of database outer_loop (h5dump; the
+# names are NUL-padded).
+stat_of() {
+  local g=/databases/outer_loop/statistics
+  paste -d' ' \
+    <(h5dump -y -w0 -d $g/names "$1" | sed -n '/DATA {/,/}/p' | sed '1d;$d' | tr ',' '\n' |
+      sed 's/^ *"\([^"\\]*\).*/\1/;/^ *$/d') \
+    <(h5dump -y -w0 -d $g/values "$1" | sed -n '/DATA {/,/}/p' | sed '1d;$d' | tr ',' '\n' |
+      sed 's/^ *//;/^ *$/d') | awk -v k="$2" '$1 == k { print $2 }'
+}
+
+mode_references() {
+  make_dir references
+  local logs=$SRC/datasets/trajectories
+  run plain build "$CONFIG" -o "$D/plain.h5" --threads 2 --no-evaluation -q
+  expect_rc plain 0 "build without --add-references"
+  run ref1 build "$CONFIG" -o "$D/ref1.h5" --threads 1 --no-evaluation --add-references "$logs/"
+  expect_rc ref1 0 "build --add-references $logs/ --threads 1"
+  run ref2 build "$CONFIG" -o "$D/ref2.h5" --threads 2 --no-evaluation -q --add-references "$logs/"
+  expect_rc ref2 0 "build --add-references $logs/ --threads 2"
+  same "$D/ref1.h5" "$D/ref2.h5" "--add-references (--threads 1 vs --threads 2)"
+  cmp -s "$D/plain.h5" "$D/ref1.h5" && fail "--add-references: the same artifact as without"
+  # Two committed logs: two more trajectories than the plain build, and the recorded count.
+  local n0 n1
+  n0=$(sed -n 's/.*: \([0-9]*\) trajectories (shard.*/\1/p' "$D/ref1.err")
+  run plainv build "$CONFIG" -o "$D/plainv.h5" --threads 2 --no-evaluation
+  expect_rc plainv 0 "build without --add-references (summary)"
+  n1=$(sed -n 's/.*: \([0-9]*\) trajectories (shard.*/\1/p' "$D/plainv.err")
+  [ -n "$n0" ] && [ -n "$n1" ] && [ "$n0" -eq $((n1 + 2)) ] ||
+    fail "--add-references of 2 logs: $n0 trajectories, expected $n1 + 2"
+  local added
+  added=$(stat_of "$D/ref1.h5" exploration.added_references)
+  [ "$added" = 2 ] ||
+    fail "--add-references of 2 logs: statistic exploration.added_references is '$added'"
+  pass "references: --add-references DIR is thread-independent, changes the artifact, 2 logs"
+
+  # A fast log the families cover badly is covered better once it is explored.
+  python3 - "$D/fast.csv" <<'PY'
+import math, sys
+with open(sys.argv[1], "w") as f:
+    f.write("t,px,py,pz\n")
+    for k in range(1201):
+        t = k * 0.01
+        f.write(f"{t:.2f},{2.5 * math.cos(2 * t):.5f},{2.5 * math.sin(2 * t):.5f},1.5\n")
+PY
+  run fastdb build "$CONFIG" -o "$D/fast.h5" --threads 2 --no-evaluation -q \
+    --add-references "$D/fast.csv"
+  expect_rc fastdb 0 "build --add-references fast.csv"
+  local without with
+  run rep_without report "$D/plain.h5" --eval "$D/fast.csv" -o "$D/rep_without" --no-figures \
+    --threads 2
+  expect_rc rep_without 0 "epc report of the fast log, without it explored"
+  run rep_with report "$D/fast.h5" --eval "$D/fast.csv" -o "$D/rep_with" --no-figures --threads 2
+  expect_rc rep_with 0 "epc report of the fast log, with it explored"
+  without=$(coverage_of rep_without)
+  with=$(coverage_of rep_with)
+  python3 -c "import sys; sys.exit(not (float('$with') > float('$without') + 5))" ||
+    fail "--add-references: fast log coverage $with% with it, $without% without"
+  # A log the families already cover well is covered no worse.
+  run rep_w100 report "$D/ref1.h5" --eval "$logs/synthetic_flight_100hz.csv" -o "$D/rep_w100" \
+    --no-figures --threads 2
+  run rep_o100 report "$D/plain.h5" --eval "$logs/synthetic_flight_100hz.csv" -o "$D/rep_o100" \
+    --no-figures --threads 2
+  local w100 o100
+  w100=$(coverage_of rep_w100)
+  o100=$(coverage_of rep_o100)
+  python3 -c "import sys; sys.exit(not (float('$w100') >= float('$o100')))" ||
+    fail "--add-references: committed log coverage $w100% with it, $o100% without"
+  pass "references: fast log $without% -> $with%, committed log $o100% -> $w100%"
+
+  # Bad inputs: rc 2 naming the file, before any flight, nothing written.
+  mkdir -p "$D/empty"
+  mkfifo "$D/fifo.csv"
+  printf 't,x,y,z\n0,1,2,3\n' >"$D/malformed.csv"
+  local bad name
+  for bad in "$D/missing.csv" "$D/empty" "$D/fifo.csv" "$D/malformed.csv"; do
+    name=$(basename "$bad" .csv)
+    run bad_$name build "$CONFIG" -o "$D/bad_$name.h5" --no-evaluation --add-references "$bad"
+    expect_rc bad_$name 2 "--add-references $bad"
+    expect_grep bad_$name err "$bad" "--add-references $bad"
+    [ -e "$D/bad_$name.h5" ] && fail "--add-references $bad: an artifact was written"
+    [ -e "$D/bad_$name.h5.checkpoint" ] && fail "--add-references $bad: a checkpoint was left"
+  done
+  run bad_out build "$CONFIG" -o "$D/fast.csv" --no-evaluation --add-references "$D/fast.csv"
+  expect_rc bad_out 2 "--add-references with the log as the output"
+  expect_grep bad_out err "$D/fast.csv" "--add-references with the log as the output"
+  pass "references: missing, empty folder, FIFO, malformed CSV and log-as-output refused (rc 2)"
+}
+
 for mode in "${MODES[@]}"; do
   case $mode in
     determinism) mode_determinism ;;
     interrupt) mode_interrupt ;;
     shards) mode_shards ;;
     errors) mode_errors ;;
+    references) mode_references ;;
     all)
       rm -rf "$WORK"
       mode_determinism
       mode_interrupt
       mode_shards
       mode_errors
+      mode_references
       ;;
     *) fail "unknown mode '$mode'" ;;
   esac

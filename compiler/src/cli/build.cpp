@@ -59,7 +59,8 @@ struct BuildOptions {
   bool no_evaluation = false;
   std::string checkpoint;
   double checkpoint_interval = 0;
-  std::string name;  // empty: the problem's model name
+  std::string name;                     // empty: the problem's model name
+  std::vector<std::string> references;  // --add-references: CSV logs or folders of them
 };
 
 BuildOptions g_build;
@@ -125,7 +126,8 @@ int run_build(const BuildOptions& o) {
   // The outputs before anything is read or flown: a missing folder, a device or folder at
   // the output, or an output that is an input would otherwise surface after the build.
   if (!outputs_usable(o.output, ckpt, {o.config})) return 2;
-  const BuildConfig cfg = load_build_config(o.config);
+  BuildConfig cfg = load_build_config(o.config);
+  const int added_references = add_reference_logs(cfg, o.references);
   if (!outputs_usable(o.output, ckpt, build_inputs(cfg))) return 2;
   ExplorationSettings settings = cfg.settings;
   settings.seed = o.seed;
@@ -222,6 +224,8 @@ int run_build(const BuildOptions& o) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - explore_start).count();
 
   DatabaseData data = ex.finish();
+  if (added_references > 0)
+    data.statistics.emplace_back("exploration.added_references", added_references);
   record_plant(cfg.plant, data);
   record_feedforward(cfg.project.problem.feedforward, data);
   std::vector<DatabaseData> databases{data};
@@ -379,6 +383,11 @@ void register_build(CLI::App& app) {
       ->check(FiniteNumber(0, 1e9, true));
   sub->add_option("--name", g_build.name,
                   "Name of the database inside the artifact (default: the problem's model)");
+  sub->add_option("--add-references", g_build.references,
+                  "Also explore these logs (a CSV file, or a folder whose *.csv are taken in "
+                  "name order), flown after the config's families; repeatable")
+      ->expected(1)
+      ->take_all();
   sub->add_flag("--no-evaluation", g_build.no_evaluation,
                 "Skip the held-out evaluation after the build");
   sub->add_flag("-q,--quiet", g_build.quiet, "No progress and no summary");

@@ -1,5 +1,6 @@
 #include "epc/compiler/explore/build_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include "../trajectory_yaml.hpp"
 #include "../yaml_reader.hpp"
 #include "build_yaml.hpp"
+#include "epc/io/output_file.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -256,6 +258,43 @@ BuildConfig load_build_config(const std::string& path) {
   }
   c.digest = h;
   return c;
+}
+
+int add_reference_logs(BuildConfig& config, const std::vector<std::string>& paths) {
+  namespace fs = std::filesystem;
+  TrajectoryFamilySpec spec;
+  spec.kind = TrajectoryKind::kCsv;
+  for (const std::string& path : paths) {
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+      // Every *.csv entry, not only regular files: a FIFO or folder of that name is refused
+      // below by name instead of being skipped silently.
+      std::vector<std::string> files;
+      for (const auto& entry : fs::directory_iterator(path, ec))
+        if (entry.path().extension() == ".csv") files.push_back(entry.path().string());
+      if (ec)
+        throw ConfigError(path + ": --add-references: cannot list the folder (" + ec.message() +
+                          ")");
+      if (files.empty())
+        throw ConfigError(path +
+                          ": --add-references: expected a CSV file or a folder of CSV files; "
+                          "the folder holds no .csv file");
+      std::sort(files.begin(), files.end());
+      spec.files.insert(spec.files.end(), files.begin(), files.end());
+    } else {
+      spec.files.push_back(path);
+    }
+  }
+  if (spec.files.empty()) return 0;
+  for (const std::string& file : spec.files)
+    if (const std::string bad = io::check_input_file(file); !bad.empty())
+      throw ConfigError(file + ": --add-references: " + bad + " (expected a CSV reference log)");
+  spec.count = static_cast<int>(spec.files.size());
+  std::vector<TrajectoryFamily> added{TrajectoryFamily(spec)};
+  check_csv_members(added);
+  digest_families(config.digest, added);
+  config.trajectories.push_back(std::move(added.front()));
+  return spec.count;
 }
 
 EvaluationConfig load_evaluation_config(const std::string& path, const FlightOptions& flight) {

@@ -53,6 +53,12 @@ struct BuildConfig {
 
 BuildConfig load_build_config(const std::string& path);
 
+/// `epc build --add-references`: the user's logs (each a CSV file, or a folder whose `*.csv`
+/// are taken sorted by name) appended to `config` as one last csv family, each file read
+/// once now (a bad one is a ConfigError naming it) and digested into `config.digest`.
+/// Returns the number of logs added; none for an empty `paths`.
+int add_reference_logs(BuildConfig& config, const std::vector<std::string>& paths);
+
 /// An evaluation-set file: `seed`, `flight` (defaults: `flight` here) and `trajectories`.
 EvaluationConfig load_evaluation_config(const std::string& path, const FlightOptions& flight);
 
