@@ -538,6 +538,21 @@ PY
   expect_rc bad_out 2 "--add-references with the log as the output"
   expect_grep bad_out err "$D/fast.csv" "--add-references with the log as the output"
   pass "references: missing, empty folder, FIFO, malformed CSV and log-as-output refused (rc 2)"
+
+  # The held-out coverage with its bootstrap interval, in the summary and in the artifact.
+  run eval build "$CONFIG" -o "$D/eval.h5" --threads 2
+  expect_rc eval 0 "build with the held-out evaluation"
+  expect_grep eval out "(95% CI " "build summary"
+  expect_grep eval out "bootstrap over 5 trajectories" "build summary"
+  local c lo hi
+  c=$(stat_of "$D/eval.h5" evaluation.coverage)
+  lo=$(stat_of "$D/eval.h5" evaluation.coverage_ci_low)
+  hi=$(stat_of "$D/eval.h5" evaluation.coverage_ci_high)
+  python3 -c "import sys; sys.exit(not (0 < float('$lo') <= float('$c') <= float('$hi') <= 1))" ||
+    fail "evaluation statistics: coverage '$c' not within its interval '$lo'-'$hi'"
+  run eval_valid validate "$D/eval.h5"
+  expect_rc eval_valid 0 "epc validate of the artifact written again with the evaluation"
+  pass "evaluation: coverage $c within its 95% interval $lo-$hi, stored in the artifact"
 }
 
 for mode in "${MODES[@]}"; do

@@ -359,3 +359,69 @@ TEST(Exploration, EvaluationOfTheExploredSetHitsAndMatchesTheQp) {
 
 }  // namespace
 }  // namespace epc::compiler
+
+namespace {
+
+// An evaluation of `n` flights of `queries` ticks each with the given hits.
+epc::compiler::EvaluationResult evaluation_of(const std::vector<long>& hits, long queries) {
+  epc::compiler::EvaluationResult r;
+  for (std::size_t k = 0; k < hits.size(); ++k) {
+    epc::compiler::TrajectoryEvaluation t;
+    t.name = "t" + std::to_string(k);
+    t.queries = queries;
+    t.hits = hits[k];
+    r.queries += t.queries;
+    r.hits += t.hits;
+    r.trajectories.push_back(t);
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST(CoverageInterval, IdenticalTrajectoriesGiveAPoint) {
+  const auto r = evaluation_of(std::vector<long>(20, 990), 1000);
+  const auto ci = epc::compiler::coverage_interval(r);
+  EXPECT_EQ(ci.trajectories, 20);
+  EXPECT_EQ(ci.resamples, 2000);
+  EXPECT_DOUBLE_EQ(ci.low, 0.99);
+  EXPECT_DOUBLE_EQ(ci.high, 0.99);
+}
+
+TEST(CoverageInterval, ContainsTheEstimateAndIsDeterministic) {
+  std::vector<long> hits;
+  for (int k = 0; k < 30; ++k) hits.push_back(900 + (k * 37) % 100);
+  const auto r = evaluation_of(hits, 1000);
+  const auto a = epc::compiler::coverage_interval(r);
+  const auto b = epc::compiler::coverage_interval(r);
+  EXPECT_LT(a.low, r.coverage());
+  EXPECT_GT(a.high, r.coverage());
+  EXPECT_EQ(a.low, b.low);
+  EXPECT_EQ(a.high, b.high);
+  // Another seed draws other resamples: the ends move, but only a little.
+  const auto c = epc::compiler::coverage_interval(r, 2000, 0.95, 7);
+  EXPECT_NE(a.low, c.low);
+  EXPECT_NEAR(a.low, c.low, 0.005);
+}
+
+TEST(CoverageInterval, WidensWhenOneTrajectoryIsMuchWorse) {
+  std::vector<long> hits(20, 990);
+  hits[3] = 995;
+  hits[11] = 985;
+  const auto even = epc::compiler::coverage_interval(evaluation_of(hits, 1000));
+  hits[7] = 400;
+  const auto r = evaluation_of(hits, 1000);
+  const auto worse = epc::compiler::coverage_interval(r);
+  EXPECT_GT(worse.high - worse.low, 10 * (even.high - even.low));
+  EXPECT_LE(worse.low, r.coverage());
+  EXPECT_GE(worse.high, r.coverage());
+  // Ticks as independent samples would give about +-0.2 %; the flights give far more.
+  EXPECT_GT(worse.high - worse.low, 0.02);
+}
+
+TEST(CoverageInterval, EmptyEvaluationIsZero) {
+  const auto ci = epc::compiler::coverage_interval(epc::compiler::EvaluationResult{});
+  EXPECT_EQ(ci.trajectories, 0);
+  EXPECT_EQ(ci.low, 0.0);
+  EXPECT_EQ(ci.high, 0.0);
+}

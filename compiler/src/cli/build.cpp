@@ -342,7 +342,18 @@ int run_build(const BuildOptions& o) {
     const EvaluationResult r =
         evaluate_database(*db, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
     const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
-    print_evaluation(stdout, cfg.evaluation.file, r, es);
+    const CoverageInterval ci = coverage_interval(r);
+    print_evaluation(stdout, cfg.evaluation.file, r, ci, es);
+    // The estimate travels with the artifact: written again (atomically, like the first
+    // time) with the held-out coverage and its interval among the outer database's figures.
+    databases.front().statistics.emplace_back("evaluation.coverage", r.coverage());
+    databases.front().statistics.emplace_back("evaluation.coverage_ci_low", ci.low);
+    databases.front().statistics.emplace_back("evaluation.coverage_ci_high", ci.high);
+    databases.front().statistics.emplace_back("evaluation.trajectories", ci.trajectories);
+    if (!io::write_artifact(o.output, databases, &error, wo)) {
+      std::fprintf(stderr, "epc build: %s\n", error.c_str());
+      return 1;
+    }
     if (inner_db) {
       long ticks = 0, hits = 0, fallbacks = 0;
       inner_counts->sum(ticks, hits, fallbacks);

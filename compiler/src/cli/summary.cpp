@@ -67,11 +67,14 @@ void print_build_summary(std::FILE* out, const std::string& artifact, const Data
 }
 
 void print_evaluation(std::FILE* out, const std::string& set, const compiler::EvaluationResult& r,
-                      double seconds) {
+                      const compiler::CoverageInterval& ci, double seconds) {
   std::fprintf(out, "epc evaluation: %s (%zu held-out trajectories, %.1f s)\n", set.c_str(),
                r.trajectories.size(), seconds);
-  std::fprintf(out, "  coverage            %.3f%%  (%ld of %ld queries from the database)\n",
-               100.0 * r.coverage(), r.hits, r.queries);
+  std::fprintf(out,
+               "  coverage            %.3f%%  (%.0f%% CI %.2f-%.2f%%, bootstrap over %d "
+               "trajectories; %ld of %ld queries from the database)\n",
+               100.0 * r.coverage(), 100.0 * ci.level, 100.0 * ci.low, 100.0 * ci.high,
+               ci.trajectories, r.hits, r.queries);
   std::fprintf(out, "  fallback calls      %ld   last resort %ld   rejected %ld\n", r.fallbacks,
                r.last_resort, r.rejected);
   std::fprintf(out, "  candidates per hit  mean %.2f  p99 %.0f  max %.0f\n", r.mean_candidates(),

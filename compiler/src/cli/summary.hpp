@@ -18,8 +18,9 @@ struct BuildFigures {
 void print_build_summary(std::FILE* out, const std::string& artifact, const DatabaseData& data,
                          const std::string& stop_reason, const BuildFigures& figures);
 
+/// The held-out figures, the coverage with its interval `ci` (compiler::coverage_interval).
 void print_evaluation(std::FILE* out, const std::string& set, const compiler::EvaluationResult& r,
-                      double seconds);
+                      const compiler::CoverageInterval& ci, double seconds);
 
 /// A statistic of `data` by name; NaN when absent.
 double statistic(const DatabaseData& data, const std::string& name);

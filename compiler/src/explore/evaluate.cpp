@@ -5,6 +5,7 @@
 
 #include "epc/compiler/closed_loop.hpp"
 #include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/trajectory_family.hpp"
 
 namespace epc::compiler {
 
@@ -18,6 +19,32 @@ double EvaluationResult::mean_candidates() const {
 double EvaluationResult::candidates_quantile(double q) const {
   std::vector<double> v(candidates_per_hit.begin(), candidates_per_hit.end());
   return quantile(std::move(v), q);
+}
+
+CoverageInterval coverage_interval(const EvaluationResult& r, int resamples, double level,
+                                   std::uint64_t seed) {
+  CoverageInterval out;
+  out.trajectories = static_cast<int>(r.trajectories.size());
+  out.resamples = resamples;
+  out.level = level;
+  if (r.trajectories.empty() || resamples < 1) return out;
+  const int n = out.trajectories;
+  SplitMix64 rng(seed);
+  std::vector<double> scores;
+  scores.reserve(static_cast<std::size_t>(resamples));
+  for (int b = 0; b < resamples; ++b) {
+    long hits = 0, queries = 0;
+    for (int k = 0; k < n; ++k) {
+      const TrajectoryEvaluation& t =
+          r.trajectories[static_cast<std::size_t>(rng.uniform_int(0, n - 1))];
+      hits += t.hits;
+      queries += t.queries;
+    }
+    scores.push_back(queries ? static_cast<double>(hits) / static_cast<double>(queries) : 0.0);
+  }
+  out.low = quantile(scores, (1.0 - level) / 2.0);
+  out.high = quantile(std::move(scores), (1.0 + level) / 2.0);
+  return out;
 }
 
 EvaluationResult evaluate_database(const Database& db, const TrajectorySource& source,

@@ -45,6 +45,22 @@ struct EvaluationOptions {
   int threads = 1;
 };
 
+/// A confidence interval of the tick-weighted coverage that treats trajectories, not ticks,
+/// as the independent samples (the ticks of one flight are strongly correlated).
+struct CoverageInterval {
+  double low = 0.0, high = 0.0;  ///< coverage fractions (0..1)
+  int trajectories = 0;          ///< flights resampled
+  int resamples = 0;
+  double level = 0.95;
+};
+
+/// Percentile bootstrap over `r.trajectories`: `resamples` draws of as many trajectories with
+/// replacement (SplitMix64 from `seed`, so the interval is reproducible), each scored by
+/// its pooled hits / queries; the interval is the (1 - level) / 2 and (1 + level) / 2
+/// quantiles of those scores. With no trajectory (or no query) both ends are 0.
+CoverageInterval coverage_interval(const EvaluationResult& r, int resamples = 2000,
+                                   double level = 0.95, std::uint64_t seed = 0);
+
 /// Flies every trajectory of `source` under `db`. Allocates (not on the query path).
 EvaluationResult evaluate_database(const Database& db, const TrajectorySource& source,
                                    const PlantFactory& plants, const EvaluationOptions& options);
