@@ -539,6 +539,18 @@ PY
   expect_grep bad_out err "$D/fast.csv" "--add-references with the log as the output"
   pass "references: missing, empty folder, FIFO, malformed CSV and log-as-output refused (rc 2)"
 
+  # The logs are inputs of the build's digest: a checkpoint of the build without them is
+  # refused by --resume with them (exit 2, naming it) and left alone.
+  interrupt_with_retry INT resume_refs
+  [ -f "$CKPT" ] || fail "resume_refs: no checkpoint after SIGINT"
+  run resume_refs build "$ICONFIG" -o "$OUT" --threads 1 --resume --no-evaluation -q \
+    --add-references "$logs/"
+  expect_rc resume_refs 2 "--resume --add-references with a checkpoint of the build without"
+  expect_grep resume_refs err "$CKPT" "--resume --add-references with another build's checkpoint"
+  [ -f "$CKPT" ] || fail "resume_refs: the refused checkpoint was removed"
+  [ -e "$OUT" ] && fail "resume_refs: an artifact was written despite the refused checkpoint"
+  pass "references: --resume refuses a checkpoint written without the logs"
+
   # The held-out coverage with its bootstrap interval, in the summary and in the artifact.
   run eval build "$CONFIG" -o "$D/eval.h5" --threads 2
   expect_rc eval 0 "build with the held-out evaluation"

@@ -165,7 +165,8 @@ int run_build(const BuildOptions& o) {
       }
       if (st.config_digest != digest) {
         std::fprintf(stderr,
-                     "epc build: --resume: %s was written for another config, seed or shard; "
+                     "epc build: --resume: %s was written for another config, reference logs, seed "
+                     "or shard; "
                      "remove it or build with the same inputs\n",
                      ckpt.c_str());
         return 2;
