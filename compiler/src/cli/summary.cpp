@@ -29,9 +29,14 @@ void print_build_summary(std::FILE* out, const std::string& artifact, const Data
   const double misses = statistic(d, "exploration.misses");
   std::fprintf(out, "  misses              %.0f (%.3f%% of ticks), QP failures %.0f\n", misses,
                ticks > 0 ? 100.0 * misses / ticks : 0.0, statistic(d, "exploration.qp_failures"));
-  std::fprintf(out, "  window coverage     %.3f%% over the last %.0f ticks\n",
-               100.0 * statistic(d, "exploration.window_coverage"),
-               statistic(d, "exploration.window_ticks"));
+  // Without a stop rule (coverage_window 0) the figure is over every tick flown.
+  const double window = statistic(d, "exploration.window_ticks");
+  if (window > 0)
+    std::fprintf(out, "  window coverage     %.3f%% over the last %.0f ticks\n",
+                 100.0 * statistic(d, "exploration.window_coverage"), window);
+  else
+    std::fprintf(out, "  exploration coverage %.3f%% over all ticks (no stop rule)\n",
+                 100.0 * statistic(d, "exploration.window_coverage"));
   std::fprintf(out, "  controllers         ");
   long total = 0;
   for (std::size_t t = 0; t < d.tables.size(); ++t) {
