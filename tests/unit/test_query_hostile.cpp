@@ -372,6 +372,13 @@ TEST(ParameterLimits, FromTheProblemConfigThroughTheArtifact) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("epc_limits_" + std::to_string(::getpid()));
   fs::create_directories(dir);
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } cleanup{dir};  // also when an assertion returns early
   std::ifstream in(EPC_SOURCE_DIR "/datasets/problems/outer_loop.yaml");
   const std::string base((std::istreambuf_iterator<char>(in)), {});
   auto write = [&](const std::string& name, const std::string& extra) {
@@ -417,7 +424,6 @@ TEST(ParameterLimits, FromTheProblemConfigThroughTheArtifact) {
   d.limits.uref = 0.0;
   EXPECT_FALSE(Database::create(d, &err));
   EXPECT_NE(err.find("limits.uref"), std::string::npos) << err;
-  fs::remove_all(dir);
 }
 
 // The bar of the guarantee: over 10^6 hostile queries, with the limits as built and with them
