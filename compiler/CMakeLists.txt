@@ -27,6 +27,11 @@ list(FILTER EPC_COMPILER_SOURCES EXCLUDE REGEX ".*/src/cli/.*")
 add_library(epc_compiler ${EPC_COMPILER_SOURCES})
 add_library(epc::compiler ALIAS epc_compiler)
 set_target_properties(epc_compiler PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 12)
+# The two Ipopt front ends declare `using Ipopt::Index` (an int) in their unnamed namespace; in a
+# unity batch that declaration would leak into the files compiled after them, where `Index` must
+# be Eigen's. They compile on their own.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/ipopt_qp.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/tune/gain_fit.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_include_directories(epc_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # yaml-cpp's config names its target yaml-cpp (0.7) or yaml-cpp::yaml-cpp (newer).

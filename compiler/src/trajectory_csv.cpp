@@ -4,11 +4,13 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <new>
 #include <optional>
 #include <sstream>
 
+#include "epc/compiler/config_error.hpp"
 #include "epc/io/output_file.hpp"
 #include "trajectory_smoothing.hpp"
 #include "yaml_reader.hpp"
@@ -296,6 +298,25 @@ ReferenceSample CsvTrajectory::sample(double t) const {
     }
   }
   return r;
+}
+
+std::vector<std::string> csv_files_in(const std::string& folder, const std::string& what) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec))
+    if (it->path().extension() == ".csv") files.push_back(it->path().string());
+  if (ec)
+    throw ConfigError(folder + ": " + what + ": cannot list the folder (" + ec.message() + ")");
+  if (files.empty())
+    throw ConfigError(folder + ": " + what +
+                      ": expected a CSV file or a folder of CSV files; the folder holds no "
+                      ".csv file");
+  std::sort(files.begin(), files.end());
+  for (const std::string& file : files)
+    if (const std::string bad = io::check_input_file(file); !bad.empty())
+      throw ConfigError(file + ": " + what + ": " + bad + " (expected a CSV reference log)");
+  return files;
 }
 
 }  // namespace epc::compiler

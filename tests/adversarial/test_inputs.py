@@ -213,6 +213,18 @@ if s.check("tiny artifact builds", rc == 0, err[-400:]):
              s.run(["report", artifact, "--eval", report_csv, "-o", os.path.join(out, "r")],
                    cwd=W),
              2, names=[report_csv + ":6:", "column 'px'"], leftovers_in=out)
+    # A folder of logs in which one *.csv is a FIFO: refused by name, not skipped or opened.
+    logs = s.scratch("r_folder")
+    write("r_folder/a.csv", rows(10, 0.05))
+    os.mkfifo(os.path.join(logs, "b.csv"))
+    s.expect("report --eval a folder holding a FIFO named .csv",
+             s.run(["report", artifact, "--eval", logs, "-o", os.path.join(out, "r")], cwd=W,
+                   timeout=30),
+             2, names=[os.path.join(logs, "b.csv"), "FIFO"], leftovers_in=out)
+    empty = s.scratch("r_empty")
+    s.expect("report --eval a folder without .csv",
+             s.run(["report", artifact, "--eval", empty, "-o", os.path.join(out, "r")], cwd=W),
+             2, names=[empty, "no .csv file"], leftovers_in=out)
 
 # ---- 18: rows past the sample limit (a family's limit lowered so the case is fast) -----
 cfg, csv = csv_config("rows", rows(1001, 0.01), "    limits: {max_samples: 1000}\n")

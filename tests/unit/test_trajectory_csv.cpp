@@ -3,8 +3,11 @@
 // loader's errors.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -16,9 +19,23 @@
 namespace epc::compiler {
 namespace {
 
+// A folder of this process: CTest runs the cases of this file as parallel processes, and
+// they write files of the same names ("bad.yaml").
+struct TempDir {
+  std::string path;
+  TempDir() {
+    const char* d = std::getenv("TMPDIR");
+    path = std::string(d ? d : "/tmp") + "/epc_test_traj_" + std::to_string(::getpid());
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
 std::string temp_dir() {
-  const char* d = std::getenv("TMPDIR");
-  return d ? d : "/tmp";
+  static const TempDir dir;  // removed at exit
+  return dir.path;
 }
 
 std::string write_temp(const std::string& name, const std::string& text) {

@@ -4,7 +4,10 @@
 // rows, noise and wrapping, and the YAML keys with their errors.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -175,15 +178,21 @@ TEST(RecordedTrajectory, FamilyMemberIsItsLogThroughTheCsvImport) {
 
 // ---- YAML ---------------------------------------------------------------------------
 
+// A file of this process: CTest runs the cases of this file as parallel processes.
 std::string temp_path(const std::string& name) {
   const char* d = std::getenv("TMPDIR");
-  return std::string(d ? d : "/tmp") + "/epc_test_stochastic_" + name;
+  return std::string(d ? d : "/tmp") + "/epc_test_stochastic_" + std::to_string(::getpid()) + "_" +
+         name;
 }
 
 std::vector<TrajectoryFamily> load_text(const std::string& text) {
   const std::string path = temp_path("families.yaml");
   std::ofstream(path) << text;
   const std::string dir = path.substr(0, path.rfind('/'));
+  struct Remove {
+    std::string path;
+    ~Remove() { std::remove(path.c_str()); }
+  } remove{path};
   return load_trajectory_families(YamlReader::load(path).at("trajectories"), dir);
 }
 

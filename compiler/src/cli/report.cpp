@@ -69,15 +69,7 @@ EvaluationConfig load_eval(const std::string& path) {
     EvaluationConfig e;
     e.file = path;
     e.flight = flight;
-    std::vector<std::string> files;
-    for (const auto& entry : fs::directory_iterator(path))
-      if (entry.is_regular_file() && entry.path().extension() == ".csv")
-        files.push_back(entry.path().string());
-    std::sort(files.begin(), files.end());
-    if (files.empty())
-      throw ConfigError(path +
-                        ": expected an evaluation YAML, a CSV file or a folder of CSV "
-                        "files; the folder holds no .csv file");
+    const std::vector<std::string> files = csv_files_in(path, "--eval");
     TrajectoryFamilySpec spec;
     spec.kind = TrajectoryKind::kCsv;
     spec.count = static_cast<int>(files.size());

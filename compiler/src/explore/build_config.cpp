@@ -12,6 +12,7 @@
 #include "../trajectory_yaml.hpp"
 #include "../yaml_reader.hpp"
 #include "build_yaml.hpp"
+#include "epc/compiler/trajectory_csv.hpp"
 #include "epc/io/output_file.hpp"
 
 namespace epc::compiler {
@@ -267,19 +268,7 @@ int add_reference_logs(BuildConfig& config, const std::vector<std::string>& path
   for (const std::string& path : paths) {
     std::error_code ec;
     if (fs::is_directory(path, ec)) {
-      // Every *.csv entry, not only regular files: a FIFO or folder of that name is refused
-      // below by name instead of being skipped silently.
-      std::vector<std::string> files;
-      for (const auto& entry : fs::directory_iterator(path, ec))
-        if (entry.path().extension() == ".csv") files.push_back(entry.path().string());
-      if (ec)
-        throw ConfigError(path + ": --add-references: cannot list the folder (" + ec.message() +
-                          ")");
-      if (files.empty())
-        throw ConfigError(path +
-                          ": --add-references: expected a CSV file or a folder of CSV files; "
-                          "the folder holds no .csv file");
-      std::sort(files.begin(), files.end());
+      const std::vector<std::string> files = csv_files_in(path, "--add-references");
       spec.files.insert(spec.files.end(), files.begin(), files.end());
     } else {
       spec.files.push_back(path);

@@ -144,7 +144,7 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
   gu_nominal_ = MpcParameters::nominal(db.data().problem).gu;
   const ParameterLimits& l = db.data().limits;
   const double limits[5] = {l.reference, l.c, l.uref, l.gx, l.gu};
-  for (int f = 0; f < 5; ++f) limit_scale_[f] = overflow_scale(limits[f]);
+  for (int field = 0; field < 5; ++field) limit_scale_[field] = overflow_scale(limits[field]);
 }
 
 void QueryWorkspace::reset() {

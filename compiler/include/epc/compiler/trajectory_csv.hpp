@@ -77,4 +77,10 @@ class CsvTrajectory final : public Trajectory {
   double duration_ = 0, sample_rate_ = 0, cutoff_hz_ = 0;
 };
 
+/// The reference logs of a folder: every entry named *.csv, sorted by name (so the order is
+/// deterministic), each of which must be a regular file -- a FIFO or folder of that name is
+/// refused by name, not skipped. Throws ConfigError naming `folder` (and `what`, the option or
+/// key that named it) when it cannot be listed, holds no .csv entry, or one is not a file.
+std::vector<std::string> csv_files_in(const std::string& folder, const std::string& what);
+
 }  // namespace epc::compiler
