@@ -310,13 +310,9 @@ std::string check_problem(const DatabaseData& db) {
   } else if (f.max_iterations < 1 || f.max_iterations > kMaxFallbackIterations) {
     os << at(Ds::kDatabase_fallback_max_iterations, db.name) << f.max_iterations << ", expected 1.."
        << kMaxFallbackIterations << " (the fallback's add/drop steps per tick)";
-  } else if (const ParameterLimits& l = db.limits;
-             !(l.reference > 0) || !(l.c > 0) || !(l.uref > 0) || !(l.gx > 0) || !(l.gu > 0)) {
-    // A zero, negative or NaN limit would reject every tick (non-finite values are refused
-    // for every dataset before this).
-    os << at(Ds::kDatabase_parameter_limits, db.name) << l.reference << ", " << l.c << ", "
-       << l.uref << ", " << l.gx << ", " << l.gu
-       << "; expected five positive magnitudes (r, c, uref, gx, gu)";
+  } else if (const std::string bad = check_parameter_limits(db.limits); !bad.empty()) {
+    // Non-finite values are refused for every dataset before this.
+    os << at(Ds::kDatabase_parameter_limits, db.name) << bad;
   } else {
     for (std::size_t i = 0; i < db.statistics.size(); ++i) {
       const std::string& k = db.statistics[i].first;

@@ -176,6 +176,15 @@ std::unique_ptr<Database> Database::create(DatabaseData data, std::string* error
   return db;
 }
 
+std::string check_parameter_limits(const ParameterLimits& l) {
+  const std::pair<const char*, double> limits[] = {
+      {"reference", l.reference}, {"c", l.c}, {"uref", l.uref}, {"gx", l.gx}, {"gu", l.gu}};
+  for (const auto& [name, v] : limits)
+    if (!(v > 0.0))
+      return std::string("limits.") + name + ": expected a positive magnitude (or +inf)";
+  return {};
+}
+
 std::string Database::build(const DatabaseOptions& options) {
   const MpcProblem& p = data_.problem;
   std::string err = p.validate();
@@ -192,14 +201,8 @@ std::string Database::build(const DatabaseOptions& options) {
   }
   if (data_.fallback.max_iterations < 1 || data_.fallback.max_iterations > kMaxFallbackIterations)
     return "fallback.max_iterations: expected 1.." + std::to_string(kMaxFallbackIterations);
-  {
-    const ParameterLimits& l = data_.limits;
-    const std::pair<const char*, double> limits[] = {
-        {"reference", l.reference}, {"c", l.c}, {"uref", l.uref}, {"gx", l.gx}, {"gu", l.gu}};
-    for (const auto& [name, v] : limits)
-      if (!(v > 0.0))
-        return std::string("limits.") + name + ": expected a positive magnitude (or +inf)";
-  }
+  err = check_parameter_limits(data_.limits);
+  if (!err.empty()) return err;
 
   mpc_ = std::make_unique<CondensedMpc>(p);
   blocks_ = decompose(*mpc_);

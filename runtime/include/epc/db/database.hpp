@@ -100,6 +100,10 @@ class Database {
   Vec safe_input_, input_lower_, input_upper_;
 };
 
+/// Empty if every magnitude limit is positive (+inf allowed: no limit; zero, negative or NaN
+/// would reject every tick); otherwise "limits.<field>: ..." naming the first bad one.
+std::string check_parameter_limits(const ParameterLimits& limits);
+
 /// Empty if the tables of `data` are consistent with `blocks` (sizes, offsets, row ranges,
 /// mirrors, Phi/Omega ids, cold order a permutation, finite values); otherwise a message
 /// naming the table and field. Allocates.
