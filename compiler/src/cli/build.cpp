@@ -72,6 +72,13 @@ extern "C" void on_signal(int sig) {
   g_cancel.store(true);
 }
 
+// The exit of a build stopped by a signal once its artifact was complete.
+int interrupted_after_writing(const std::string& output) {
+  std::fprintf(stderr, "epc build: interrupted (signal %d) after writing %s\n",
+               static_cast<int>(g_signal), output.c_str());
+  return 128 + static_cast<int>(g_signal);
+}
+
 bool parse_shard(const std::string& s, int& index, int& count) {
   const auto slash = s.find('/');
   if (slash == std::string::npos) return false;
@@ -277,11 +284,7 @@ int run_build(const BuildOptions& o) {
   // at once (the evaluation flights below write nothing) instead of waiting for them.
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  if (g_cancel.load()) {
-    std::fprintf(stderr, "epc build: interrupted (signal %d) after writing %s\n",
-                 static_cast<int>(g_signal), o.output.c_str());
-    return 128 + static_cast<int>(g_signal);
-  }
+  if (g_cancel.load()) return interrupted_after_writing(o.output);
   const double total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (o.quiet) return 0;
@@ -351,10 +354,17 @@ int run_build(const BuildOptions& o) {
     databases.front().statistics.emplace_back("evaluation.coverage_ci_low", ci.low);
     databases.front().statistics.emplace_back("evaluation.coverage_ci_high", ci.high);
     databases.front().statistics.emplace_back("evaluation.trajectories", ci.trajectories);
+    // Signals wait for this write (a kill in it would leave its temporary behind); the
+    // artifact written before stays until the new one is renamed over it.
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
     if (!io::write_artifact(o.output, databases, &error, wo)) {
       std::fprintf(stderr, "epc build: %s\n", error.c_str());
       return 1;
     }
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    if (g_cancel.load()) return interrupted_after_writing(o.output);
     if (inner_db) {
       long ticks = 0, hits = 0, fallbacks = 0;
       inner_counts->sum(ticks, hits, fallbacks);
