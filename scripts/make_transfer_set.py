@@ -22,8 +22,13 @@ The compiler differentiates them through its CSV path, as it does a user's log.
 Deterministic: Python's own Mersenne Twister (random.Random) with fixed seeds (70001...),
 specified and the same on every platform; standard library only. Rerun with
   /usr/bin/python3 scripts/make_transfer_set.py
-to rebuild the files bit for bit.
+to rebuild the files bit for bit. With --out, --seed and --scale it writes other sets of
+the same kinds (the refinement's validation set of the default build:
+  /usr/bin/python3 scripts/make_transfer_set.py --out datasets/evaluation/refinement \\
+      --seed 80001
+).
 """
+import argparse
 import math
 import os
 import random
@@ -308,13 +313,20 @@ def write(path, ref, rate, sigma, sigma_yaw, rng):
 
 
 def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", default=os.path.join("datasets", "evaluation", "transfer"),
+                        help="folder for the CSV files (relative to the repository root)")
+    parser.add_argument("--seed", type=int, default=SEED0, help="seed of the first reference")
+    parser.add_argument("--scale", type=int, default=1,
+                        help="references per kind: this many times the plan's count")
+    args = parser.parse_args()
     root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-    out = os.path.join(root, "datasets", "evaluation", "transfer")
+    out = os.path.join(root, args.out)
     os.makedirs(out, exist_ok=True)
     names = []
-    seed = SEED0
+    seed = args.seed
     for gen, count in PLAN:
-        for i in range(count):
+        for i in range(count * args.scale):
             rng = random.Random(seed)
             ref = gen(rng)
             # 100 Hz only for the shorter references, to keep the files small

@@ -21,6 +21,20 @@ flight:
 # flown references reach (it stopped the previous 930-trajectory list after 713 at
 # 99.995 %); every trajectory of the list is flown.
 max_controllers_per_table: 1000  # least visited pruned at the end
+# Miss-driven refinement: the database flies a validation set of references unlike the
+# families below; flights restarted where it missed (and from perturbed copies of those
+# states) are explored, for up to max_rounds rounds or until the target is met.
+refinement:
+  validation: ../evaluation/refinement.yaml
+  target_coverage: 0.9995
+  max_rounds: 3
+  max_restarts: 400
+  perturbations: 3
+  restart_duration: 3.0
+  restart_spacing: 1.0
+  position_perturbation: 0.3
+  velocity_perturbation: 0.5
+  speed_perturbation: 0.15
 checkpoint_interval: 30      # s
 trajectories:
   - family: circle

@@ -24,7 +24,7 @@ endif()
 # test config. One entry per mode, each well under two minutes even in a sanitizer build;
 # they share no files (each mode cleans and uses build_cli/MODE).
 if(TARGET epc)
-  foreach(mode IN ITEMS determinism interrupt shards errors references)
+  foreach(mode IN ITEMS determinism interrupt shards errors references grow)
     string(SUBSTRING ${mode} 0 1 first)
     string(TOUPPER ${first} first)
     string(SUBSTRING ${mode} 1 -1 rest)
@@ -39,11 +39,23 @@ endif()
 # epc report end to end: the JSON against an independent recount from the tick logs, CSV and
 # folder evaluation sets, a strategy comparison, and report.html rendered by headless
 # Chromium; epc validate gates the small database the test builds, as a user's CI would.
+# Integration.Report.FullState and .Cascaded do the same for the other two kinds of build.
 if(TARGET epc)
   add_test(NAME Integration.Report
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh $<TARGET_FILE:epc>
       ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/report)
   set_tests_properties(Integration.Report PROPERTIES LABELS integration TIMEOUT 600)
+  foreach(mode IN ITEMS full_state cascaded)
+    if(mode STREQUAL full_state)
+      set(name FullState)
+    else()
+      set(name Cascaded)
+    endif()
+    add_test(NAME Integration.Report.${name}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_report.sh $<TARGET_FILE:epc>
+        ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/report ${mode})
+    set_tests_properties(Integration.Report.${name} PROPERTIES LABELS integration TIMEOUT 600)
+  endforeach()
 endif()
 
 # epc experiment end to end: the committed experiment files (report chapter 2, section 3.3.1)

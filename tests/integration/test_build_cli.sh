@@ -5,12 +5,12 @@
 # merge, config errors that name file:line and key, help texts and the build summary.
 #
 # usage: test_build_cli.sh EPC SOURCE_DIR WORK_DIR [MODE...]
-#   MODE: determinism, interrupt, shards, errors, references, or all (default). Each mode works in its
+#   MODE: determinism, interrupt, shards, errors, references, grow, or all (default). Each mode works in its
 #   own WORK_DIR/MODE, cleaned at its start, so the modes can run as separate CTest entries.
 set -u -o pipefail
 
 if [ $# -lt 3 ]; then
-  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|references|all]..." >&2
+  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|references|grow|all]..." >&2
   exit 2
 fi
 EPC=$1
@@ -567,6 +567,104 @@ PY
   pass "evaluation: coverage $c within its 95% interval $lo-$hi, stored in the artifact"
 }
 
+# ---------------------------------------------------------------------------------------
+# Growing a database (--from): only the new logs are flown, byte-identically across thread
+# counts; every entry of the grown database is kept first and unchanged, so the grown one
+# answers every tick the old one did; it covers the new log; wrong inputs are refused.
+mode_grow() {
+  make_dir grow
+  run plain build "$CONFIG" -o "$D/plain.h5" --threads 2 --no-evaluation -q
+  expect_rc plain 0 "the build to grow"
+  /usr/bin/python3 - "$D/fast.csv" <<'PY'
+import math, sys
+with open(sys.argv[1], "w") as f:
+    f.write("t,px,py,pz\n")
+    for k in range(1201):
+        t = k * 0.01
+        f.write(f"{t:.2f},{2.5 * math.cos(2 * t):.5f},{2.5 * math.sin(2 * t):.5f},1.5\n")
+PY
+  run g1 build "$CONFIG" --from "$D/plain.h5" --add-references "$D/fast.csv" -o "$D/g1.h5" \
+    --threads 1 --no-evaluation
+  expect_rc g1 0 "build --from --add-references (--threads 1)"
+  run g2 build "$CONFIG" --from "$D/plain.h5" --add-references "$D/fast.csv" -o "$D/g2.h5" \
+    --threads 2 --no-evaluation -q
+  expect_rc g2 0 "build --from --add-references (--threads 2)"
+  same "$D/g1.h5" "$D/g2.h5" "--from (--threads 1 vs --threads 2)"
+  expect_grep g1 err ": 1 trajectories (shard 0/1)" "--from flies the added log only"
+  expect_grep g1 out "grown from          $D/plain.h5" "--from in the summary"
+  /usr/bin/python3 - "$D/plain.h5" "$D/g1.h5" <<'PY' || fail "--from: the grown database lost or changed an entry of the old one"
+import sys
+import h5py
+import numpy as np
+old, new = (h5py.File(p, "r")["databases/outer_loop/tables"] for p in sys.argv[1:3])
+grew = False
+for t in old:
+    a, b = old[t], new[t]
+    e = a["active_offsets"].shape[0] - 1
+    assert b["active_offsets"].shape[0] - 1 >= e, f"table {t}: fewer entries"
+    grew |= b["active_offsets"].shape[0] - 1 > e
+    n_rows = a["active_offsets"][e]
+    n_mat = a["matrix_offsets"][e]
+    assert np.array_equal(a["active_offsets"][:], b["active_offsets"][: e + 1]), t
+    assert np.array_equal(a["active_rows"][:], b["active_rows"][:n_rows]), t
+    assert np.array_equal(a["matrix_offsets"][:], b["matrix_offsets"][: e + 1]), t
+    assert np.array_equal(a["matrices"][:], b["matrices"][:n_mat]), t
+    assert np.array_equal(a["witness_theta"][:], b["witness_theta"][:e]), t
+    per = 2 if a["mirror"].shape[0] else 1
+    assert np.all(b["visits"][: per * e] >= a["visits"][:]), f"table {t}: visits fell"
+assert grew, "no table grew"
+PY
+  local kept
+  kept=$(stat_of "$D/g1.h5" exploration.grown_from_entries)
+  [ -n "$kept" ] || fail "--from: no statistic exploration.grown_from_entries"
+  # What the old database answered, the grown one answers (the same entries, first), and
+  # the new log much better.
+  run rep_old report "$D/plain.h5" --eval "$D/fast.csv" -o "$D/rep_old" --no-figures --threads 2
+  expect_rc rep_old 0 "epc report of the fast log under the old database"
+  run rep_new report "$D/g1.h5" --eval "$D/fast.csv" -o "$D/rep_new" --no-figures --threads 2
+  expect_rc rep_new 0 "epc report of the fast log under the grown database"
+  local before after
+  before=$(coverage_of rep_old)
+  after=$(coverage_of rep_new)
+  /usr/bin/python3 -c "import sys; sys.exit(not (float('$after') > float('$before') + 5))" ||
+    fail "--from: fast log coverage $after% grown, $before% before"
+  run hold_old report "$D/plain.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
+    -o "$D/hold_old" --no-figures --threads 2
+  run hold_new report "$D/g1.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
+    -o "$D/hold_new" --no-figures --threads 2
+  /usr/bin/python3 - "$D/hold_old/report.json" "$D/hold_new/report.json" <<'PY' ||
+import json, sys
+old, new = (json.load(open(p)) for p in sys.argv[1:3])
+for a, b in zip(old["trajectories"], new["trajectories"]):
+    assert b["coverage"] >= a["coverage"], (a["name"], a["coverage"], b["coverage"])
+PY
+    fail "--from: a held-out trajectory is covered worse by the grown database"
+  pass "grow: --from is thread-independent, keeps every entry, fast log $before% -> $after%"
+
+  # Refused before anything is flown (rc 2, naming what is wrong), nothing written.
+  run nothing build "$CONFIG" --from "$D/plain.h5" -o "$D/nothing.h5" --no-evaluation
+  expect_rc nothing 2 "--from without new logs"
+  expect_grep nothing err "nothing new to fly" "--from without new logs"
+  write_config "$D/other.yaml" "$SRC/datasets/problems/outer_loop_unbounded_velocity.yaml" \
+    "$SRC/datasets/explorations/ci_small.yaml"
+  run other build "$D/other.yaml" --from "$D/plain.h5" --add-references "$D/fast.csv" \
+    -o "$D/other.h5" --no-evaluation
+  expect_rc other 2 "--from a database of another problem"
+  expect_grep other err "another vehicle or problem" "--from a database of another problem"
+  run same_out build "$CONFIG" --from "$D/plain.h5" --add-references "$D/fast.csv" \
+    -o "$D/plain.h5" --no-evaluation
+  expect_rc same_out 2 "--from the output itself"
+  run named build "$CONFIG" --from "$D/plain.h5" --add-references "$D/fast.csv" --name other \
+    -o "$D/named.h5" --no-evaluation
+  expect_rc named 2 "--from with a --name the artifact does not hold"
+  expect_grep named err "no database named 'other'" "--from with another --name"
+  local f
+  for f in nothing other named; do
+    [ -e "$D/$f.h5" ] && fail "--from refused ($f) but wrote an artifact"
+  done
+  pass "grow: no new logs, another problem, the output as input, a missing name refused (rc 2)"
+}
+
 for mode in "${MODES[@]}"; do
   case $mode in
     determinism) mode_determinism ;;
@@ -574,6 +672,7 @@ for mode in "${MODES[@]}"; do
     shards) mode_shards ;;
     errors) mode_errors ;;
     references) mode_references ;;
+    grow) mode_grow ;;
     all)
       rm -rf "$WORK"
       mode_determinism
@@ -581,6 +680,7 @@ for mode in "${MODES[@]}"; do
       mode_shards
       mode_errors
       mode_references
+      mode_grow
       ;;
     *) fail "unknown mode '$mode'" ;;
   esac

@@ -20,6 +20,9 @@
 #include "epc/compiler/explore/checkpoint.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/inner_exploration.hpp"
+#include "epc/compiler/explore/refinement.hpp"
+#include "epc/compiler/explore/table_budget.hpp"
+#include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
 #include "epc/io/output_file.hpp"
 #include "options.hpp"
@@ -61,6 +64,7 @@ struct BuildOptions {
   double checkpoint_interval = 0;
   std::string name;                     // empty: the problem's model name
   std::vector<std::string> references;  // --add-references: CSV logs or folders of them
+  std::string from;                     // --from: an artifact to grow
 };
 
 BuildOptions g_build;
@@ -120,6 +124,64 @@ bool outputs_usable(const std::string& output, const std::string& ckpt,
   return false;
 }
 
+// The database a build grows (--from).
+struct GrownFrom {
+  std::vector<ControllerTableData> tables;
+  std::vector<std::int64_t> kept;  // entries per table, never pruned
+  long entries = 0;
+  std::uint64_t digest = 0;  // of the file's bytes: a checkpoint resumes only this growth
+};
+
+bool load_grown(const BuildOptions& o, const compiler::BuildConfig& cfg, const DatabaseData& base,
+                int added_references, GrownFrom& out) {
+  if (cfg.has_inner) {
+    std::fprintf(stderr,
+                 "epc build: --from: a cascaded build (%s names an inner_problem) is built from "
+                 "the start; --from grows outer-loop and full-state databases\n",
+                 o.config.c_str());
+    return false;
+  }
+  if (added_references == 0 && !cfg.has_refinement) {
+    std::fprintf(stderr,
+                 "epc build: --from %s: nothing new to fly: give --add-references logs (or a "
+                 "config with a refinement block)\n",
+                 o.from.c_str());
+    return false;
+  }
+  const io::LoadResult r = io::read_artifact(o.from);
+  if (!r.ok) {
+    std::fprintf(stderr, "epc build: --from: %s\n", r.error.c_str());
+    return false;
+  }
+  const DatabaseData* pick = nullptr;
+  std::string names;
+  for (const DatabaseData& d : r.databases) {
+    if (d.name == base.name) pick = &d;
+    names += (names.empty() ? "" : ", ") + d.name;
+  }
+  if (!pick) {
+    std::fprintf(stderr,
+                 "epc build: --from %s: no database named '%s' (it holds %s; pick one with "
+                 "--name)\n",
+                 o.from.c_str(), base.name.c_str(), names.c_str());
+    return false;
+  }
+  if (problem_hash(*pick) != problem_hash(base)) {
+    std::fprintf(stderr,
+                 "epc build: --from %s: database '%s' was built for another vehicle or problem "
+                 "than %s; grow it with the config it was built with\n",
+                 o.from.c_str(), pick->name.c_str(), o.config.c_str());
+    return false;
+  }
+  out.tables = pick->tables;
+  for (const ControllerTableData& t : out.tables) {
+    out.kept.push_back(t.entries());
+    out.entries += static_cast<long>(t.entries());
+  }
+  out.digest = compiler::file_digest(o.from);
+  return true;
+}
+
 int run_build(const BuildOptions& o) {
   using namespace epc::compiler;
   const auto t0 = std::chrono::steady_clock::now();
@@ -134,13 +196,18 @@ int run_build(const BuildOptions& o) {
   // the output, or an output that is an input would otherwise surface after the build.
   if (!outputs_usable(o.output, ckpt, {o.config})) return 2;
   BuildConfig cfg = load_build_config(o.config);
+  // Growing a database flies what is new only: the added logs (and the refinement); the
+  // config's families made the database being grown.
+  if (!o.from.empty()) cfg.trajectories.clear();
   const int added_references = add_reference_logs(cfg, o.references);
-  if (!outputs_usable(o.output, ckpt, build_inputs(cfg))) return 2;
+  std::vector<std::string> inputs = build_inputs(cfg);
+  if (!o.from.empty()) inputs.push_back(o.from);
+  if (!outputs_usable(o.output, ckpt, inputs)) return 2;
   ExplorationSettings settings = cfg.settings;
   settings.seed = o.seed;
   settings.shard_index = shard_index;
   settings.shard_count = shard_count;
-  const std::uint64_t digest =
+  std::uint64_t digest =
       cfg.digest ^ mix_stream(o.seed, static_cast<std::uint64_t>(shard_index) * 65599u +
                                           static_cast<std::uint64_t>(shard_count));
   DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
@@ -150,11 +217,17 @@ int run_build(const BuildOptions& o) {
     return 2;
   }
   base.name = name;
+  GrownFrom grown;
+  if (!o.from.empty()) {
+    if (!load_grown(o, cfg, base, added_references, grown)) return 2;
+    digest ^= grown.digest;
+  }
   const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
   Exploration ex(base, interleave(cfg.trajectories), plants, settings);
 
   const double interval =
       o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
+  bool resumed = false;
   if (o.resume) {
     // Temporaries of a build that was killed while writing (its process is gone).
     io::remove_stale_temporaries(o.output);
@@ -185,6 +258,15 @@ int run_build(const BuildOptions& o) {
       if (!o.quiet)
         std::fprintf(stderr, "epc build: resuming at trajectory %d of %zu from %s\n", st.next,
                      ex.items().size(), ckpt.c_str());
+      resumed = true;
+    }
+  }
+  if (!o.from.empty() && !resumed) {
+    ExplorationState st;
+    st.tables = grown.tables;
+    if (const std::string e = ex.resume(st); !e.empty()) {
+      std::fprintf(stderr, "epc build: --from %s: %s\n", o.from.c_str(), e.c_str());
+      return 2;
     }
   }
 
@@ -231,7 +313,58 @@ int run_build(const BuildOptions& o) {
   const double explore_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - explore_start).count();
 
-  DatabaseData data = ex.finish();
+  TableBudget budget;
+  budget.max_per_table = settings.max_per_table;
+  budget.max_bytes = cfg.max_bytes;
+  budget.keep_first = grown.kept;
+  BudgetedDatabase final;
+  RefinementResult refined;
+  const bool refine_now = cfg.has_refinement && shard_count == 1;
+  const auto r0 = std::chrono::steady_clock::now();
+  if (refine_now) {
+    if (!o.quiet)
+      std::fprintf(stderr, "epc build: refinement on %s (target %.3f%%, at most %d rounds)\n",
+                   cfg.refinement.validation_file.c_str(), 100.0 * cfg.refinement.target_coverage,
+                   cfg.refinement.max_rounds);
+    auto report_round = [&](const RefinementRound& r, int round, bool flown) {
+      if (o.quiet) return;
+      if (!flown)
+        std::fprintf(stderr,
+                     "epc build: refinement round %d: validation coverage %.3f%% (%ld misses, "
+                     "%d trajectories with misses)\n",
+                     round, 100.0 * r.coverage(), r.ticks - r.hits, r.missed_trajectories);
+      else
+        std::fprintf(stderr,
+                     "epc build: refinement round %d: %d restart points, %d flights, %ld new "
+                     "controllers\n",
+                     round, r.restarts, r.flights, r.added);
+    };
+    refined = refine(base, ex.explored(), cfg.refinement, budget, *plants, settings.flight, o.seed,
+                     threads, &g_cancel, report_round);
+    if (refined.cancelled || g_cancel.load()) {
+      save();
+      std::fprintf(stderr,
+                   "epc build: interrupted (signal %d) in the refinement; checkpoint %s (the "
+                   "refinement starts again on --resume)\n",
+                   static_cast<int>(g_signal), ckpt.c_str());
+      return 128 + static_cast<int>(g_signal);
+    }
+    final = std::move(refined.final);
+  } else {
+    if (cfg.has_refinement && !o.quiet)
+      std::fprintf(stderr,
+                   "epc build: note: no refinement in a shard (it needs the whole database)\n");
+    final = apply_budget(ex.explored(), budget);
+  }
+  const double refine_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+  DatabaseData data = std::move(final.data);
+  ex.add_statistics(data, final.pruned);
+  record_budget(budget, final, data);
+  if (refine_now) record_refinement(cfg.refinement, refined, data);
+  if (!o.from.empty()) {
+    data.statistics.emplace_back("exploration.grown_from_entries", grown.entries);
+  }
   if (added_references > 0)
     data.statistics.emplace_back("exploration.added_references", added_references);
   record_plant(cfg.plant, data);
@@ -295,6 +428,9 @@ int run_build(const BuildOptions& o) {
   fig.explore_seconds = explore_s;
   fig.total_seconds = total_s;
   fig.threads = threads;
+  fig.refine_seconds = refine_now ? refine_s : 0.0;
+  fig.from = o.from;
+  fig.validation = refine_now ? cfg.refinement.validation_file : std::string();
   print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
   if (cfg.has_inner) {
     std::printf(
@@ -354,6 +490,11 @@ int run_build(const BuildOptions& o) {
     databases.front().statistics.emplace_back("evaluation.coverage_ci_low", ci.low);
     databases.front().statistics.emplace_back("evaluation.coverage_ci_high", ci.high);
     databases.front().statistics.emplace_back("evaluation.trajectories", ci.trajectories);
+    // Coverage against size on the same flights, for a user choosing max_bytes.
+    const std::vector<SizePoint> curve =
+        size_curve(data, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
+    print_size_curve(stdout, curve);
+    record_size_curve(curve, databases.front());
     // Signals wait for this write (a kill in it would leave its temporary behind); the
     // artifact written before stays until the new one is renamed over it.
     std::signal(SIGINT, on_signal);
@@ -410,6 +551,10 @@ void register_build(CLI::App& app) {
                   "name order), flown after the config's families; repeatable")
       ->expected(1)
       ->take_all();
+  sub->add_option("--from", g_build.from,
+                  "Grow this artifact's database: fly only the --add-references logs (and the "
+                  "config's refinement) on top of its controllers, all of which are kept")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--no-evaluation", g_build.no_evaluation,
                 "Skip the held-out evaluation after the build");
   sub->add_flag("-q,--quiet", g_build.quiet, "No progress and no summary");

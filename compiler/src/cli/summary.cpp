@@ -47,6 +47,33 @@ void print_build_summary(std::FILE* out, const std::string& artifact, const Data
   }
   std::fprintf(out, "   total %ld, pruned %.0f\n", total,
                statistic(d, "exploration.pruned_entries"));
+  if (!f.from.empty())
+    std::fprintf(out, "  grown from          %s (%.0f controllers, all kept)\n", f.from.c_str(),
+                 statistic(d, "exploration.grown_from_entries"));
+  const double max_bytes = statistic(d, "budget.max_bytes");
+  const double per_table = statistic(d, "budget.per_table");
+  std::fprintf(
+      out, "  size                %.1f KiB as an artifact (budget %s, bound %s per table)%s\n",
+      statistic(d, "budget.bytes") / 1024.0,
+      max_bytes > 0 ? (std::to_string(static_cast<long>(max_bytes / 1024)) + " KiB").c_str()
+                    : "none",
+      per_table > 0 ? std::to_string(static_cast<long>(per_table)).c_str() : "none",
+      statistic(d, "budget.fits") == 0.0 ? "; the budget is below the kept controllers" : "");
+  if (f.refine_seconds > 0) {
+    std::fprintf(out,
+                 "  refinement          validation %.3f%% -> %.3f%% (target %.3f%%, %s) in %.0f "
+                 "rounds on %s\n",
+                 100.0 * statistic(d, "refinement.validation_coverage_before"),
+                 100.0 * statistic(d, "refinement.validation_coverage"),
+                 100.0 * statistic(d, "refinement.target_coverage"),
+                 statistic(d, "refinement.target_met") != 0.0 ? "met" : "not met",
+                 statistic(d, "refinement.rounds"), f.validation.c_str());
+    std::fprintf(out,
+                 "                      %.0f restart points, %.0f flights, %.0f new controllers, "
+                 "%.1f s (the validation set is fitted: the estimate is the evaluation below)\n",
+                 statistic(d, "refinement.restart_points"), statistic(d, "refinement.flights"),
+                 statistic(d, "refinement.added_controllers"), f.refine_seconds);
+  }
   // Saturation: distinct active sets per table against trajectories flown.
   for (std::size_t t = 0; t < d.tables.size(); ++t) {
     std::fprintf(out, "  saturation table %zu  ", t);
@@ -69,6 +96,15 @@ void print_build_summary(std::FILE* out, const std::string& artifact, const Data
                  f.trajectories / f.explore_seconds, f.threads);
   std::fprintf(out, "  time                exploration %.1f s, total %.1f s\n", f.explore_seconds,
                f.total_seconds);
+}
+
+void print_size_curve(std::FILE* out, const std::vector<compiler::SizePoint>& curve) {
+  if (curve.empty()) return;
+  std::fprintf(out,
+               "  coverage by size    (least visited controllers removed, the set flown again)\n");
+  for (const compiler::SizePoint& p : curve)
+    std::fprintf(out, "    %6d per table  %6ld controllers  %9.1f KiB  %8.3f%%\n", p.per_table,
+                 p.controllers, static_cast<double>(p.bytes) / 1024.0, 100.0 * p.coverage());
 }
 
 void print_evaluation(std::FILE* out, const std::string& set, const compiler::EvaluationResult& r,

@@ -138,6 +138,47 @@ void digest_families(std::uint64_t& h, const std::vector<TrajectoryFamily>& fams
 
 }  // namespace
 
+namespace {
+
+// The exploration's `refinement:` block; its validation set is an evaluation-set file.
+RefinementSettings load_refinement(const YamlReader& r, const std::string& dir,
+                                   const FlightOptions& flight) {
+  r.allow_only({"validation", "target_coverage", "max_rounds", "max_restarts", "perturbations",
+                "restart_duration", "restart_spacing", "position_perturbation",
+                "velocity_perturbation", "speed_perturbation"});
+  RefinementSettings s;
+  const EvaluationConfig v = load_evaluation_config(r.at("validation").as_file(dir), flight);
+  s.validation_file = v.file;
+  s.validation = v.trajectories;
+  s.validation_flight = v.flight;
+  s.validation_seed = v.seed;
+  auto count = [&](const char* key, int lo, int hi, int& out) {
+    if (!r.has(key)) return;
+    out = r.at(key).as_int();
+    if (out < lo || out > hi)
+      r.at(key).fail("an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  };
+  auto number = [&](const char* key, double lo, double hi, double& out, bool open_lo) {
+    if (!r.has(key)) return;
+    out = r.at(key).as_double();
+    if (!(open_lo ? out > lo : out >= lo) || !(out <= hi))
+      r.at(key).fail("a number in " + std::string(open_lo ? "(" : "[") + format_number(lo) + ", " +
+                     format_number(hi) + "]");
+  };
+  number("target_coverage", 0.0, 1.0, s.target_coverage, true);
+  count("max_rounds", 0, 100, s.max_rounds);
+  count("max_restarts", 1, 100000, s.max_restarts);
+  count("perturbations", 1, 100, s.perturbations);
+  number("restart_duration", 0.0, kMaxFlightSetting, s.restart_duration, true);
+  number("restart_spacing", 0.0, kMaxFlightSetting, s.restart_spacing, false);
+  number("position_perturbation", 0.0, 100.0, s.position_perturbation, false);
+  number("velocity_perturbation", 0.0, 100.0, s.velocity_perturbation, false);
+  number("speed_perturbation", 0.0, 0.9, s.speed_perturbation, false);
+  return s;
+}
+
+}  // namespace
+
 BuildConfig load_build_config(const std::string& path) {
   const YamlReader root = YamlReader::load(path);
   root.allow_only({"vehicle", "problem", "exploration", "evaluation", "inner_problem"});
@@ -171,8 +212,8 @@ BuildConfig load_build_config(const std::string& path) {
   }
 
   const YamlReader ex = YamlReader::load(c.exploration_file);
-  ex.allow_only({"simulator", "flight", "stop", "max_controllers_per_table", "checkpoint_interval",
-                 "trajectories", "inner"});
+  ex.allow_only({"simulator", "flight", "stop", "max_controllers_per_table", "max_bytes",
+                 "checkpoint_interval", "trajectories", "inner", "refinement"});
   if (ex.has("inner")) {
     const YamlReader in = ex.at("inner");
     if (!c.has_inner) in.fail("no 'inner' block: the build config names no inner_problem");
@@ -238,6 +279,14 @@ BuildConfig load_build_config(const std::string& path) {
     c.settings.max_per_table = ex.at("max_controllers_per_table").as_int();
     if (c.settings.max_per_table < 0) ex.at("max_controllers_per_table").fail("an integer >= 0");
   }
+  if (ex.has("max_bytes")) {
+    const double b = ex.at("max_bytes").as_double();
+    // Whole bytes, from a 4 KB artifact (a handful of controllers) to the loader's 1 GiB.
+    if (!(b >= 4096 && b <= 1073741824.0) || b != std::floor(b))
+      ex.at("max_bytes")
+          .fail("a whole number of bytes in [4096, 1073741824] (0 = no budget: omit it)");
+    c.max_bytes = static_cast<std::uint64_t>(b);
+  }
   if (ex.has("checkpoint_interval"))
     c.checkpoint_interval_s = positive(ex.at("checkpoint_interval"));
   c.trajectories = load_trajectory_families(ex.at("trajectories"), folder(c.exploration_file));
@@ -251,6 +300,13 @@ BuildConfig load_build_config(const std::string& path) {
   digest_families(h, c.trajectories);
   if (c.has_inner) digest_file(h, c.inner_problem_file);
 
+  if (ex.has("refinement")) {
+    c.has_refinement = true;
+    c.refinement =
+        load_refinement(ex.at("refinement"), folder(c.exploration_file), c.settings.flight);
+    digest_file(h, c.refinement.validation_file);
+    digest_families(h, c.refinement.validation);
+  }
   if (root.has("evaluation")) {
     c.has_evaluation = true;
     c.evaluation = load_evaluation_config(root.at("evaluation").as_file(dir), c.settings.flight);
@@ -259,6 +315,12 @@ BuildConfig load_build_config(const std::string& path) {
   }
   c.digest = h;
   return c;
+}
+
+std::uint64_t file_digest(const std::string& path) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  digest_file(h, path);
+  return h;
 }
 
 int add_reference_logs(BuildConfig& config, const std::vector<std::string>& paths) {

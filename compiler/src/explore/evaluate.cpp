@@ -48,13 +48,20 @@ CoverageInterval coverage_interval(const EvaluationResult& r, int resamples, dou
 }
 
 EvaluationResult evaluate_database(const Database& db, const TrajectorySource& source,
-                                   const PlantFactory& plants, const EvaluationOptions& options) {
+                                   const PlantFactory& plants, const EvaluationOptions& options,
+                                   std::vector<TrajectoryLog>* logs) {
   ReplayOptions ro;
   ro.flight = options.flight;
   ro.seed = options.seed;
   ro.query = options.query;
   ro.threads = options.threads;
-  const std::vector<TrajectoryLog> logs = replay(db, source, plants, ro);
+  std::vector<TrajectoryLog> flown = replay(db, source, plants, ro);
+  EvaluationResult out = evaluation_of(flown);
+  if (logs) *logs = std::move(flown);
+  return out;
+}
+
+EvaluationResult evaluation_of(const std::vector<TrajectoryLog>& logs) {
   EvaluationResult out;
   double sq = 0;
   for (const TrajectoryLog& log : logs) {

@@ -1,6 +1,7 @@
 #include "epc/compiler/explore/exploration.hpp"
 
 #include "epc/compiler/explore/parallel.hpp"
+#include "epc/compiler/explore/table_budget.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -61,8 +62,10 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
         const std::unique_ptr<Trajectory> traj = source_.make(item);
         const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
         const std::unique_ptr<Plant> plant = plants_->make(stream);
-        FlightExperience f = fliers_[static_cast<std::size_t>(w)]->fly(
-            *traj, *plant, settings_.flight, stream, cancel);
+        FlightOptions flight = settings_.flight;
+        if (source_.adjust) source_.adjust(item, flight);
+        FlightExperience f =
+            fliers_[static_cast<std::size_t>(w)]->fly(*traj, *plant, flight, stream, cancel);
         // A flight cut short by a signal is not merged: the batch is flown again on resume.
         if (cancel && cancel->load()) return;
         results[static_cast<std::size_t>(j)] = std::move(f);
@@ -156,15 +159,19 @@ ExplorationState Exploration::state() const {
   return s;
 }
 
+DatabaseData Exploration::explored() const {
+  return builder_->finish();
+}
+
 DatabaseData Exploration::finish() const {
-  DatabaseData d = builder_->finish();
-  long pruned = 0;
-  if (settings_.max_per_table > 0) {
-    DatabaseBuilder pruner(d, true);
-    pruned = static_cast<long>(
-        pruner.evict_to(static_cast<std::size_t>(settings_.max_per_table), false));
-    d = pruner.finish();
-  }
+  TableBudget budget;
+  budget.max_per_table = settings_.max_per_table;
+  BudgetedDatabase b = apply_budget(explored(), budget);
+  add_statistics(b.data, b.pruned);
+  return std::move(b.data);
+}
+
+void Exploration::add_statistics(DatabaseData& d, long pruned) const {
   const ExplorationProgress pr = progress();
   auto stat = [&](const std::string& k, double v) { d.statistics.emplace_back(k, v); };
   stat("exploration.trajectories", st_.next);
@@ -196,7 +203,6 @@ DatabaseData Exploration::finish() const {
       stat("saturation.table" + std::to_string(t) + ".after_" + std::to_string(k + 1),
            static_cast<double>(st_.saturation[k][t]));
   }
-  return d;
 }
 
 }  // namespace epc::compiler

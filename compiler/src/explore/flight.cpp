@@ -24,9 +24,13 @@ double uniform01(std::uint64_t& state) {
 
 void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
                    Vec3& p, Vec3& v) {
-  const ReferenceSample r = traj.sample(0.0);
-  p = r.p;
-  v.setZero();
+  if (options.has_start) {
+    p = options.start_position;
+    v = options.start_velocity;
+  } else {
+    p = traj.sample(0.0).p;
+    v.setZero();
+  }
   std::uint64_t s = stream;
   for (int i = 0; i < 3; ++i) p(i) += options.initial_position_offset * (2 * uniform01(s) - 1);
   for (int i = 0; i < 3; ++i) v(i) += options.initial_velocity_offset * (2 * uniform01(s) - 1);

@@ -142,6 +142,49 @@ std::string check_database_name(const std::string& name) {
          "': expected 1..64 characters of [A-Za-z0-9_-], not starting with '-'";
 }
 
+namespace {
+
+// The complete file image of `databases` (header stamped), or a message.
+std::string encode_artifact(const std::vector<DatabaseData>& databases, const WriteOptions& options,
+                            std::vector<unsigned char>& image) {
+  std::vector<EncodedDatabase> encoded;
+  std::string e = check_for_write(databases, options, encoded);
+  if (!e.empty()) return e;
+  const std::string created = options.created_utc.empty() ? utc_now() : options.created_utc;
+  const std::string generator =
+      options.generator.empty() ? std::string("epc ") + EPC_IO_VERSION : options.generator;
+  {
+    detail::Hdf5Guard guard;
+    e = detail::write_hdf5(encoded, generator, created, image);
+  }
+  if (!e.empty()) return e;
+  detail::stamp_header(image.data(), image.size());
+  return {};
+}
+
+}  // namespace
+
+std::uint64_t artifact_size(const std::vector<DatabaseData>& databases, std::string* error,
+                            const WriteOptions& options) {
+  auto failed = [&](const std::string& what) {
+    if (error) *error = what;
+    return std::uint64_t{0};
+  };
+  try {
+    std::vector<unsigned char> image;
+    if (const std::string e = encode_artifact(databases, options, image); !e.empty())
+      return failed(e);
+    if (error) error->clear();
+    return image.size();
+  } catch (const std::bad_alloc&) {
+    return failed("out of memory");
+  } catch (const std::exception& ex) {
+    return failed(ex.what());
+  } catch (...) {
+    return failed("unexpected failure");
+  }
+}
+
 bool write_artifact(const std::string& path, const std::vector<DatabaseData>& databases,
                     std::string* error, const WriteOptions& options) {
   auto failed_as_is = [&](const std::string& what) {
@@ -150,23 +193,12 @@ bool write_artifact(const std::string& path, const std::vector<DatabaseData>& da
   };
   auto failed = [&](const std::string& what) { return failed_as_is(path + ": " + what); };
   try {
-    std::vector<EncodedDatabase> encoded;
-    std::string e = check_for_write(databases, options, encoded);
-    if (!e.empty()) return failed(e);
-    const std::string created = options.created_utc.empty() ? utc_now() : options.created_utc;
-    const std::string generator =
-        options.generator.empty() ? std::string("epc ") + EPC_IO_VERSION : options.generator;
-
     // A path that is not a regular file would be replaced by the rename (a device node
     // turned into a file), so it is refused here too, not only by the tools.
-    if (std::string bad = check_output_path(path, {}); !bad.empty()) return failed_as_is(bad);
     std::vector<unsigned char> image;
-    {
-      detail::Hdf5Guard guard;
-      e = detail::write_hdf5(encoded, generator, created, image);
-    }
+    std::string e = encode_artifact(databases, options, image);
     if (!e.empty()) return failed(e);
-    detail::stamp_header(image.data(), image.size());
+    if (std::string bad = check_output_path(path, {}); !bad.empty()) return failed_as_is(bad);
     OutputFile out(path);
     if (e.empty()) e = out.open();
     if (e.empty()) e = out.write(image.data(), image.size());

@@ -192,14 +192,17 @@ bool DatabaseBuilder::add_transition(int t, int from, int to, int64_t count) {
   return true;
 }
 
-std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool admit_newest) {
+std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool admit_newest,
+                                      const std::vector<int64_t>* keep_first) {
   std::size_t removed = 0;
   eviction_map_.assign(data_.tables.size(), {});
   for (std::size_t t = 0; t < data_.tables.size(); ++t) {
     ControllerTableData& tb = data_.tables[t];
     const int64_t E = tb.entries();
-    const int64_t K = static_cast<int64_t>(
-        std::min<std::size_t>(max_entries_per_table, static_cast<std::size_t>(E)));
+    const int64_t kept =
+        keep_first && t < keep_first->size() ? std::clamp<int64_t>((*keep_first)[t], 0, E) : 0;
+    const int64_t K = kept + static_cast<int64_t>(std::min<std::size_t>(
+                                 max_entries_per_table, static_cast<std::size_t>(E - kept)));
     const int64_t mark = std::min(evict_mark_[t], E);
     evict_mark_[t] = K;  // whatever survives is old for the next call
     std::vector<int>& map = eviction_map_[t];
@@ -224,6 +227,7 @@ std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool ad
     std::vector<int64_t> order(static_cast<std::size_t>(E));
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+      if ((a < kept) != (b < kept)) return b < kept;  // kept entries go last, never removed
       if ((a == admitted) != (b == admitted)) return b == admitted;
       const int64_t va = entry_visits(a), vb = entry_visits(b);
       return va != vb ? va < vb : a < b;

@@ -73,7 +73,12 @@ class DatabaseBuilder {
   /// Returns the number of entries removed. Allocates.
   /// With `admit_newest` false no entry is exempt: a plain least-importance pruning (the final
   /// size bound of an offline build, whose result must not depend on when it was resumed).
-  std::size_t evict_to(std::size_t max_entries_per_table, bool admit_newest = true);
+  /// With `keep_first` (one count per table), the first keep_first[t] entries of table t are
+  /// never removed and do not count against the bound (the entries of a database being
+  /// grown, so that the grown one answers everything it did): at most
+  /// max_entries_per_table others stay beside them.
+  std::size_t evict_to(std::size_t max_entries_per_table, bool admit_newest = true,
+                       const std::vector<int64_t>* keep_first = nullptr);
 
   /// Merges the finished content of another database of the same problem (its tables, as
   /// finish() returns them): entries are deduplicated by canonical active set, the other's

@@ -12,6 +12,7 @@
 #include "epc/compiler/config.hpp"
 #include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/explore/plant.hpp"
+#include "epc/compiler/explore/refinement.hpp"
 #include "epc/compiler/sim/simulator.hpp"
 #include "epc/compiler/trajectory_family.hpp"
 
@@ -37,6 +38,12 @@ struct BuildConfig {
   ExplorationSettings settings;  ///< seed and shard are set by the command line
   std::vector<TrajectoryFamily> trajectories;
   double checkpoint_interval_s = 30.0;
+  /// The exploration's `max_bytes`: budget of the outer database alone as an artifact, met
+  /// by pruning the least visited entries (table_budget.hpp); 0 = none.
+  std::uint64_t max_bytes = 0;
+  /// The exploration's `refinement:` block (refinement.hpp); its validation file is digested.
+  bool has_refinement = false;
+  RefinementSettings refinement;
   bool has_evaluation = false;
   EvaluationConfig evaluation;
   /// Cascaded builds: `inner_problem` (top level) names the inner-loop problem; the
@@ -58,6 +65,9 @@ BuildConfig load_build_config(const std::string& path);
 /// once now (a bad one is a ConfigError naming it) and digested into `config.digest`.
 /// Returns the number of logs added; none for an empty `paths`.
 int add_reference_logs(BuildConfig& config, const std::vector<std::string>& paths);
+
+/// FNV-1a-64 of a file's bytes (as the config digest takes them).
+std::uint64_t file_digest(const std::string& path);
 
 /// An evaluation-set file: `seed`, `flight` (defaults: `flight` here) and `trajectories`.
 EvaluationConfig load_evaluation_config(const std::string& path, const FlightOptions& flight);

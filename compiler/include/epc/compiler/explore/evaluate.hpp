@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "epc/compiler/explore/exploration.hpp"
+#include "epc/compiler/report/replay.hpp"
 #include "epc/db/query.hpp"
 
 namespace epc::compiler {
@@ -61,8 +62,13 @@ struct CoverageInterval {
 CoverageInterval coverage_interval(const EvaluationResult& r, int resamples = 2000,
                                    double level = 0.95, std::uint64_t seed = 0);
 
-/// Flies every trajectory of `source` under `db`. Allocates (not on the query path).
+/// Flies every trajectory of `source` under `db`. Allocates (not on the query path). `logs`
+/// (optional) receives the per-tick logs of the flights (replay.hpp), in trajectory order.
 EvaluationResult evaluate_database(const Database& db, const TrajectorySource& source,
-                                   const PlantFactory& plants, const EvaluationOptions& options);
+                                   const PlantFactory& plants, const EvaluationOptions& options,
+                                   std::vector<TrajectoryLog>* logs = nullptr);
+
+/// The figures of flights already flown (replay()).
+EvaluationResult evaluation_of(const std::vector<TrajectoryLog>& logs);
 
 }  // namespace epc::compiler

@@ -25,6 +25,9 @@ struct TrajectorySource {
   int count = 0;
   std::function<std::unique_ptr<Trajectory>(int)> make;
   std::function<std::string(int)> describe;
+  /// Optional: adjusts the flight options of item i (a given start state); a pure function
+  /// of i like make.
+  std::function<void(int, FlightOptions&)> adjust;
 };
 
 struct ExplorationSettings {
@@ -83,6 +86,10 @@ class Exploration {
   /// The final database: the merged tables, pruned to max_per_table, with Omega, cold
   /// order and the exploration statistics. Allocates.
   DatabaseData finish() const;
+  /// The merged tables as they are, unpruned (what refinement grows). Allocates.
+  DatabaseData explored() const;
+  /// Appends the exploration statistics to `d` (`pruned`: entries the final bound removed).
+  void add_statistics(DatabaseData& d, long pruned) const;
 
   const std::vector<int>& items() const { return items_; }
   const ExplorationSettings& settings() const { return settings_; }

@@ -30,6 +30,11 @@ struct FlightOptions {
   /// from the flight's stream: exploration sees the transients a vehicle starts with.
   double initial_position_offset = 0.0;  ///< m
   double initial_velocity_offset = 0.0;  ///< m/s
+  /// A given start instead of the reference's first position at rest (a refinement flight
+  /// restarted where a database missed); the offsets above are added to it.
+  bool has_start = false;
+  Vec3 start_position = Vec3::Zero();  ///< m
+  Vec3 start_velocity = Vec3::Zero();  ///< m/s
   /// Which feedforward the controller forms its parameters with (TickParameters).
   FeedforwardSwitch feedforward;
 };
@@ -50,8 +55,9 @@ struct FlightExperience {
   double tracking_sq_sum = 0.0;  ///< sum over ticks of |p - p_ref|^2 [m^2]
 };
 
-/// Starting state of a flight: at rest at the reference's first position, plus the offsets
-/// of `options` drawn from `stream`. Deterministic.
+/// Starting state of a flight: at rest at the reference's first position (or the start of
+/// `options`, when it has one), plus the offsets of `options` drawn from `stream`.
+/// Deterministic.
 void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
                    Vec3& p, Vec3& v);
 

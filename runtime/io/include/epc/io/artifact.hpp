@@ -55,6 +55,13 @@ struct WriteOptions {
 bool write_artifact(const std::string& path, const std::vector<DatabaseData>& databases,
                     std::string* error, const WriteOptions& options = {});
 
+/// The size in bytes of the file write_artifact() would write for `databases` (the same
+/// checks, the same encoding, nothing written): what a table budget in bytes is measured
+/// against. Returns 0 and sets `*error` (if non-null) when a database fails the checks.
+/// Allocates.
+std::uint64_t artifact_size(const std::vector<DatabaseData>& databases, std::string* error,
+                            const WriteOptions& options = {});
+
 /// Bounds on what a loader accepts from an untrusted file; each is checked before the
 /// corresponding allocation.
 struct LoadLimits {

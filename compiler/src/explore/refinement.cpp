@@ -1,0 +1,195 @@
+#include "epc/compiler/explore/refinement.hpp"
+
+#include <algorithm>
+#include <optional>
+#include <stdexcept>
+
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/explore/flight.hpp"
+#include "epc/compiler/explore/parallel.hpp"
+#include "epc/compiler/trajectory_window.hpp"
+#include "epc/db/builder.hpp"
+#include "epc/db/query.hpp"
+
+namespace epc::compiler {
+namespace {
+
+// Restart flights draw from streams of their own, apart from the exploration's and the
+// evaluation's (which use mix_stream(seed, i) directly).
+constexpr std::uint64_t kRefinementStream = 0x5265666E65ull;  // "Refne"
+
+long entries(const DatabaseData& d) {
+  long e = 0;
+  for (const ControllerTableData& t : d.tables) e += static_cast<long>(t.entries());
+  return e;
+}
+
+}  // namespace
+
+std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs, double spacing,
+                                         int max_points) {
+  std::vector<RestartPoint> all;
+  for (std::size_t i = 0; i < logs.size(); ++i) {
+    const TrajectoryLog& log = logs[i];
+    bool any = false;
+    double last = 0;
+    for (std::size_t k = 0; k < log.ticks(); ++k) {
+      if (static_cast<QueryStatus>(log.status[k]) == QueryStatus::kDatabase) continue;
+      if (any && log.t[k] < last + spacing) continue;
+      any = true;
+      last = log.t[k];
+      all.push_back({static_cast<int>(i), log.t[k], log.position[k], log.velocity[k]});
+    }
+  }
+  if (max_points <= 0 || static_cast<int>(all.size()) <= max_points) return all;
+  std::vector<RestartPoint> thinned;
+  thinned.reserve(static_cast<std::size_t>(max_points));
+  const std::size_t n = all.size();
+  for (int j = 0; j < max_points; ++j)
+    thinned.push_back(all[static_cast<std::size_t>(j) * n / static_cast<std::size_t>(max_points)]);
+  return thinned;
+}
+
+RefinementResult refine(const DatabaseData& base, DatabaseData explored,
+                        const RefinementSettings& settings, const TableBudget& budget,
+                        const PlantFactory& plants, const FlightOptions& flight, std::uint64_t seed,
+                        int threads, const std::atomic<bool>* cancel,
+                        const RefinementProgress& progress) {
+  RefinementResult out;
+  const TrajectorySource source = interleave(settings.validation);
+  // The validation references, made once: a CSV member's fit is not repeated every round.
+  std::vector<std::shared_ptr<const Trajectory>> refs;
+  for (int i = 0; i < source.count; ++i) refs.push_back(source.make(i));
+
+  ReplayOptions ro;
+  ro.flight = settings.validation_flight;
+  ro.flight.feedforward = flight.feedforward;
+  ro.seed = settings.validation_seed;
+  ro.threads = threads;
+
+  FlightOptions restart = flight;
+  restart.settle_time = 0.0;
+  restart.max_duration = settings.restart_duration;
+  restart.initial_position_offset = 0.0;
+  restart.initial_velocity_offset = 0.0;
+  restart.has_start = true;
+
+  std::vector<std::unique_ptr<ExperienceFlier>> fliers;
+  for (int round = 0;; ++round) {
+    out.final = apply_budget(explored, budget);
+    std::string error;
+    const std::unique_ptr<Database> db = Database::create(out.final.data, &error);
+    if (!db) throw std::runtime_error("refinement: the database does not load: " + error);
+    const std::vector<TrajectoryLog> logs = replay(*db, source, plants, ro);
+    RefinementRound r;
+    for (const TrajectoryLog& log : logs) {
+      bool missed = false;
+      for (int s : log.status) {
+        ++r.ticks;
+        const bool hit = static_cast<QueryStatus>(s) == QueryStatus::kDatabase;
+        r.hits += hit ? 1 : 0;
+        missed = missed || !hit;
+      }
+      r.missed_trajectories += missed ? 1 : 0;
+    }
+    out.target_met = r.coverage() >= settings.target_coverage;
+    const std::vector<RestartPoint> points =
+        out.target_met || round >= settings.max_rounds
+            ? std::vector<RestartPoint>{}
+            : restart_points(logs, settings.restart_spacing, settings.max_restarts);
+    if (progress) progress(r, round, false);
+    if (points.empty()) {
+      out.rounds.push_back(r);
+      break;
+    }
+
+    // Restart flights: point j, perturbation m (m = 0 flies the miss state itself).
+    const int per = std::max(1, settings.perturbations);
+    const int n = static_cast<int>(points.size()) * per;
+    const int workers = std::max(1, std::min(threads, n));
+    while (static_cast<int>(fliers.size()) < workers)
+      fliers.push_back(std::make_unique<ExperienceFlier>(base));
+    std::vector<std::optional<FlightExperience>> flown(static_cast<std::size_t>(n));
+    const std::uint64_t round_seed =
+        mix_stream(seed ^ kRefinementStream, static_cast<std::uint64_t>(round));
+    parallel_for(
+        n, workers,
+        [&](int item, int w) {
+          const RestartPoint& pt = points[static_cast<std::size_t>(item / per)];
+          const int m = item % per;
+          std::uint64_t stream = mix_stream(round_seed, static_cast<std::uint64_t>(item));
+          FlightOptions fo = restart;
+          fo.start_position = pt.p;
+          fo.start_velocity = pt.v;
+          double scale = 1.0;
+          if (m > 0) {
+            std::uint64_t s = stream;
+            for (int i = 0; i < 3; ++i)
+              fo.start_position(i) += settings.position_perturbation * (2 * uniform01(s) - 1);
+            for (int i = 0; i < 3; ++i)
+              fo.start_velocity(i) += settings.velocity_perturbation * (2 * uniform01(s) - 1);
+            scale = 1.0 + settings.speed_perturbation * (2 * uniform01(s) - 1);
+            stream = s;
+          }
+          const TrajectoryWindow traj(refs[static_cast<std::size_t>(pt.trajectory)], pt.t,
+                                      settings.restart_duration, scale);
+          const std::unique_ptr<Plant> plant = plants.make(stream);
+          FlightExperience f =
+              fliers[static_cast<std::size_t>(w)]->fly(traj, *plant, fo, stream, cancel);
+          if (cancel && cancel->load()) return;
+          flown[static_cast<std::size_t>(item)] = std::move(f);
+        },
+        cancel);
+    for (const auto& f : flown)
+      if (!f) {
+        out.cancelled = true;
+        out.rounds.push_back(r);
+        out.explored = std::move(explored);
+        return out;
+      }
+    const long before = entries(explored);
+    {
+      DatabaseBuilder grow(std::move(explored), true);
+      for (const auto& f : flown) {
+        const std::string bad = grow.absorb(f->content);
+        if (!bad.empty()) throw std::runtime_error("refinement merge: " + bad);
+      }
+      explored = grow.finish();
+    }
+    r.restarts = static_cast<int>(points.size());
+    r.flights = n;
+    r.added = entries(explored) - before;
+    out.rounds.push_back(r);
+    if (progress) progress(r, round, true);
+  }
+  out.explored = std::move(explored);
+  return out;
+}
+
+void record_refinement(const RefinementSettings& settings, const RefinementResult& result,
+                       DatabaseData& data) {
+  auto stat = [&](const std::string& k, double v) { data.statistics.emplace_back(k, v); };
+  long flights = 0, added = 0;
+  int restarts = 0;
+  for (const RefinementRound& r : result.rounds) {
+    flights += r.flights;
+    added += r.added;
+    restarts += r.restarts;
+  }
+  stat("refinement.target_coverage", settings.target_coverage);
+  stat("refinement.rounds", static_cast<double>(result.rounds.size()) - 1);
+  stat(
+      "refinement.validation_trajectories",
+      static_cast<double>(settings.validation.empty() ? 0 : interleave(settings.validation).count));
+  if (!result.rounds.empty()) {
+    stat("refinement.validation_coverage_before", result.rounds.front().coverage());
+    stat("refinement.validation_coverage", result.rounds.back().coverage());
+    stat("refinement.validation_ticks", static_cast<double>(result.rounds.back().ticks));
+  }
+  stat("refinement.restart_points", restarts);
+  stat("refinement.flights", static_cast<double>(flights));
+  stat("refinement.added_controllers", static_cast<double>(added));
+  stat("refinement.target_met", result.target_met ? 1.0 : 0.0);
+}
+
+}  // namespace epc::compiler

@@ -1,0 +1,290 @@
+// Miss-driven refinement (explore/refinement.hpp) and the table budget: a gap planted by
+// withholding a family from training is closed on held-out members of that family; the
+// loop is independent of the thread count; restart windows and restart points; budgets in
+// entries and bytes against the artifact's real size; a grown database keeps every entry.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/explore/evaluate.hpp"
+#include "epc/compiler/explore/refinement.hpp"
+#include "epc/compiler/explore/table_budget.hpp"
+#include "epc/compiler/trajectory_window.hpp"
+#include "epc/io/artifact.hpp"
+#include "support/flights.hpp"
+
+namespace epc::compiler {
+namespace {
+
+// Circles only: they meet the velocity bound, but not the lag a figure eight builds up.
+TrajectorySource slow_training() {
+  TrajectoryFamilySpec s;
+  s.kind = TrajectoryKind::kCircle;
+  s.count = 6;
+  s.seed = 11;
+  s.radius = Range{1.0, 3.0};
+  s.speed = Range{0.5, 2.5};
+  s.height = Range{1.0, 2.0};
+  s.duration = 5;
+  return interleave({TrajectoryFamily(s)});
+}
+
+// The withheld family: fast figure eights past the 1.65 m/s bound (the vehicle lags).
+TrajectoryFamily fast_lemniscates(std::uint64_t seed, int count) {
+  TrajectoryFamilySpec s;
+  s.kind = TrajectoryKind::kLemniscate;
+  s.count = count;
+  s.seed = seed;
+  s.size = Range{2.0, 4.0};
+  s.period = Range{5.0, 7.0};
+  s.height = Range{1.0, 2.0};
+  s.duration = 8;
+  return TrajectoryFamily(s);
+}
+
+FlightOptions start_offsets() {
+  FlightOptions f;
+  f.settle_time = 0.5;
+  f.initial_position_offset = 0.3;
+  f.initial_velocity_offset = 0.3;
+  return f;
+}
+
+DatabaseData trained(const DatabaseData& base) {
+  ExplorationSettings st;
+  st.flight = start_offsets();
+  st.seed = 3;
+  Exploration ex(base, slow_training(), double_integrator_plants(0.01), st);
+  while (ex.step(2, 8)) {
+  }
+  return ex.explored();
+}
+
+RefinementSettings planted_gap_settings() {
+  RefinementSettings r;
+  r.validation = {fast_lemniscates(501, 3)};
+  r.validation_flight = start_offsets();
+  r.validation_seed = 17;
+  r.target_coverage = 0.999;
+  r.max_rounds = 4;
+  r.max_restarts = 60;
+  r.perturbations = 2;
+  r.restart_duration = 1.5;
+  r.restart_spacing = 0.3;
+  return r;
+}
+
+// The trained database refined on the withheld family: dozens of entries per table.
+DatabaseData rich(const DatabaseData& base) {
+  RefinementSettings rs = planted_gap_settings();
+  rs.max_rounds = 2;
+  return refine(base, trained(base), rs, TableBudget{}, *double_integrator_plants(0.01),
+                start_offsets(), 3, 2)
+      .explored;
+}
+
+double coverage_on(const DatabaseData& d, const TrajectoryFamily& family, const FlightOptions& f) {
+  std::string error;
+  const auto db = Database::create(d, &error);
+  EXPECT_TRUE(db) << error;
+  EvaluationOptions eo;
+  eo.flight = f;
+  eo.seed = 29;
+  eo.threads = 2;
+  return evaluate_database(*db, interleave({family}), *double_integrator_plants(0.01), eo)
+      .coverage();
+}
+
+long entries(const DatabaseData& d) {
+  long e = 0;
+  for (const auto& t : d.tables) e += static_cast<long>(t.entries());
+  return e;
+}
+
+TEST(Refinement, ClosesAPlantedGapOnHeldOutMembersOfTheWithheldFamily) {
+  const DatabaseData base = test::base_data();
+  const DatabaseData before = trained(base);
+  // Held-out members of the withheld family: other seeds than the validation's.
+  const TrajectoryFamily test_set = fast_lemniscates(907, 3);
+  const double gap = coverage_on(before, test_set, start_offsets());
+  ASSERT_LT(gap, 0.99) << "the training set already covers the withheld family: no gap planted";
+  std::printf("planted gap: coverage %.4f before refinement\n", gap);
+
+  const RefinementSettings rs = planted_gap_settings();
+  const auto plants = double_integrator_plants(0.01);
+  const RefinementResult r =
+      refine(base, before, rs, TableBudget{}, *plants, start_offsets(), 3, 2);
+  ASSERT_GE(r.rounds.size(), 2u);
+  EXPECT_LT(r.rounds.front().coverage(), rs.target_coverage);
+  EXPECT_TRUE(r.target_met) << "validation coverage after " << r.rounds.size() - 1
+                            << " rounds: " << r.rounds.back().coverage();
+  long added = 0;
+  for (const RefinementRound& round : r.rounds) added += round.added;
+  EXPECT_EQ(entries(r.explored), entries(before) + added);
+  EXPECT_GT(added, 0);
+  // The independent measure: members of the family the loop never flew.
+  const double closed = coverage_on(r.final.data, test_set, start_offsets());
+  EXPECT_GT(closed, 0.99) << "before refinement " << gap;
+  EXPECT_LT(1.0 - closed, 0.2 * (1.0 - gap)) << "misses should fall by 5x at least";
+  std::printf("after %zu rounds: %.4f (%ld controllers added)\n", r.rounds.size() - 1, closed,
+              added);
+}
+
+TEST(Refinement, IndependentOfTheThreadCount) {
+  const DatabaseData base = test::base_data();
+  const DatabaseData before = trained(base);
+  RefinementSettings rs = planted_gap_settings();
+  rs.max_rounds = 1;
+  const auto plants = double_integrator_plants(0.01);
+  const RefinementResult one =
+      refine(base, before, rs, TableBudget{}, *plants, start_offsets(), 5, 1);
+  const RefinementResult three =
+      refine(base, before, rs, TableBudget{}, *plants, start_offsets(), 5, 3);
+  ASSERT_EQ(one.explored.tables.size(), three.explored.tables.size());
+  for (std::size_t t = 0; t < one.explored.tables.size(); ++t) {
+    const auto &a = one.explored.tables[t], &b = three.explored.tables[t];
+    EXPECT_EQ(a.active_rows, b.active_rows);
+    EXPECT_EQ(a.matrices, b.matrices);
+    EXPECT_EQ(a.witness_theta, b.witness_theta);
+    EXPECT_EQ(a.visits, b.visits);
+    EXPECT_EQ(a.phi_count, b.phi_count);
+  }
+  EXPECT_GT(one.rounds.front().ticks, 0);
+  EXPECT_EQ(one.rounds.front().hits, three.rounds.front().hits);
+}
+
+TEST(TrajectoryWindow, IsTheBaseShiftedAndScaledInTime) {
+  auto base = std::make_shared<LemniscateTrajectory>(3.0, 6.0, 1.5, 20.0);
+  const double start = 2.3, scale = 1.2, h = 1e-5;
+  const TrajectoryWindow w(base, start, 4.0, scale);
+  EXPECT_EQ(w.duration(), 4.0);
+  for (double t : {0.0, 0.7, 3.1}) {
+    const ReferenceSample a = w.sample(t), b = base->sample(start + scale * t);
+    EXPECT_LT((a.p - b.p).norm(), 1e-15);
+    // The derivatives of the window by central differences of its own positions.
+    const ReferenceSample m = w.sample(t - h), p = w.sample(t + h);
+    EXPECT_LT((a.v - (p.p - m.p) / (2 * h)).norm(), 1e-6);
+    EXPECT_LT((a.a - (p.v - m.v) / (2 * h)).norm(), 1e-6);
+    EXPECT_LT((a.j - (p.a - m.a) / (2 * h)).norm(), 1e-5);
+    EXPECT_LT((a.s - (p.j - m.j) / (2 * h)).norm(), 1e-4);
+  }
+  EXPECT_THROW(TrajectoryWindow(base, 0, 1, 0.0), std::invalid_argument);
+  EXPECT_THROW(TrajectoryWindow(base, 0, 0, 1.0), std::invalid_argument);
+}
+
+TEST(RestartPoints, FirstMissOfEachRunSpacedAndThinnedEvenly) {
+  TrajectoryLog log;
+  for (int k = 0; k < 100; ++k) {
+    log.t.push_back(0.01 * k);
+    // misses at ticks 10-39 and 70-71
+    const bool miss = (k >= 10 && k < 40) || (k >= 70 && k < 72);
+    log.status.push_back(static_cast<int>(miss ? QueryStatus::kFallback : QueryStatus::kDatabase));
+    log.position.push_back(Vec3(k, 0, 0));
+    log.velocity.push_back(Vec3(0, k, 0));
+  }
+  const std::vector<RestartPoint> p = restart_points({log, log}, 0.095, 0);
+  // per log: ticks 10, 20, 30 (0.1 s apart within the run) and 70
+  ASSERT_EQ(p.size(), 8u);
+  EXPECT_EQ(p[0].trajectory, 0);
+  EXPECT_DOUBLE_EQ(p[0].p.x(), 10);
+  EXPECT_DOUBLE_EQ(p[1].p.x(), 20);
+  EXPECT_DOUBLE_EQ(p[3].v.y(), 70);
+  EXPECT_EQ(p[4].trajectory, 1);
+  const std::vector<RestartPoint> thin = restart_points({log, log}, 0.095, 4);
+  ASSERT_EQ(thin.size(), 4u);
+  EXPECT_DOUBLE_EQ(thin[1].p.x(), 30);  // every second one of the eight
+  EXPECT_EQ(thin[2].trajectory, 1);
+}
+
+TEST(TableBudget, BytesAreTheArtifactsAndTheLargestFittingBoundIsChosen) {
+  const DatabaseData base = test::base_data();
+  DatabaseData d = rich(base);
+  d.name = "outer_loop";
+  const BudgetedDatabase all = apply_budget(d, TableBudget{});
+  EXPECT_EQ(all.pruned, 0);
+  std::string error;
+  EXPECT_EQ(all.bytes, io::artifact_size({all.data}, &error)) << error;
+  // Write it: the size is the file's.
+  const std::string path = ::testing::TempDir() + "budget_" + std::to_string(::getpid()) + ".h5";
+  ASSERT_TRUE(io::write_artifact(path, {all.data}, &error)) << error;
+  EXPECT_EQ(all.bytes, std::filesystem::file_size(path));
+  std::filesystem::remove(path);
+
+  TableBudget one;
+  one.max_per_table = 1;
+  const std::uint64_t least = apply_budget(d, one).bytes;
+  ASSERT_LT(least, all.bytes);
+  TableBudget half;
+  half.max_bytes = (least + all.bytes) / 2;
+  const BudgetedDatabase b = apply_budget(d, half);
+  EXPECT_TRUE(b.fits);
+  EXPECT_LE(b.bytes, half.max_bytes);
+  EXPECT_GT(b.pruned, 0);
+  // One entry more per table would not fit (the bound is the largest).
+  TableBudget more;
+  more.max_per_table = b.per_table + 1;
+  EXPECT_GT(apply_budget(d, more).bytes, half.max_bytes);
+
+  TableBudget tiny;
+  tiny.max_bytes = 4096;
+  EXPECT_FALSE(apply_budget(d, tiny).fits);
+}
+
+TEST(TableBudget, KeptEntriesSurviveAnyBound) {
+  const DatabaseData base = test::base_data();
+  const DatabaseData d = rich(base);
+  TableBudget b;
+  b.max_per_table = 1;
+  for (const auto& t : d.tables) b.keep_first.push_back(t.entries() / 2);
+  const BudgetedDatabase r = apply_budget(d, b);
+  for (std::size_t t = 0; t < d.tables.size(); ++t) {
+    const auto &in = d.tables[t], &out = r.data.tables[t];
+    ASSERT_EQ(out.entries(), std::min(in.entries(), b.keep_first[t] + 1));
+    // The kept ones are the first ones, in order: the same active sets.
+    for (std::int64_t e = 0; e < b.keep_first[t]; ++e)
+      EXPECT_EQ(out.active_offsets[e + 1] - out.active_offsets[e],
+                in.active_offsets[e + 1] - in.active_offsets[e]);
+  }
+}
+
+TEST(SizeCurve, EachPointIsThePrunedDatabaseFlownAndItsArtifactSize) {
+  const DatabaseData base = test::base_data();
+  DatabaseData d = apply_budget(rich(base), TableBudget{}).data;
+  d.name = "outer_loop";
+  std::string error;
+  const auto db = Database::create(d, &error);
+  ASSERT_TRUE(db) << error;
+  EvaluationOptions eo;
+  eo.flight = start_offsets();
+  eo.threads = 2;
+  const TrajectorySource set = interleave({fast_lemniscates(907, 3)});
+  const auto plants = double_integrator_plants(0.01);
+  const EvaluationResult full = evaluate_database(*db, set, *plants, eo);
+  const std::vector<SizePoint> curve = size_curve(d, set, *plants, eo, 4);
+  ASSERT_GE(curve.size(), 3u);
+  EXPECT_EQ(curve.front().hits, full.hits);
+  EXPECT_EQ(curve.front().ticks, full.queries);
+  for (std::size_t i = 1; i < curve.size(); ++i) {
+    EXPECT_EQ(curve[i].per_table, curve[i - 1].per_table / 2);
+    EXPECT_LT(curve[i].bytes, curve[i - 1].bytes);
+    EXPECT_LT(curve[i].controllers, curve[i - 1].controllers);
+  }
+  // Heavy pruning loses coverage on a set that needs the rare controllers.
+  EXPECT_LT(curve.back().coverage(), curve.front().coverage());
+  // A point's bytes are the file's.
+  TableBudget cut;
+  cut.max_per_table = curve[1].per_table;
+  DatabaseData small = apply_budget(d, cut).data;
+  const std::string path = ::testing::TempDir() + "curve_" + std::to_string(::getpid()) + ".h5";
+  ASSERT_TRUE(io::write_artifact(path, {small}, &error)) << error;
+  EXPECT_EQ(curve[1].bytes, std::filesystem::file_size(path));
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace epc::compiler
