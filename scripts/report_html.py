@@ -93,12 +93,18 @@ def fig_constraints(folder, report, ticks):
             if col:
                 ax.plot(t["t"], t[col], lw=0.7, label=f"{col} {name[:30]}")
     for b in bounds:
+        if b["state"] >= 6:  # the logs hold position and velocity only
+            continue
         for v in (b["lower"], b["upper"]):
             if v is not None:
                 ax.axhline(v, color="k", ls="--", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("bounded state")
-    ax.legend(fontsize=6, ncol=2)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=6, ncol=2)
+    else:  # e.g. the full-state model bounds only its attitude
+        ax.text(0.5, 0.5, "no position or velocity bound", ha="center", va="center",
+                transform=ax.transAxes)
     return save(fig, folder, "fig_constraints.png")
 
 
@@ -124,6 +130,107 @@ def fig_miss_map(folder, summary):
     fig.colorbar(im, ax=ax, label="miss rate")
     ax.set_title("misses / ticks")
     return save(fig, folder, "fig_miss_map.png")
+
+
+def fig_misses(folder, all_ticks):
+    """Where the misses sit against the hits: position error, velocity against its bound and
+    the reference acceleration against the input bound, over every tick of the subject."""
+    if not all_ticks:
+        return None
+    cols = np.concatenate
+    status = cols([t["status"] for t in all_ticks])
+    miss = status != 0
+    if not miss.any():
+        return None
+    err = cols([np.sqrt((t["px"] - t["rx"]) ** 2 + (t["py"] - t["ry"]) ** 2 +
+                        (t["pz"] - t["rz"]) ** 2) for t in all_ticks])
+    panels = [("|p - p_ref| [m]", err)]
+    for key, label in (("velocity_ratio", "velocity / its bound"),
+                       ("acceleration_ratio", "reference acceleration / input bound")):
+        if all(key in t for t in all_ticks):
+            v = cols([t[key] for t in all_ticks])
+            if np.isfinite(v).any():
+                panels.append((label, v))
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.3 * len(panels), 2.8), squeeze=False)
+    for ax, (label, v) in zip(axes[0], panels):
+        ok = np.isfinite(v)
+        lo, hi = np.min(v[ok]), np.max(v[ok])
+        bins = np.linspace(lo, hi if hi > lo else lo + 1, 30)
+        ax.hist(v[ok & ~miss], bins=bins, density=True, alpha=0.5, label="hits")
+        ax.hist(v[ok & miss], bins=bins, density=True, alpha=0.6, label="misses")
+        ax.set_xlabel(label, fontsize=8)
+        ax.set_yticks([])
+    axes[0, 0].legend(fontsize=7)
+    return save(fig, folder, "fig_misses.png")
+
+
+def misses_section(report, run):
+    """HTML for the miss explanations of the subject (schema/report_v1.md, `misses`)."""
+    m = run.get("misses")
+    e = html.escape
+    if m is None:
+        return []
+    out = ["<h2>Misses explained</h2>"]
+    if m["ticks"] == 0:
+        return out + ["<p>Every tick was answered from the database.</p>"]
+    out.append(
+        f"<p>{m['ticks']} ticks were not answered from the database ({m['fallback']} fallback, "
+        f"{m['last_resort']} last resort, {m['rejected_input']} rejected). For each block that "
+        "missed, the stored controller of its table that comes closest to applying at the "
+        "tick's parameters is found (smallest worst violation of its KKT conditions), and its "
+        "failed rows are listed: <i>primal</i>, its plan would break the row (the row should be "
+        "active); <i>dual</i>, the row is active with a negative multiplier (it should be "
+        "released).</p>")
+    out.append("<table><tr><th>block</th><th>table</th><th>misses</th></tr>")
+    for b in m["by_block"]:
+        out.append(f"<tr><td>{b['block']}</td><td>{b['table']}</td><td>{b['misses']}</td></tr>")
+    out.append("</table>")
+    out.append("<h3>Failed rows of the nearest controllers</h3><table><tr><th>row kind</th>"
+               "<th>condition</th><th>largest failure (block misses)</th>"
+               "<th>among the failures</th><th>largest amount</th></tr>")
+    for k in m["by_row_kind"][:12]:
+        out.append(f"<tr><td>{e(k['kind'])}</td><td>{k['condition']}</td><td>{k['primary']}</td>"
+                   f"<td>{k['block_misses']}</td><td>{fmt(k['max_amount'])}</td></tr>")
+    out.append("</table>")
+    out.append("<h3>At misses and at hits</h3><table><tr><th></th><th>misses: median / p90 / "
+               "max</th><th>hits: median / p90 / max</th></tr>")
+    names = [("position_error_m", "|p - p_ref| [m]"),
+             ("velocity_ratio", "velocity / its bound" +
+              ("" if m["velocity_bounded"] else " (no velocity bound)")),
+             ("reference_acceleration_m_s2", "|a_ref| [m/s^2]"),
+             ("acceleration_ratio", "reference acceleration / input bound")]
+
+    def q(d):
+        return " / ".join(fmt(d[k]) for k in ("median", "p90", "max"))
+
+    for key, label in names:
+        out.append(f"<tr><td>{e(label)}</td><td>{q(m['at_misses'][key])}</td>"
+                   f"<td>{q(m['at_hits'][key])}</td></tr>")
+    out.append(f"<tr><td>nearest controller's worst violation</td>"
+               f"<td>{q(m['at_misses']['nearest_worst_violation'])}</td><td>-</td></tr>")
+    out.append("</table>")
+    records = m["records"]
+    if records:
+        trajs = run["trajectories"]
+        worst = sorted(records, key=lambda r: -max([b["worst_violation"] or 0
+                                                    for b in r["blocks"]] or [0]))[:15]
+        out.append("<h3>The misses farthest from a stored controller</h3><table><tr>"
+                   "<th>trajectory</th><th>t [s]</th><th>|p - p_ref| [m]</th><th>v / bound</th>"
+                   "<th>|a_ref| [m/s^2]</th><th>block</th><th>nearest</th>"
+                   "<th>failed rows (amount)</th></tr>")
+        for r in worst:
+            v = r["velocity"]["ratio"] if r["velocity"] else None
+            for b in r["blocks"] or [None]:
+                rows = ", ".join(f"{x['name']} ({x['condition']} {fmt(x['amount'])})"
+                                 for x in (b["violated_rows"][:3] if b else []))
+                out.append(
+                    f"<tr><td>{e(trajs[r['trajectory']]['name'][:50])}</td><td>{fmt(r['t'])}</td>"
+                    f"<td>{fmt(r['position_error_m'])}</td><td>{fmt(v)}</td>"
+                    f"<td>{fmt(r['reference_acceleration_m_s2'])}</td>"
+                    f"<td>{b['block'] if b else '-'}</td>"
+                    f"<td>{b['nearest_controller'] if b else '-'}</td><td>{e(rows)}</td></tr>")
+        out.append("</table>")
+    return out
 
 
 def fig_candidates(folder, runs):
@@ -191,6 +298,12 @@ def summary_rows(run):
         ("constraint violations (worst excess)",
          f"{s['constraint_violations']} ({s['worst_violation']:.3g})"),
         ("controller switches", fmt(s["controller_switches"])),
+        ("misses per block", ", ".join(f"{b['block']}: {b['misses']}"
+                                       for b in run["misses"]["by_block"])
+         if run.get("misses") else "-"),
+        ("inner-loop coverage (fallback calls)",
+         f"{100 * run['inner_loop']['coverage']:.3f} % ({run['inner_loop']['fallback_calls']})"
+         if run.get("inner_loop") else "-"),
     ]
 
 
@@ -205,6 +318,8 @@ def main():
     main_run = runs[0]
     worst = worst_trajectories(main_run)
     ticks = [(t["name"], load_ticks(os.path.join(folder, t["ticks_file"]))) for _, t in worst]
+    all_ticks = [load_ticks(os.path.join(folder, t["ticks_file"]))
+                 for t in main_run["trajectories"]]
     figures = [
         ("Controller used over time (the least covered trajectories)",
          fig_controllers(folder, main_run, ticks)),
@@ -213,6 +328,7 @@ def main():
         ("Constraint satisfaction: bounded states against their bounds",
          fig_constraints(folder, report, ticks)),
         ("Where the misses happen", fig_miss_map(folder, main_run["summary"])),
+        ("Misses against hits", fig_misses(folder, all_ticks)),
         ("Candidates checked per query", fig_candidates(folder, runs)),
         ("Transitions between the most visited controllers", fig_phi(folder, main_run)),
     ]
@@ -245,7 +361,9 @@ def main():
             f"<td>{t['query_latency_us']['p99']:.2f}</td><td>"
             + " / ".join(f"{t['tracking_mae_m'][a]:.3f}" for a in "xyz")
             + f"</td><td>{t['constraint_violations']}</td></tr>")
-    out.append("</table><h2>Figures</h2>")
+    out.append("</table>")
+    out += misses_section(report, main_run)
+    out.append("<h2>Figures</h2>")
     for title, name in figures:
         if name:
             out.append(f"<h3>{e(title)}</h3><img src='{e(name)}' alt='{e(title)}'>")

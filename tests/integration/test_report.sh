@@ -1,28 +1,209 @@
 #!/usr/bin/env bash
-# epc report end to end: build the small database, report on its held-out set (and a
-# comparison of two strategies), recount the JSON's figures from the per-tick logs with an
-# independent reader, and render report.html in headless Chromium to a screenshot.
-#   test_report.sh EPC SOURCE_DIR WORK_DIR
+# epc report end to end, in one of three modes (each its own CTest entry, a few seconds in
+# Release and a few minutes under the sanitizers):
+#   outer       (default) build the small database, report on its held-out set (and a comparison
+#               of two strategies), recount the JSON's figures and its miss explanations from the
+#               per-tick logs with an independent reader, and render report.html in headless
+#               Chromium to a screenshot;
+#   full_state  the same for the small full-state build;
+#   cascaded    the small cascaded build, flown outer over inner: both databases' coverage
+#               against the build's evaluation, and the choice of databases by --name.
+# In every mode the report's coverage must equal the one `epc build` printed for its evaluation:
+# the same evaluation set, seed, plant and query.
+#   test_report.sh EPC SOURCE_DIR WORK_DIR [MODE]
 set -u
 epc="$1"
 src="$2"
+mode="${4:-outer}"
+# The modes run in parallel under ctest -j: each its own folder, none inside another's.
 work="$3"
+[ "$mode" = outer ] || work="$3.$mode"
 rm -rf "$work" && mkdir -p "$work"
 export SOURCE_DATE_EPOCH=1700000000
 . "$(dirname "${BASH_SOURCE[0]}")/cli_helpers.sh"
 
-"$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/db.h5" -q --threads 2 ||
-  fail "epc build"
+# check_misses DIR: report.json's `misses` against a recount from the tick logs.
+check_misses() {
+  /usr/bin/python3 - "$1" <<'PY' || fail "miss explanations differ from the recount"
+import csv, json, math, os, sys
+d = sys.argv[1]
+r = json.load(open(os.path.join(d, "report.json")))
+m = r["misses"]
+assert m == r["runs"][0]["misses"], "top-level misses differ from runs[0]"
+logs = [list(csv.DictReader(open(os.path.join(d, t["ticks_file"])))) for t in r["trajectories"]]
+blocks = len(m["by_block"])
+miss_ticks = sum(1 for rows in logs for x in rows if x["status"] != "0")
+assert m["ticks"] == miss_ticks, (m["ticks"], miss_ticks)
+assert m["fallback"] == sum(1 for rows in logs for x in rows if x["status"] == "1")
+# A block missed on a tick that was queried (not rejected) and whose controller is -1.
+per_block = [sum(1 for rows in logs for x in rows if x["status"] in ("1", "2")
+                 and x[f"controller_{b}"] == "-1") for b in range(blocks)]
+assert [b["misses"] for b in m["by_block"]] == per_block, (m["by_block"], per_block)
+assert len(m["records"]) == miss_ticks, (len(m["records"]), miss_ticks)
+def nan(v):
+    return v is None or (isinstance(v, float) and math.isnan(v))
+primary = {}
+for rec in m["records"]:
+    x = logs[rec["trajectory"]][rec["tick"]]
+    assert x["status"] == str(rec["status"]) and x["status"] != "0"
+    assert math.isclose(float(x["t"]), rec["t"], abs_tol=1e-9)
+    e = math.sqrt(sum((float(x["p" + a]) - float(x["r" + a])) ** 2 for a in "xyz"))
+    # The logs keep 9 significant digits of positions of a few metres.
+    assert math.isclose(e, rec["position_error_m"], rel_tol=1e-6, abs_tol=1e-7), (e, rec)
+    vr = float(x["velocity_ratio"])
+    if rec["velocity"] is None:
+        assert math.isnan(vr)
+    else:
+        assert math.isclose(vr, rec["velocity"]["ratio"], rel_tol=1e-6, abs_tol=1e-9)
+        v = float(x["v" + "xyz"[rec["velocity"]["axis"]]])
+        assert math.isclose(v / rec["velocity"]["bound"], vr, rel_tol=1e-6, abs_tol=1e-8)
+    assert math.isclose(float(x["a_ref"]), rec["reference_acceleration_m_s2"], rel_tol=1e-6,
+                        abs_tol=1e-9)
+    missed = [b for b in range(blocks) if x[f"controller_{b}"] == "-1"] if x["status"] != "3" else []
+    assert [b["block"] for b in rec["blocks"]] == missed, (rec, missed)
+    for b in rec["blocks"]:
+        # The nearest stored controller did not answer: some condition fails, by the amount of
+        # its largest failed row, listed largest first.
+        assert b["worst_violation"] is not None and b["worst_violation"] > 0, b
+        rows = b["violated_rows"]
+        assert rows and b["violated_rows_total"] >= len(rows), b
+        assert math.isclose(rows[0]["amount"], b["worst_violation"], rel_tol=1e-12), b
+        assert all(p["amount"] >= q["amount"] for p, q in zip(rows, rows[1:])), b
+        for v in rows:
+            assert v["condition"] in ("primal", "dual"), v
+            # "vx <= 1.65 at x_5" is of kind "vx upper", at step 5.
+            assert v["name"].split()[0] == v["kind"].split()[0], v
+            assert v["name"].endswith("_" + str(v["step"])), v
+            assert (v["condition"] == "dual") == (v["row"] in b["active_rows"]), (v, b["active_rows"])
+        key = (rows[0]["kind"], rows[0]["condition"])
+        primary[key] = primary.get(key, 0) + 1
+got = {(k["kind"], k["condition"]): k["primary"] for k in m["by_row_kind"] if k["primary"]}
+assert got == primary, (got, primary)
+# The quantiles at misses are those of the recounted position errors (linear interpolation).
+errs = sorted(math.sqrt(sum((float(x["p" + a]) - float(x["r" + a])) ** 2 for a in "xyz"))
+              for rows in logs for x in rows if x["status"] != "0")
+q = m["at_misses"]["position_error_m"]
+assert q["count"] == len(errs)
+if errs:
+    pos = 0.5 * (len(errs) - 1)
+    i = int(math.floor(pos)); j = min(i + 1, len(errs) - 1)
+    med = errs[i] + (pos - i) * (errs[j] - errs[i])
+    assert math.isclose(q["median"], med, rel_tol=1e-6, abs_tol=1e-7), (q, med)
+    assert math.isclose(q["max"], errs[-1], rel_tol=1e-6, abs_tol=1e-7)
+hits = sum(1 for rows in logs for x in rows if x["status"] == "0")
+assert m["at_hits"]["position_error_m"]["count"] == hits
+print("PASS misses match the recount:", miss_ticks, "ticks,", per_block, "per block; top kinds",
+      sorted(got.items(), key=lambda kv: -kv[1])[:3])
+PY
+}
+
+# check_build_coverage BUILD_OUT REPORT_JSON: the report's hits and queries are the build's.
+check_build_coverage() {
+  /usr/bin/python3 - "$1" "$2" <<'PY' || fail "report coverage differs from the build's evaluation"
+import json, re, sys
+out = open(sys.argv[1]).read()
+r = json.load(open(sys.argv[2]))
+hit, q = map(int, re.search(r"(\d+) of (\d+) queries from the database", out).groups())
+s = r["summary"]
+assert (s["hits"], s["queries"]) == (hit, q), ((s["hits"], s["queries"]), (hit, q))
+inner = re.search(r"inner coverage .*\((\d+) of (\d+) inner queries from the database, (\d+) fallback", out)
+if inner:
+    ih, iq, ifb = map(int, inner.groups())
+    i = r["inner_loop"]
+    assert i is not None, "a cascaded build's report has no inner_loop"
+    # Independent of the build: the inner loop runs at twice the outer rate (200 / 100 Hz), one
+    # query per inner tick, each a hit, a fallback or a rejection.
+    assert i["queries"] == 2 * s["queries"], (i["queries"], s["queries"])
+    assert i["hits"] + i["fallback_calls"] + i["rejected_inputs"] == i["queries"], i
+    if iq == i["queries"]:
+        assert (i["hits"], i["fallback_calls"]) == (ih, ifb), (i, (ih, iq, ifb))
+    else:
+        # The build's line sums every evaluation its inner controllers flew (the held-out set,
+        # then the coverage-by-size sweep): its count is a whole number of evaluations.
+        assert iq % i["queries"] == 0, (iq, i["queries"])
+        print(f"NOTE the build's inner line sums {iq // i['queries']} evaluations; inner hits "
+              "compared on the report's own counts only")
+else:
+    assert r["inner_loop"] is None
+print("PASS report coverage equals the build's:", hit, "of", q,
+      "" if not inner else f"; inner {r['inner_loop']['hits']} of {r['inner_loop']['queries']}")
+PY
+}
+
+if [ "$mode" = full_state ] || [ "$mode" = cascaded ]; then
+  config="$src/datasets/configs/${mode}_ci.yaml"
+  "$epc" build "$config" -o "$work/db.h5" --threads 2 > "$work/build.out" 2>&1 ||
+    { cat "$work/build.out"; fail "epc build $config"; }
+  "$epc" report "$work/db.h5" --eval "$src/datasets/evaluation/ci_small.yaml" -o "$work/report" \
+    > "$work/report.out" 2>&1 || { cat "$work/report.out"; fail "epc report ($mode)"; }
+  for f in report.json report.html fig_misses.png fig_tracking.png; do
+    [ -s "$work/report/$f" ] || fail "missing $f"
+  done
+  grep -q "misses " "$work/report.out" || fail "no miss line: $(cat "$work/report.out")"
+  check_build_coverage "$work/build.out" "$work/report/report.json"
+  check_misses "$work/report"
+  if [ "$mode" = full_state ]; then
+    grep -q "velocity unbounded" "$work/report.out" || fail "full state: $(cat "$work/report.out")"
+    /usr/bin/python3 - "$work/report/report.json" <<'PY' || fail "full-state JSON"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["model"] == "full_state" and r["runs"][0]["model"] == "full_state"
+m = r["misses"]
+# The full-state problem bounds attitude, not velocity: no ratio anywhere.
+assert m["velocity_bounded"] is False and all(x["velocity"] is None for x in m["records"])
+assert m["acceleration_bounded"] is True
+print("PASS full-state report:", r["summary"]["coverage"], "coverage")
+PY
+    exit 0
+  fi
+  # Cascaded: the per-trajectory inner counts add up to the total, one inner controller per
+  # flight.
+  /usr/bin/python3 - "$work/report/report.json" <<'PY' || fail "cascaded JSON"
+import json, sys
+r = json.load(open(sys.argv[1]))
+i = r["inner_loop"]
+assert r["model"] == "outer_loop" and i["database"] == "inner_loop" and i["controllers"] > 0
+assert i["flights"] == len(r["trajectories"])
+for key in ("queries", "hits", "fallback_calls"):
+    assert sum(t["inner_loop"][key] for t in r["trajectories"]) == i[key], key
+assert all(t["inner_loop"]["flights"] == 1 for t in r["trajectories"])
+assert "inner-loop database 'inner_loop'" in r["plant"], r["plant"]
+print("PASS cascaded report: outer", r["summary"]["coverage"], "inner", i["coverage"])
+PY
+  grep -q "inner 'inner_loop' coverage" "$work/report.out" || fail "no inner line"
+  # --name picks the database: the inner one alone is refused, the outer one flies alone.
+  "$epc" report "$work/db.h5" --eval "$src/datasets/evaluation/ci_small.yaml" -o "$work/inner" \
+    --name inner_loop --no-figures > "$work/inner.out" 2>&1
+  rc=$?
+  [ $rc -eq 2 ] || fail "--name inner_loop: exit $rc, expected 2"
+  grep -q "is an inner-loop (attitude) database" "$work/inner.out" || fail "$(cat "$work/inner.out")"
+  [ -e "$work/inner" ] && fail "a refused report left $work/inner"
+  "$epc" report "$work/db.h5" --eval "$src/datasets/evaluation/ci_small.yaml" -o "$work/alone" \
+    --name outer_loop --no-figures > "$work/alone.out" 2>&1 || fail "--name outer_loop"
+  grep -q "attitude PD" "$work/alone.out" || fail "no note for the outer database alone"
+  /usr/bin/python3 -c "import json,sys; r=json.load(open(sys.argv[1])); assert r['inner_loop'] is None" \
+    "$work/alone/report.json" || fail "the outer database alone has an inner loop"
+  echo "PASS --name: inner_loop refused, outer_loop alone"
+  exit 0
+fi
+[ "$mode" = outer ] || fail "unknown mode $mode"
+
+"$epc" build "$src/datasets/configs/ci_small.yaml" -o "$work/db.h5" --threads 2 \
+  > "$work/build.out" 2>&1 || { cat "$work/build.out"; fail "epc build"; }
 # The project's own CI gate: the artifact it just built validates against its config.
 "$epc" validate "$work/db.h5" --config "$src/datasets/configs/ci_small.yaml" > "$work/validate.out" 2>&1 ||
   { cat "$work/validate.out"; fail "epc validate on the freshly built database"; }
 echo "PASS epc validate"
 "$epc" report "$work/db.h5" --eval "$src/datasets/evaluation/ci_small.yaml" -o "$work/report" \
   --compare-strategy scan > "$work/report.out" 2>&1 || { cat "$work/report.out"; fail "epc report"; }
-for f in report.json report.html fig_controllers.png fig_miss_map.png fig_tracking.png; do
+for f in report.json report.html fig_controllers.png fig_miss_map.png fig_tracking.png \
+  fig_misses.png; do
   [ -s "$work/report/$f" ] || fail "missing $f"
 done
 echo "PASS report written"
+grep -q "misses " "$work/report.out" || fail "no miss line: $(cat "$work/report.out")"
+check_build_coverage "$work/build.out" "$work/report/report.json"
+check_misses "$work/report"
 
 # The JSON against counts recomputed from the tick logs (a separate reader, not the C++).
 /usr/bin/python3 - "$work/report" <<'PY' || fail "JSON figures differ from the recount"

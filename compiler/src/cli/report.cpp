@@ -1,5 +1,6 @@
 // `epc report DB.h5 --eval EVAL -o DIR [--config CONFIG.yaml] [--strategy NAME]`: replays an
-// evaluation set in the closed-loop simulator under the frozen database and writes
+// evaluation set in the closed-loop simulator under the frozen database (an outer-loop or a
+// full-state one; a cascaded artifact's outer database over its inner one) and writes
 // DIR/report.json (schema/report_v1.md), per-tick logs DIR/ticks/*.csv and, through
 // scripts/report_html.py, DIR/report.html with its figures.
 #include <cstdio>
@@ -12,7 +13,9 @@
 
 #include "commands.hpp"
 #include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/report/cascaded_plants.hpp"
 #include "epc/compiler/report/figures.hpp"
+#include "epc/compiler/report/miss_summary.hpp"
 #include "epc/compiler/report/replay.hpp"
 #include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
@@ -36,7 +39,7 @@ struct ReportOptions {
   std::string strategy = "markov";
   std::string compare;           // a second artifact
   std::string compare_strategy;  // or a second strategy
-  std::string name;              // database inside the artifact (default: the first)
+  std::string name;  // database inside the artifact (default: the first outer or full-state one)
   int threads = 1;
   bool no_figures = false;
 };
@@ -101,6 +104,8 @@ struct Run {
   ReportFigures total;
   long controllers = 0;
   std::unique_ptr<Database> db;
+  std::shared_ptr<const Database> inner;  // a cascaded artifact's attitude loop, or none
+  std::shared_ptr<InnerLoopRecord> inner_record;
 };
 
 int run_report(const ReportOptions& o) {
@@ -140,35 +145,35 @@ int run_report(const ReportOptions& o) {
       std::fprintf(stderr, "epc report: %s\n", r.error.c_str());
       return false;
     }
-    const DatabaseData* pick = &r.databases.front();
-    if (!o.name.empty()) {
-      pick = nullptr;
-      for (const auto& d : r.databases)
-        if (d.name == o.name) pick = &d;
-      if (!pick) {
-        std::fprintf(stderr, "epc report: %s: no database named '%s'\n", file.c_str(),
-                     o.name.c_str());
+    const ReportSelection pick = select_report_databases(r.databases, o.name);
+    if (!pick.error.empty()) {
+      std::fprintf(stderr, "epc report: %s: %s\n", file.c_str(), pick.error.c_str());
+      return false;
+    }
+    if (!pick.note.empty())
+      std::fprintf(stderr, "epc report: note: %s: %s\n", file.c_str(), pick.note.c_str());
+    const DatabaseData& subject = r.databases[static_cast<std::size_t>(pick.subject)];
+    if (pick.inner >= 0) {
+      const DatabaseData& inner = r.databases[static_cast<std::size_t>(pick.inner)];
+      std::string error;
+      run.inner = Database::create(inner, &error);
+      if (!run.inner) {
+        std::fprintf(stderr, "epc report: %s: inner database '%s': %s\n", file.c_str(),
+                     inner.name.c_str(), error.c_str());
         return false;
       }
-    }
-    if (pick->model != "outer_loop") {
-      std::fprintf(stderr,
-                   "epc report: %s: database '%s' is a %s database; reports replay "
-                   "outer-loop databases\n",
-                   file.c_str(), pick->name.c_str(), pick->model.c_str());
-      return false;
     }
     DatabaseOptions dopt;
     dopt.eform_cache = eform;
     std::string error;
-    run.db = Database::create(*pick, &error, dopt);
+    run.db = Database::create(subject, &error, dopt);
     if (!run.db) {
       std::fprintf(stderr, "epc report: %s: %s\n", file.c_str(), error.c_str());
       return false;
     }
     run.artifact = file;
     run.controllers = 0;
-    for (const auto& t : pick->tables) run.controllers += static_cast<long>(t.entries());
+    for (const auto& t : subject.tables) run.controllers += static_cast<long>(t.entries());
     return true;
   };
 
@@ -181,6 +186,14 @@ int run_report(const ReportOptions& o) {
   if (compare) {
     if (!load(o.compare.empty() ? o.database : o.compare, eform, runs[1])) return 2;
     runs[1].strategy = o.compare_strategy.empty() ? o.strategy : o.compare_strategy;
+    if (runs[1].db->data().model != runs[0].db->data().model) {
+      std::fprintf(stderr,
+                   "epc report: --compare: %s holds a %s database, %s a %s one: the same "
+                   "flights cannot fly both\n",
+                   runs[0].artifact.c_str(), runs[0].db->data().model.c_str(),
+                   runs[1].artifact.c_str(), runs[1].db->data().model.c_str());
+      return 2;
+    }
   }
 
   // The plant: the config's vehicle and simulator, or the vehicle stored in the artifact
@@ -207,7 +220,25 @@ int run_report(const ReportOptions& o) {
     plant = recorded_plant(data);
     plant_source = "artifact (vehicle " + data.vehicle_name + ")";
   }
-  const auto plants = make_plants(plant, vehicle, data.model);
+  // Each run's plants: the model's, or for a cascaded run the rigid body with that run's inner
+  // database as the attitude loop.
+  std::vector<std::shared_ptr<PlantFactory>> plants(runs.size());
+  try {
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+      if (runs[r].inner) {
+        const CascadedPlants cp =
+            cascaded_plants(plant, vehicle, runs[r].inner,
+                            inner_database_options(recorded_feedforward(runs[r].db->data())));
+        plants[r] = cp.plants;
+        runs[r].inner_record = cp.inner;
+      } else {
+        plants[r] = make_plants(plant, vehicle, data.model);
+      }
+    }
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "epc report: %s: %s\n", plant_source.c_str(), e.what());
+    return 2;
+  }
   const TrajectorySource source = interleave(eval.trajectories);
 
   for (std::size_t r = 0; r < runs.size(); ++r) {
@@ -217,7 +248,8 @@ int run_report(const ReportOptions& o) {
     ro.seed = eval.seed;
     ro.query = r == 0 ? query : query2;
     ro.threads = o.threads;
-    runs[r].logs = replay(*runs[r].db, source, *plants, ro);
+    ro.explain_misses = true;
+    runs[r].logs = replay(*runs[r].db, source, *plants[r], ro);
     runs[r].total = figures_of(runs[r].logs, "total");
     runs[r].label = fs::path(runs[r].artifact).filename().string() + " / " + runs[r].strategy;
   }
@@ -232,9 +264,16 @@ int run_report(const ReportOptions& o) {
   }
   ReportContext ctx;
   ctx.eval = eval.file;
-  ctx.plant = plants->describe() + " from the " + plant_source;
+  ctx.plant = plants[0]->describe() + " from the " + plant_source;
   for (Run& r : runs) {
     RunSummary s;
+    if (r.inner) {
+      s.inner_db = r.inner.get();
+      s.inner_total = r.inner_record->total();
+      for (std::size_t i = 0; i < r.logs.size(); ++i)
+        s.inner_trajectories.push_back(
+            r.inner_record->of_stream(mix_stream(eval.seed, static_cast<std::uint64_t>(i))));
+    }
     s.label = r.label;
     s.artifact = r.artifact;
     s.strategy = r.strategy;
@@ -261,9 +300,20 @@ int run_report(const ReportOptions& o) {
         "latency median %.2f us p99 %.2f us\n",
         r.label.c_str(), 100.0 * r.total.coverage, r.total.fallback_calls, r.total.candidates.mean,
         r.total.candidates.p99, r.total.latency_us.median, r.total.latency_us.p99);
+  for (const Run& r : runs) {
+    if (!r.inner) continue;
+    const InnerLoopCounts c = r.inner_record->total();
+    std::printf("  %-32s inner '%s' coverage %.3f%%  (%ld of %ld inner queries, %ld fallback)\n",
+                r.label.c_str(), r.inner->data().name.c_str(), 100.0 * c.coverage(), c.hits,
+                c.ticks, c.fallbacks);
+  }
   std::printf("  tracking MAE [m]  x %.4f y %.4f z %.4f   constraint violations %ld (worst %.3g)\n",
               t.tracking_mae_m[0], t.tracking_mae_m[1], t.tracking_mae_m[2],
               t.constraint_violations, t.worst_violation);
+  {
+    const MissAnalysis analysis(*runs[0].db, query.tolerances);
+    std::printf("  %s\n", misses_line(analysis, runs[0].logs).c_str());
+  }
   // Without figures, or when the figure script fails, the report.json and the logs are
   // still kept.
   const bool figures = !o.no_figures && render_html(folder.temp_path(), &error);
@@ -305,7 +355,9 @@ void register_report(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--compare-strategy", g_report.compare_strategy,
                   "A second strategy on the same database, side by side");
-  sub->add_option("--name", g_report.name, "Database inside the artifact (default: the first)");
+  sub->add_option("--name", g_report.name,
+                  "Database inside the artifact (default: the first outer-loop or full-state "
+                  "one, over the artifact's inner-loop database when it has one)");
   sub->add_option("--threads", g_report.threads,
                   "Replay threads (1 keeps the latency figures undisturbed)")
       ->check(IntegerIn(1, 1024));

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "epc/compiler/report/markov_json.hpp"
+#include "epc/compiler/report/miss_summary.hpp"
 #include "epc/io/output_file.hpp"
 
 namespace epc::cli {
@@ -28,7 +29,7 @@ std::string ticks_csv(const compiler::TrajectoryLog& log) {
   std::ostringstream o;
   o << "t,status,candidates,latency_us";
   for (std::size_t b = 0; b < log.controller.size(); ++b) o << ",controller_" << b;
-  o << ",px,py,pz,rx,ry,rz,vx,vy,vz,ux,uy,uz,a_ref,violation\n";
+  o << ",px,py,pz,rx,ry,rz,vx,vy,vz,ux,uy,uz,a_ref,violation,velocity_ratio,acceleration_ratio\n";
   char buf[64];
   auto num = [&](double v) {
     std::snprintf(buf, sizeof buf, "%.9g", v);
@@ -40,12 +41,42 @@ std::string ticks_csv(const compiler::TrajectoryLog& log) {
     for (const auto& c : log.controller) o << ',' << c[k];
     for (const auto* v : {&log.position[k], &log.reference[k], &log.velocity[k], &log.command[k]})
       for (int i = 0; i < 3; ++i) o << ',' << num((*v)(i));
-    o << ',' << num(log.reference_acceleration[k]) << ',' << num(log.violation[k]) << '\n';
+    o << ',' << num(log.reference_acceleration[k]) << ',' << num(log.violation[k]);
+    for (const auto* v : {&log.velocity_ratio, &log.acceleration_ratio})
+      o << ',' << (k < v->size() ? num((*v)[k]) : std::string("nan"));
+    o << '\n';
   }
   return o.str();
 }
 
-std::string run_json(const RunSummary& r, std::size_t index, int indent) {
+std::string inner_json(const compiler::InnerLoopCounts& c) {
+  std::ostringstream o;
+  o << "{\"flights\": " << c.controllers << ", \"queries\": " << c.ticks << ", \"hits\": " << c.hits
+    << ", \"coverage\": " << json_number(c.coverage()) << ", \"fallback_calls\": " << c.fallbacks
+    << ", \"rejected_inputs\": " << c.rejected << ", \"candidates_checked_mean\": "
+    << json_number(c.ticks ? static_cast<double>(c.candidates) / static_cast<double>(c.ticks) : 0.0)
+    << "}";
+  return o.str();
+}
+
+// The inner-loop part of a cascaded run, null for any other.
+std::string inner_loop_json(const RunSummary& r) {
+  if (!r.inner_db) return "null";
+  long controllers = 0;
+  for (const auto& t : r.inner_db->data().tables) controllers += static_cast<long>(t.entries());
+  std::string s = inner_json(r.inner_total);
+  s.insert(1, "\"database\": " + json_quote(r.inner_db->data().name) +
+                  ", \"controllers\": " + std::to_string(controllers) + ", ");
+  return s;
+}
+
+std::string run_misses_json(const RunSummary& r, int indent) {
+  const compiler::MissAnalysis analysis(*r.db);
+  return compiler::misses_json(analysis, *r.logs, indent);
+}
+
+std::string run_json(const RunSummary& r, std::size_t index, int indent,
+                     const std::string& misses) {
   const std::string p(static_cast<std::size_t>(indent + 2), ' ');
   std::ostringstream o;
   // summary = the totals plus the database's size.
@@ -56,15 +87,21 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent) {
   o << p << "\"artifact\": " << json_quote(r.artifact) << ",\n";
   o << p << "\"strategy\": " << json_quote(r.strategy) << ",\n";
   o << p << "\"database\": " << json_quote(r.db->data().name) << ",\n";
+  o << p << "\"model\": " << json_quote(r.db->data().model) << ",\n";
   o << p << "\"summary\": " << summary << ",\n";
   o << p << "\"markov\": " << compiler::markov_json(*r.db, *r.logs, indent + 2) << ",\n";
+  o << p << "\"inner_loop\": " << inner_loop_json(r) << ",\n";
+  o << p << "\"misses\": " << misses << ",\n";
   o << p << "\"trajectories\": [";
   for (std::size_t i = 0; i < r.logs->size(); ++i) {
     std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
     char file[64];
     std::snprintf(file, sizeof file, "ticks/run%zu_%03zu.csv", index, i);
+    const std::string inner =
+        i < r.inner_trajectories.size() ? inner_json(r.inner_trajectories[i]) : "null";
     t.insert(1, "\n" + p + "    \"ticks_file\": " + json_quote(file) + ",\n" + p +
-                    "    \"controllers\": " + std::to_string(r.controllers) + ",");
+                    "    \"controllers\": " + std::to_string(r.controllers) + ",\n" + p +
+                    "    \"inner_loop\": " + inner + ",");
     o << (i ? ", " : "") << t;
   }
   o << "]\n" << std::string(static_cast<std::size_t>(indent), ' ') << "}";
@@ -91,11 +128,12 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
   std::ostringstream o;
   const RunSummary& main = ctx.runs.front();
   o << "{\n";
-  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.0\",\n";
+  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.1\",\n";
   o << "  \"artifact\": " << json_quote(main.artifact) << ",\n";
   o << "  \"evaluation\": " << json_quote(ctx.eval) << ",\n";
   o << "  \"plant\": " << json_quote(ctx.plant) << ",\n";
   o << "  \"strategy\": " << json_quote(main.strategy) << ",\n";
+  o << "  \"model\": " << json_quote(main.db->data().model) << ",\n";
   // The first step's state boxes (the figure script draws them).
   {
     const MpcProblem& p = main.db->data().problem;
@@ -120,15 +158,20 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
   }
   // The subject's summary and trajectories at the top level; every run (the subject first,
   // then the comparison) in full under runs[].
-  const std::string first = run_json(main, 0, 2);
+  // The subject's misses at the top level are the same text as in runs[0], indented one
+  // level less.
+  const std::string first = run_json(main, 0, 2, run_misses_json(main, 4));
   const auto s0 = first.find("\"summary\": ");
   const auto m0 = first.find(",\n    \"markov\": ");
   const auto t0 = first.find("\"trajectories\": [");
   o << "  " << first.substr(s0, m0 - s0) << ",\n";
+  o << "  \"inner_loop\": " << inner_loop_json(main) << ",\n";
+  o << "  \"misses\": " << run_misses_json(main, 2) << ",\n";
   o << "  " << first.substr(t0, first.rfind(']') - t0 + 1) << ",\n";
   o << "  \"runs\": [";
   for (std::size_t r = 0; r < ctx.runs.size(); ++r)
-    o << (r ? ", " : "") << (r == 0 ? first : run_json(ctx.runs[r], r, 2));
+    o << (r ? ", " : "")
+      << (r == 0 ? first : run_json(ctx.runs[r], r, 2, run_misses_json(ctx.runs[r], 4)));
   o << "]\n}\n";
   return write_file(root / "report.json", o.str(), error);
 }

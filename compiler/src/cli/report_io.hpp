@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "epc/compiler/report/cascaded_plants.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/db/database.hpp"
 
@@ -15,6 +16,11 @@ struct RunSummary {
   const Database* db = nullptr;
   const std::vector<compiler::TrajectoryLog>* logs = nullptr;
   compiler::ReportFigures total;
+  /// A cascaded run: the inner-loop database flown as the attitude loop and the counters of
+  /// its controllers, in total and per trajectory. nullptr / empty otherwise.
+  const Database* inner_db = nullptr;
+  compiler::InnerLoopCounts inner_total;
+  std::vector<compiler::InnerLoopCounts> inner_trajectories;
 };
 
 struct ReportContext {

@@ -19,7 +19,7 @@ double excess(const Mat& G, const Vec& g, const Vec& z) {
 }
 
 TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, const ReplayOptions& o,
-                  std::uint64_t stream) {
+                  const MissAnalysis& analysis, std::uint64_t stream) {
   TrajectoryLog log;
   QueryWorkspace ws(db);
   const MpcProblem& p = db.data().problem;
@@ -62,6 +62,26 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     log.command.push_back(u.head<3>());
     log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
                                      p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
+    const BoundUse velocity = analysis.velocity_use(log.velocity.back());
+    const BoundUse acceleration = analysis.acceleration_use(ref.a);
+    log.velocity_ratio.push_back(velocity.ratio);
+    log.acceleration_ratio.push_back(acceleration.ratio);
+    if (o.explain_misses && r.status != QueryStatus::kDatabase) {
+      MissRecord m;
+      m.tick = static_cast<int>(k);
+      m.t = t;
+      m.status = static_cast<int>(r.status);
+      m.position_error = (log.position.back() - ref.p).norm();
+      m.velocity = velocity;
+      m.reference_acceleration = log.reference_acceleration.back();
+      m.acceleration = acceleration;
+      // A rejected tick was not queried (its controllers are the last tick's).
+      if (r.status != QueryStatus::kRejectedInput)
+        for (std::size_t b = 0; b < nb; ++b)
+          if (ws.controllers()[b] < 0)
+            m.blocks.push_back(analysis.nearest(static_cast<int>(b), th));
+      log.misses.push_back(std::move(m));
+    }
     // The plan of a hit: the stored controller's whole input sequence.
     const bool whole_plan = plant_plan && r.status == QueryStatus::kDatabase;
     plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
@@ -74,13 +94,14 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
 std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& source,
                                   const PlantFactory& plants, const ReplayOptions& options) {
   const int n = source.count;
+  const MissAnalysis analysis(db, options.query.tolerances);
   std::vector<TrajectoryLog> logs(static_cast<std::size_t>(n));
   parallel_for(n, options.threads, [&](int i, int /*worker*/) {
     const auto traj = source.make(i);
     const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
     const auto plant = plants.make(stream);
     TrajectoryLog& log = logs[static_cast<std::size_t>(i)];
-    log = fly(db, *traj, *plant, options, stream);
+    log = fly(db, *traj, *plant, options, analysis, stream);
     log.name = source.describe ? source.describe(i) : std::to_string(i);
   });
   return logs;

@@ -3,12 +3,14 @@
 // report` summarizes and plots. Each trajectory is flown through a plant under the
 // runtime's query (no growth); the log keeps per tick the query's status, candidates and
 // latency, the controller of every block, the true state, the reference, the command and
-// the constraint excess of the applied command and the state.
+// the constraint excess of the applied command and the state; with explain_misses, every tick
+// the database did not answer is explained (miss_analysis.hpp).
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "epc/compiler/explore/exploration.hpp"
+#include "epc/compiler/report/miss_analysis.hpp"
 #include "epc/db/query.hpp"
 
 namespace epc::compiler {
@@ -25,6 +27,13 @@ struct TrajectoryLog {
   /// Largest excess over the first-step constraint rows (the true state against the state
   /// rows, the applied command against the input rows), 0 when every row holds.
   std::vector<double> violation;
+  /// The true velocity against its first-step bound and the reference acceleration against the
+  /// input bound (MissAnalysis::velocity_use, acceleration_use): 1 on the bound; NaN where
+  /// nothing bounds it.
+  std::vector<double> velocity_ratio, acceleration_ratio;
+  /// With ReplayOptions::explain_misses: one record per tick whose status is not kDatabase,
+  /// in tick order. Empty otherwise.
+  std::vector<MissRecord> misses;
   std::size_t ticks() const { return t.size(); }
 };
 
@@ -33,6 +42,10 @@ struct ReplayOptions {
   std::uint64_t seed = 0;
   QueryOptions query;
   int threads = 1;  ///< latency is measured per call: 1 keeps the timings undisturbed
+  /// Explain every miss (TrajectoryLog::misses): the nearest stored controller of each block
+  /// that missed, against query.tolerances. Offline work after the timed query call, so the
+  /// latency figures are unaffected; it costs one pass over the block's table per miss.
+  bool explain_misses = false;
 };
 
 /// Flies every trajectory of `source` under `db`; logs in trajectory order. Allocates.
