@@ -115,14 +115,7 @@ if inner:
     # query per inner tick, each a hit, a fallback or a rejection.
     assert i["queries"] == 2 * s["queries"], (i["queries"], s["queries"])
     assert i["hits"] + i["fallback_calls"] + i["rejected_inputs"] == i["queries"], i
-    if iq == i["queries"]:
-        assert (i["hits"], i["fallback_calls"]) == (ih, ifb), (i, (ih, iq, ifb))
-    else:
-        # The build's line sums every evaluation its inner controllers flew (the held-out set,
-        # then the coverage-by-size sweep): its count is a whole number of evaluations.
-        assert iq % i["queries"] == 0, (iq, i["queries"])
-        print(f"NOTE the build's inner line sums {iq // i['queries']} evaluations; inner hits "
-              "compared on the report's own counts only")
+    assert (i["hits"], i["queries"], i["fallback_calls"]) == (ih, iq, ifb), (i, (ih, iq, ifb))
 else:
     assert r["inner_loop"] is None
 print("PASS report coverage equals the build's:", hit, "of", q,

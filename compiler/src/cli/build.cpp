@@ -9,19 +9,18 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "commands.hpp"
-#include "epc/compiler/control/attitude_mpc.hpp"
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/checkpoint.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/inner_exploration.hpp"
 #include "epc/compiler/explore/refinement.hpp"
 #include "epc/compiler/explore/table_budget.hpp"
+#include "epc/compiler/report/cascaded_plants.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
 #include "epc/io/output_file.hpp"
@@ -32,24 +31,6 @@
 
 namespace epc::cli {
 namespace {
-
-// The inner controllers an evaluation made (one per flight), for their counters afterwards.
-struct InnerCounts {
-  std::mutex mutex;
-  std::vector<std::shared_ptr<compiler::AttitudeMpcController>> controllers;
-  void add(std::shared_ptr<compiler::AttitudeMpcController> c) {
-    std::lock_guard<std::mutex> lock(mutex);
-    controllers.push_back(std::move(c));
-  }
-  void sum(long& ticks, long& hits, long& fallbacks) {
-    std::lock_guard<std::mutex> lock(mutex);
-    for (const auto& c : controllers) {
-      ticks += c->counters().ticks;
-      hits += c->counters().hits;
-      fallbacks += c->counters().fallbacks;
-    }
-  }
-};
 
 struct BuildOptions {
   std::string config;
@@ -464,24 +445,20 @@ int run_build(const BuildOptions& o) {
         return 1;
       }
     }
-    auto inner_counts = std::make_shared<InnerCounts>();
     std::shared_ptr<PlantFactory> eval_plants = plants;
+    std::shared_ptr<InnerLoopRecord> inner_record;
     if (inner_db) {
-      AttitudeMpcOptions ao;
-      ao.record = false;
-      ao.record_capacity = 0;
-      ao.parameters.input_feedforward = cfg.project.problem.feedforward.input;
-      ao.parameters.rate_reference = cfg.project.problem.feedforward.state;
-      eval_plants =
-          make_plants(cfg.plant, cfg.project.vehicle, "outer_loop", [inner_db, ao, inner_counts] {
-            auto c = std::make_shared<AttitudeMpcController>(inner_db, ao);
-            inner_counts->add(c);
-            return c;
-          });
+      const CascadedPlants cp =
+          cascaded_plants(cfg.plant, cfg.project.vehicle, inner_db,
+                          inner_database_options(cfg.project.problem.feedforward));
+      eval_plants = cp.plants;
+      inner_record = cp.inner;
     }
     const EvaluationResult r =
         evaluate_database(*db, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
     const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
+    // The inner counts of this evaluation, before the size curve flies the set again.
+    const InnerLoopCounts inner_eval = inner_record ? inner_record->total() : InnerLoopCounts{};
     const CoverageInterval ci = coverage_interval(r);
     print_evaluation(stdout, cfg.evaluation.file, r, ci, es);
     // The estimate travels with the artifact: written again (atomically, like the first
@@ -506,15 +483,11 @@ int run_build(const BuildOptions& o) {
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
     if (g_cancel.load()) return interrupted_after_writing(o.output);
-    if (inner_db) {
-      long ticks = 0, hits = 0, fallbacks = 0;
-      inner_counts->sum(ticks, hits, fallbacks);
+    if (inner_db)
       std::printf(
           "  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
           "%ld fallback)\n",
-          ticks ? 100.0 * static_cast<double>(hits) / static_cast<double>(ticks) : 0.0, hits, ticks,
-          fallbacks);
-    }
+          100.0 * inner_eval.coverage(), inner_eval.hits, inner_eval.ticks, inner_eval.fallbacks);
   }
   return 0;
 }
