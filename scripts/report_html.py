@@ -268,6 +268,28 @@ def fig_phi(folder, run):
     return save(fig, folder, "fig_phi.png")
 
 
+def size_section(run):
+    """The build's coverage against size (the artifact's budget.* and size_curve.*)."""
+    size = run.get("build_size")
+    if not size or not size.get("curve"):
+        return []
+    b = size.get("budget", {})
+    budget = (f"{b['max_bytes'] / 1024:.0f} KiB" if b.get("max_bytes") else "none")
+    out = ["<h2>Coverage against size (measured by the build)</h2>",
+           f"<p>This database: {b.get('bytes', 0) / 1024:.1f} KiB as an artifact, byte budget "
+           f"{html.escape(budget)}. Below: the database pruned to smaller bounds per table (least "
+           "visited controllers removed), each flown again over the build's evaluation set; "
+           "choose <code>max_bytes</code> from it.</p>",
+           "<table><tr><th>bound per table</th><th>controllers</th><th>size [KiB]</th>"
+           "<th>coverage</th></tr>"]
+    for p in size["curve"]:
+        out.append(f"<tr><td>{p.get('per_table', 0):.0f}</td><td>{p.get('controllers', 0):.0f}"
+                   f"</td><td>{p.get('bytes', 0) / 1024:.1f}</td>"
+                   f"<td>{100 * p.get('coverage', 0):.3f} %</td></tr>")
+    out.append("</table>")
+    return out
+
+
 def fmt(v, digits=3):
     if v is None:
         return "-"
@@ -363,6 +385,7 @@ def main():
             + f"</td><td>{t['constraint_violations']}</td></tr>")
     out.append("</table>")
     out += misses_section(report, main_run)
+    out += size_section(main_run)
     out.append("<h2>Figures</h2>")
     for title, name in figures:
         if name:

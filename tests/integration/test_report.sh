@@ -106,6 +106,13 @@ r = json.load(open(sys.argv[2]))
 hit, q = map(int, re.search(r"(\d+) of (\d+) queries from the database", out).groups())
 s = r["summary"]
 assert (s["hits"], s["queries"]) == (hit, q), ((s["hits"], s["queries"]), (hit, q))
+# The build's coverage against size travels in the artifact: its first point is the database
+# as built, flown over the same set, so it is the evaluation's coverage; the rest shrink.
+curve = r["runs"][0]["build_size"]["curve"]
+assert len(curve) >= 2, curve
+assert abs(curve[0]["coverage"] - hit / q) < 1e-12, (curve[0], hit, q)
+assert all(b["bytes"] < a["bytes"] and b["controllers"] < a["controllers"]
+           for a, b in zip(curve, curve[1:])), curve
 inner = re.search(r"inner coverage .*\((\d+) of (\d+) inner queries from the database, (\d+) fallback", out)
 if inner:
     ih, iq, ifb = map(int, inner.groups())

@@ -75,6 +75,48 @@ std::string run_misses_json(const RunSummary& r, int indent) {
   return compiler::misses_json(analysis, *r.logs, indent);
 }
 
+// The build's size figures stored in the artifact (budget.*, size_curve.*): the budget the
+// database was pruned to and the coverage its build measured at smaller sizes; null for an
+// artifact without them.
+std::string size_json(const DatabaseData& d) {
+  std::map<std::string, double> budget;
+  std::map<int, std::map<std::string, double>> curve;
+  for (const auto& [name, value] : d.statistics) {
+    if (name.compare(0, 7, "budget.") == 0) budget[name.substr(7)] = value;
+    if (name.compare(0, 11, "size_curve.") == 0) {
+      const std::string rest = name.substr(11);
+      const auto dot = rest.find('.');
+      if (dot == std::string::npos) continue;
+      char* end = nullptr;
+      const long i = std::strtol(rest.c_str(), &end, 10);
+      if (end != rest.c_str() + dot || i < 0 || i > 1000) continue;
+      curve[static_cast<int>(i)][rest.substr(dot + 1)] = value;
+    }
+  }
+  if (budget.empty() && curve.empty()) return "null";
+  std::ostringstream o;
+  o << "{\"budget\": {";
+  bool first = true;
+  for (const auto& [k, v] : budget) {
+    o << (first ? "" : ", ") << json_quote(k) << ": " << json_number(v);
+    first = false;
+  }
+  o << "}, \"curve\": [";
+  first = true;
+  for (const auto& [i, fields] : curve) {
+    o << (first ? "" : ", ") << "{";
+    bool f2 = true;
+    for (const auto& [k, v] : fields) {
+      o << (f2 ? "" : ", ") << json_quote(k) << ": " << json_number(v);
+      f2 = false;
+    }
+    o << "}";
+    first = false;
+  }
+  o << "]}";
+  return o.str();
+}
+
 std::string run_json(const RunSummary& r, std::size_t index, int indent,
                      const std::string& misses) {
   const std::string p(static_cast<std::size_t>(indent + 2), ' ');
@@ -92,6 +134,7 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent,
   o << p << "\"markov\": " << compiler::markov_json(*r.db, *r.logs, indent + 2) << ",\n";
   o << p << "\"inner_loop\": " << inner_loop_json(r) << ",\n";
   o << p << "\"misses\": " << misses << ",\n";
+  o << p << "\"build_size\": " << size_json(r.db->data()) << ",\n";
   o << p << "\"trajectories\": [";
   for (std::size_t i = 0; i < r.logs->size(); ++i) {
     std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
