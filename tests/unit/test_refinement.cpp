@@ -14,6 +14,7 @@
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/refinement.hpp"
 #include "epc/compiler/explore/table_budget.hpp"
+#include "epc/compiler/sim/simulator.hpp"
 #include "epc/compiler/trajectory_window.hpp"
 #include "epc/io/artifact.hpp"
 #include "support/flights.hpp"
@@ -284,6 +285,70 @@ TEST(SizeCurve, EachPointIsThePrunedDatabaseFlownAndItsArtifactSize) {
   ASSERT_TRUE(io::write_artifact(path, {small}, &error)) << error;
   EXPECT_EQ(curve[1].bytes, std::filesystem::file_size(path));
   std::filesystem::remove(path);
+}
+
+TEST(Kicks, ScheduleIsPoissonLikeAndBoundedAndDeterministic) {
+  FlightOptions f;
+  f.kick_interval = 2.0;
+  f.kick_position = 0.7;
+  f.kick_velocity = 1.3;
+  KickSchedule a(f, 99), b(f, 99), c(f, 100);
+  int n = 0, differ = 0;
+  Vec3 dp, dv, dp2, dv2, dp3, dv3;
+  for (int k = 0; k < 200000; ++k) {  // 2000 s at 100 Hz
+    const double t = 0.01 * k;
+    const bool ka = a.due(t, dp, dv), kb = b.due(t, dp2, dv2);
+    ASSERT_EQ(ka, kb);
+    if (c.due(t, dp3, dv3) != ka) ++differ;
+    if (!ka) continue;
+    ++n;
+    EXPECT_EQ(dp, dp2);
+    EXPECT_EQ(dv, dv2);
+    EXPECT_LE(dp.cwiseAbs().maxCoeff(), 0.7);
+    EXPECT_LE(dv.cwiseAbs().maxCoeff(), 1.3);
+  }
+  // About 1000 kicks in 2000 s (Poisson, sd ~32).
+  EXPECT_GT(n, 850);
+  EXPECT_LT(n, 1150);
+  EXPECT_GT(differ, 0) << "another stream gives other kick times";
+  FlightOptions none;
+  KickSchedule z(none, 1);
+  for (int k = 0; k < 1000; ++k) EXPECT_FALSE(z.due(0.01 * k, dp, dv));
+}
+
+TEST(Kicks, MoveTheVehicleWhereItIs) {
+  const auto plants = double_integrator_plants(0.01);
+  const auto p = plants->make(1);
+  p->reset(Vec3(1, 2, 3), Vec3(0.5, 0, 0), 0.0);
+  Vec before(6), after(6);
+  p->truth(before);
+  p->kick(Vec3(0.1, -0.2, 0.3), Vec3(1, 2, -1));
+  p->truth(after);
+  Vec expect(6);
+  expect << 1.1, 1.8, 3.3, 1.5, 2, -1;
+  EXPECT_LT((after - expect).norm(), 1e-15);
+
+  // The rigid body: position and velocity move, attitude and time carry on.
+  SimulatorOptions so;
+  so.noise.position_std = 0.0;
+  so.noise.velocity_std = 0.0;
+  Simulator sim(load_vehicle_config(EPC_SOURCE_DIR "/datasets/vehicles/hexarotor.yaml"), so);
+  Vec x12 = Vec::Zero(12);
+  x12(2) = 1.0;
+  x12(6) = 0.1;  // rolled
+  sim.reset(x12);
+  sim.step_outer(Vec3(1, 0, 0), 0.0, 0.0);
+  const Vec s0 = sim.state();
+  const double t0 = sim.time();
+  sim.kick(Vec3(0.5, 0, 0), Vec3(0, -1, 0));
+  const Vec s1 = sim.state();
+  EXPECT_DOUBLE_EQ(s1(0), s0(0) + 0.5);
+  EXPECT_DOUBLE_EQ(s1(4), s0(4) - 1.0);
+  EXPECT_EQ(s1.segment<6>(6), s0.segment<6>(6));
+  EXPECT_EQ(sim.time(), t0);
+  Vec est(6);
+  sim.outer_estimate(est);
+  EXPECT_LT((est - s1.head<6>()).norm(), 1e-12) << "the next estimate sees the moved state";
 }
 
 }  // namespace

@@ -44,8 +44,8 @@ double positive(const YamlReader& r, bool allow_zero = false) {
 }  // namespace
 
 FlightOptions load_flight(const YamlReader& r, FlightOptions f) {
-  r.allow_only(
-      {"settle_time", "max_duration", "initial_position_offset", "initial_velocity_offset"});
+  r.allow_only({"settle_time", "max_duration", "initial_position_offset", "initial_velocity_offset",
+                "kicks"});
   // A flight is its reference plus the settle time: both are bounded like a reference's
   // duration (ReferenceLimits::max_duration), so no setting makes a flight run for days.
   auto seconds = [](const YamlReader& v) {
@@ -59,6 +59,15 @@ FlightOptions load_flight(const YamlReader& r, FlightOptions f) {
     f.initial_position_offset = positive(r.at("initial_position_offset"), true);
   if (r.has("initial_velocity_offset"))
     f.initial_velocity_offset = positive(r.at("initial_velocity_offset"), true);
+  if (r.has("kicks")) {
+    const YamlReader k = r.at("kicks");
+    k.allow_only({"interval", "position", "velocity"});
+    f.kick_interval = seconds(k.at("interval"));
+    if (!(f.kick_interval >= 0.1))
+      k.at("interval").fail("a mean interval of at least 0.1 s (omit kicks for none)");
+    if (k.has("position")) f.kick_position = positive(k.at("position"), true);
+    if (k.has("velocity")) f.kick_velocity = positive(k.at("velocity"), true);
+  }
   return f;
 }
 

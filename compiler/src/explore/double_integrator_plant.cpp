@@ -19,6 +19,10 @@ class DoubleIntegratorPlant final : public Plant {
     x_.head<3>() = p;
     x_.tail<3>() = v;
   }
+  void kick(const Vec3& dp, const Vec3& dv) override {
+    x_.head<3>() += dp;
+    x_.tail<3>() += dv;
+  }
   int state_size() const override { return 6; }
   int input_size() const override { return 3; }
   void estimate(VecRef x) const override { x = x_; }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -34,6 +35,24 @@ void initial_state(const Trajectory& traj, const FlightOptions& options, std::ui
   std::uint64_t s = stream;
   for (int i = 0; i < 3; ++i) p(i) += options.initial_position_offset * (2 * uniform01(s) - 1);
   for (int i = 0; i < 3; ++i) v(i) += options.initial_velocity_offset * (2 * uniform01(s) - 1);
+}
+
+KickSchedule::KickSchedule(const FlightOptions& options, std::uint64_t stream)
+    : interval_(options.kick_interval),
+      position_(options.kick_position),
+      velocity_(options.kick_velocity),
+      // A stream apart from the start offsets' (which draw from `stream` itself).
+      state_(mix_stream(stream, 0x6b69636bull)),
+      next_(std::numeric_limits<double>::infinity()) {
+  if (interval_ > 0) next_ = -interval_ * std::log1p(-uniform01(state_));
+}
+
+bool KickSchedule::due(double t, Vec3& dp, Vec3& dv) {
+  if (t < next_) return false;
+  for (int i = 0; i < 3; ++i) dp(i) = position_ * (2 * uniform01(state_) - 1);
+  for (int i = 0; i < 3; ++i) dv(i) = velocity_ * (2 * uniform01(state_) - 1);
+  next_ = t - interval_ * std::log1p(-uniform01(state_));
+  return true;
 }
 
 long flight_ticks(const Trajectory& traj, const FlightOptions& options, double period) {
@@ -94,11 +113,14 @@ FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,
   const double period = plant.period();
   const long ticks = flight_ticks(traj, options, period);
   bool chain = false;
+  KickSchedule kicks(options, stream);
+  Vec3 dp, dv;
   long k = 0;
   for (; k < ticks; ++k) {
     // A signal stops a long flight between ticks, not after it (the flight is discarded).
     if (cancel && cancel->load(std::memory_order_relaxed)) break;
     const double t = static_cast<double>(k) * period;
+    if (kicks.due(t, dp, dv)) plant.kick(dp, dv);
     plant.estimate(x);
     former.form(x, traj, t, th);
     mpc_->linear_term(th, h);

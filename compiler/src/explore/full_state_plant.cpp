@@ -27,6 +27,10 @@ class FullStatePlant final : public Plant {
     saturated_ = 0;
     draw();
   }
+  void kick(const Vec3& dp, const Vec3& dv) override {
+    sim_.kick(dp, dv);
+    draw();
+  }
   int state_size() const override { return 12; }
   int input_size() const override { return 4; }
   void estimate(VecRef x) const override { x = estimate_; }

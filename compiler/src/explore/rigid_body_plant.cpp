@@ -17,6 +17,7 @@ class RigidBodyPlant final : public Plant {
     level_state(p, v, yaw, x12_);
     sim_.reset(x12_);
   }
+  void kick(const Vec3& dp, const Vec3& dv) override { sim_.kick(dp, dv); }
   int state_size() const override { return 6; }
   int input_size() const override { return 3; }
   void estimate(VecRef x) const override { sim_.outer_estimate(x); }

@@ -39,8 +39,11 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
   const long ticks = flight_ticks(traj, o.flight, period);
   const std::size_t nb = db.blocks().blocks.size();
   log.controller.assign(nb, {});
+  KickSchedule kicks(o.flight, stream);
+  Vec3 dp, dv;
   for (long k = 0; k < ticks; ++k) {
     const double t = static_cast<double>(k) * period;
+    if (kicks.due(t, dp, dv)) plant.kick(dp, dv);
     plant.estimate(x);
     former.form(x, traj, t, th);
     const auto t0 = std::chrono::steady_clock::now();

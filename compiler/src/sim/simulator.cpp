@@ -173,6 +173,14 @@ void Simulator::set_attitude_controller(std::shared_ptr<AttitudeController> cont
   controller_->reset(inner_period());
 }
 
+void Simulator::kick(const Vec3& dp, const Vec3& dv) {
+  x_.head<3>() += dp;
+  x_.segment<3>(3) += dv;
+  inner_estimate_.head<3>() += dp;
+  inner_estimate_.segment<3>(3) += dv;
+  draw_outer_estimate();
+}
+
 void Simulator::draw_outer_estimate() {
   const double scale = options_.uncertainty.scale(time_, x_.head<3>());
   for (int i = 0; i < 3; ++i) {

@@ -35,6 +35,13 @@ struct FlightOptions {
   bool has_start = false;
   Vec3 start_position = Vec3::Zero();  ///< m
   Vec3 start_velocity = Vec3::Zero();  ///< m/s
+  /// Mid-flight state errors: kicks at exponentially distributed intervals of mean
+  /// kick_interval [s] (0 = none), each moving the vehicle by a uniform offset of up to
+  /// +-kick_position per axis [m] and changing its velocity by up to +-kick_velocity per axis
+  /// [m/s] (Plant::kick), drawn from the flight's stream.
+  double kick_interval = 0.0;
+  double kick_position = 0.0;
+  double kick_velocity = 0.0;
   /// Which feedforward the controller forms its parameters with (TickParameters).
   FeedforwardSwitch feedforward;
 };
@@ -60,6 +67,21 @@ struct FlightExperience {
 /// Deterministic.
 void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
                    Vec3& p, Vec3& v);
+
+/// The kicks of one flight (FlightOptions::kick_interval): a pure function of the options and
+/// the flight's stream. Does not allocate.
+class KickSchedule {
+ public:
+  KickSchedule(const FlightOptions& options, std::uint64_t stream);
+  /// Whether a kick falls due at time t (called once per tick, t increasing); then dp and dv
+  /// receive it and the next one is scheduled.
+  bool due(double t, Vec3& dp, Vec3& dv);
+
+ private:
+  double interval_, position_, velocity_;
+  std::uint64_t state_;
+  double next_;
+};
 
 /// Number of control ticks a flight of `traj` takes at `period`.
 long flight_ticks(const Trajectory& traj, const FlightOptions& options, double period);

@@ -36,6 +36,9 @@ class Plant {
   virtual ~Plant() = default;
   /// Starts a flight at position p, velocity v (world frame) and yaw, level, at time 0.
   virtual void reset(const Vec3& p, const Vec3& v, double yaw) = 0;
+  /// Mid-flight: moves the vehicle by dp and changes its velocity by dv, the rest of its state
+  /// as it was (Simulator::kick); the next estimate sees the moved state. Does not allocate.
+  virtual void kick(const Vec3& dp, const Vec3& dv) = 0;
   /// Size of the state the controller sees: 6 ([p; v]) or 12 (eq. 2.1).
   virtual int state_size() const = 0;
   /// Size of the command: 3 (acceleration) or 4 (wrench).

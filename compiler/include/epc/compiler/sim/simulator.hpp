@@ -114,6 +114,11 @@ class Simulator {
   /// non-finite entry. Does not allocate.
   void reset(const Vec& x12);
 
+  /// Moves the vehicle by dp and changes its velocity by dv where it is, mid-flight (a gust, a
+  /// collision, an estimator's jump): attitude, rates, rotors, time and noise stream carry on;
+  /// the next outer estimate is drawn anew from the moved state. Does not allocate.
+  void kick(const Vec3& dp, const Vec3& dv);
+
   /// Holds the outer loop's command for one outer period (1/outer_rate_hz): the desired
   /// acceleration a_cmd (world frame, gravity compensated: a_cmd = 0 means hover) and a yaw
   /// reference become thrust and a desired attitude (differential-flatness style: thrust axis
