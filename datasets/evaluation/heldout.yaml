@@ -1,7 +1,12 @@
 # Held-out evaluation set of the default build: seeds the exploration never used, a family
 # it never flew (lemniscate), the report's rest-to-rest examples, and recorded-style logs
 # (positions and yaw only, 20 Hz and 100 Hz, synthetic: see datasets/trajectories/; and
-# families flown as noisy 10-50 Hz logs through the CSV import, `recorded:`).
+# families flown as noisy 10-50 Hz logs through the CSV import, `recorded:`). Last, 32 logs
+# of generators the exploration does not have (heldout/: racing loops, bang-bang moves, long
+# fast patrols, spirals, hover with jumps, a pilot's wander; scripts/make_transfer_set.py
+# --out datasets/evaluation/heldout --seed 90001), seeds apart from the refinement's
+# validation set (80001...) and the transfer set (70001...): the build's estimate is taken
+# on references broader than, and disjoint from, what it explored and refined on.
 seed: 9001
 flight:
   settle_time: 1.0
@@ -62,3 +67,37 @@ trajectories:
     recorded: {rate: [10, 20], position_noise: [0.002, 0.02], yaw_noise: [0.005, 0.02]}
   - family: csv
     files: [../trajectories/synthetic_flight_20hz.csv, ../trajectories/synthetic_flight_100hz.csv]
+  - family: csv
+    files:
+      - heldout/racing_0_10hz.csv
+      - heldout/racing_1_100hz.csv
+      - heldout/racing_2_100hz.csv
+      - heldout/racing_3_100hz.csv
+      - heldout/racing_4_20hz.csv
+      - heldout/racing_5_20hz.csv
+      - heldout/bangbang_0_10hz.csv
+      - heldout/bangbang_1_20hz.csv
+      - heldout/bangbang_2_20hz.csv
+      - heldout/bangbang_3_100hz.csv
+      - heldout/bangbang_4_20hz.csv
+      - heldout/bangbang_5_100hz.csv
+      - heldout/long_0_20hz.csv
+      - heldout/long_1_50hz.csv
+      - heldout/long_2_10hz.csv
+      - heldout/long_3_50hz.csv
+      - heldout/long_4_20hz.csv
+      - heldout/long_5_50hz.csv
+      - heldout/spiral_0_20hz.csv
+      - heldout/spiral_1_50hz.csv
+      - heldout/spiral_2_20hz.csv
+      - heldout/spiral_3_20hz.csv
+      - heldout/spiral_4_10hz.csv
+      - heldout/hover_0_50hz.csv
+      - heldout/hover_1_20hz.csv
+      - heldout/hover_2_50hz.csv
+      - heldout/hover_3_10hz.csv
+      - heldout/wander_0_20hz.csv
+      - heldout/wander_1_20hz.csv
+      - heldout/wander_2_50hz.csv
+      - heldout/wander_3_20hz.csv
+      - heldout/wander_4_10hz.csv

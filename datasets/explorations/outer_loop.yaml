@@ -20,7 +20,8 @@ flight:
 # No stop rule: coverage over the exploration's own families says nothing about the states
 # flown references reach (it stopped the previous 930-trajectory list after 713 at
 # 99.995 %); every trajectory of the list is flown.
-max_controllers_per_table: 1000  # least visited pruned at the end
+max_controllers_per_table: 2000  # least visited pruned at the end (about 4.5 MB; see the
+                                 # coverage-by-size curve of the summary to choose max_bytes)
 # Miss-driven refinement: the database flies a validation set of references unlike the
 # families below; flights restarted where it missed (and from perturbed copies of those
 # states) are explored, for up to max_rounds rounds or until the target is met.
