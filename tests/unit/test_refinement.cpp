@@ -351,5 +351,41 @@ TEST(Kicks, MoveTheVehicleWhereItIs) {
   EXPECT_LT((est - s1.head<6>()).norm(), 1e-12) << "the next estimate sees the moved state";
 }
 
+TEST(EvaluationSet, SharedSeedsAndLogsAreNamedAndTheDefaultSetsAreDisjoint) {
+  TrajectoryFamilySpec circle;
+  circle.kind = TrajectoryKind::kCircle;
+  circle.count = 2;
+  circle.seed = 5;
+  TrajectoryFamilySpec other = circle;
+  other.seed = 6;
+  TrajectoryFamilySpec log;
+  log.kind = TrajectoryKind::kCsv;
+  log.count = 1;
+  log.files = {EPC_SOURCE_DIR "/datasets/trajectories/synthetic_flight_20hz.csv"};
+  TrajectoryFamilySpec log_again = log;
+  // The same file by another path.
+  log_again.files = {EPC_SOURCE_DIR
+                     "/datasets/evaluation/../trajectories/synthetic_flight_20hz.csv"};
+  const std::vector<std::string> shared = shared_references(
+      {TrajectoryFamily(circle), TrajectoryFamily(log)},
+      {TrajectoryFamily(other), TrajectoryFamily(circle), TrajectoryFamily(log_again)});
+  ASSERT_EQ(shared.size(), 2u);
+  EXPECT_EQ(shared[0], "circle seed 5");
+  EXPECT_EQ(shared[1], log_again.files[0]);
+  EXPECT_TRUE(shared_references({TrajectoryFamily(circle)}, {TrajectoryFamily(other)}).empty());
+  EXPECT_EQ(describe_families({TrajectoryFamily(circle), TrajectoryFamily(log)}),
+            "circle x2, csv x1");
+
+  // The committed default: its estimate rests on references neither explored nor refined on.
+  const BuildConfig cfg = load_build_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
+  ASSERT_TRUE(cfg.has_evaluation);
+  ASSERT_TRUE(cfg.has_refinement);
+  std::vector<TrajectoryFamily> seen = cfg.trajectories;
+  seen.insert(seen.end(), cfg.refinement.validation.begin(), cfg.refinement.validation.end());
+  EXPECT_TRUE(shared_references(seen, cfg.evaluation.trajectories).empty());
+  // Nor the refinement on what was explored.
+  EXPECT_TRUE(shared_references(cfg.trajectories, cfg.refinement.validation).empty());
+}
+
 }  // namespace
 }  // namespace epc::compiler

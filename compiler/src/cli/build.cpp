@@ -461,6 +461,23 @@ int run_build(const BuildOptions& o) {
     const InnerLoopCounts inner_eval = inner_record ? inner_record->total() : InnerLoopCounts{};
     const CoverageInterval ci = coverage_interval(r);
     print_evaluation(stdout, cfg.evaluation.file, r, ci, es);
+    // Which references the estimate rests on, and whether any was explored (or refined on):
+    // a shared one makes the estimate optimistic.
+    std::printf("  evaluation set      %s\n",
+                describe_families(cfg.evaluation.trajectories).c_str());
+    std::vector<TrajectoryFamily> seen = cfg.trajectories;
+    if (cfg.has_refinement)
+      seen.insert(seen.end(), cfg.refinement.validation.begin(), cfg.refinement.validation.end());
+    const std::vector<std::string> shared = shared_references(seen, cfg.evaluation.trajectories);
+    if (shared.empty())
+      std::printf("  disjoint            no family seed or log shared with the exploration%s\n",
+                  cfg.has_refinement ? " or the refinement" : "");
+    else
+      for (const std::string& s : shared)
+        std::printf(
+            "  warning             the evaluation shares %s with the exploration: the "
+            "estimate is optimistic\n",
+            s.c_str());
     // The estimate travels with the artifact: written again (atomically, like the first
     // time) with the held-out coverage and its interval among the outer database's figures.
     databases.front().statistics.emplace_back("evaluation.coverage", r.coverage());

@@ -326,6 +326,39 @@ BuildConfig load_build_config(const std::string& path) {
   return c;
 }
 
+std::string describe_families(const std::vector<TrajectoryFamily>& families) {
+  std::string out;
+  for (const TrajectoryFamily& f : families) {
+    const TrajectoryFamilySpec& s = f.spec();
+    out += (out.empty() ? "" : ", ") + std::string(to_string(s.kind)) +
+           (s.recorded.enabled ? " (logs)" : "") + " x" + std::to_string(f.count());
+  }
+  return out;
+}
+
+std::vector<std::string> shared_references(const std::vector<TrajectoryFamily>& explored,
+                                           const std::vector<TrajectoryFamily>& evaluated) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> out;
+  auto same_file = [](const std::string& a, const std::string& b) {
+    std::error_code ec;
+    return fs::equivalent(a, b, ec) && !ec;
+  };
+  for (const TrajectoryFamily& e : evaluated) {
+    const TrajectoryFamilySpec& es = e.spec();
+    for (const TrajectoryFamily& x : explored) {
+      const TrajectoryFamilySpec& xs = x.spec();
+      if (es.kind != TrajectoryKind::kCsv && es.kind == xs.kind && es.seed == xs.seed)
+        out.push_back(std::string(to_string(es.kind)) + " seed " + std::to_string(es.seed));
+      if (es.kind == TrajectoryKind::kCsv && xs.kind == TrajectoryKind::kCsv)
+        for (const std::string& a : es.files)
+          for (const std::string& b : xs.files)
+            if (same_file(a, b)) out.push_back(a);
+    }
+  }
+  return out;
+}
+
 std::uint64_t file_digest(const std::string& path) {
   std::uint64_t h = 0xcbf29ce484222325ull;
   digest_file(h, path);

@@ -66,6 +66,16 @@ BuildConfig load_build_config(const std::string& path);
 /// Returns the number of logs added; none for an empty `paths`.
 int add_reference_logs(BuildConfig& config, const std::vector<std::string>& paths);
 
+/// What a set of families holds, for a summary: "lemniscate x6, circle x6, csv x34", a
+/// recorded-style family marked "(logs)".
+std::string describe_families(const std::vector<TrajectoryFamily>& families);
+
+/// What an evaluation set shares with what was explored: families of the same kind and seed
+/// (their members are the same references) and CSV files in both, each named; empty when
+/// the sets are disjoint in that sense.
+std::vector<std::string> shared_references(const std::vector<TrajectoryFamily>& explored,
+                                           const std::vector<TrajectoryFamily>& evaluated);
+
 /// FNV-1a-64 of a file's bytes (as the config digest takes them).
 std::uint64_t file_digest(const std::string& path);
 
