@@ -167,7 +167,7 @@ def validate(schema):
             fail(f"{where}: name clashes with a group")
         if not isinstance(d.get("shape"), list) or len(d["shape"]) > 3:
             fail(f"{where}: shape: expected a list of at most 3 extents")
-        since = d.get("since", schema["version"])
+        since = d.get("since", f"{major}.0")
         sm = re.fullmatch(r"([0-9]+)\.([0-9]+)", since)
         if not sm or int(sm.group(1)) != major or int(sm.group(2)) > minor:
             fail(f"{where}: since '{since}' is not a version of this major up to {schema['version']}")
@@ -351,7 +351,7 @@ def generate(schema, text, major, minor, dims):
             shape_rows.append(f"constexpr ShapeExpr {shape}[] = {{{', '.join(exprs)}}};")
         path = d["path"]
         group, name = (path.rsplit("/", 1) if "/" in path else ("", path))
-        since = int(d.get("since", schema["version"]).split(".")[1])
+        since = int(d.get("since", "1.0").split(".")[1])
         ds_rows.append(
             f"    {{{cstr(path)}, {cstr(group)}, {cstr(name)}, {scope_enum[d['scope']]}, "
             f"DType::{DTYPES[d['dtype']]}, {len(d['shape'])}, {shape}, {cstr(d.get('unit'))}, "

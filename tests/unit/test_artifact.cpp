@@ -34,6 +34,7 @@
 
 #include "epc/control/parametric_qp.hpp"
 #include "epc/db/blocks.hpp"
+#include "epc/db/database.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
 #include "epc/io/schema.hpp"
@@ -162,6 +163,7 @@ DatabaseData make_database(std::mt19937& rng, const std::string& name, const Mpc
   for (std::size_t t = 0; t < bs.tables.size(); ++t)
     db.tables.push_back(random_table(rng, bs, t, layout));
   db.statistics = {{"flights", 200.0}, {"coverage_heldout", 0.9953}, {"build_seconds", 41.25}};
+  record_candidate_budgets(db);  // recorded budgets travel through the file (schema 1.2)
   return db;
 }
 
@@ -259,6 +261,8 @@ std::string difference(const DatabaseData& a, const DatabaseData& b, bool compar
     EPC_SAME(omega_offsets)
     EPC_SAME(omega)
     EPC_SAME(cold_order)
+    if (x.candidate_budget != y.candidate_budget || x.cold_budget != y.cold_budget)
+      return s + "budgets";
 #undef EPC_SAME
   }
   return {};
@@ -447,7 +451,7 @@ TEST(Artifact, RoundTripIsExactForTwoDatabases) {
   ASSERT_TRUE(write_artifact(dir.file("a.h5"), dbs, &error, opts)) << error;
   const LoadResult r = read_artifact(dir.file("a.h5"));
   ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_EQ(r.schema_version, "1.1");
+  EXPECT_EQ(r.schema_version, "1.2");
   EXPECT_EQ(r.generator, "epc test 0.1");
   EXPECT_EQ(r.created_utc.size(), 20u);
   ASSERT_EQ(r.databases.size(), 2u);
@@ -685,7 +689,7 @@ TEST(ArtifactSchema, GeneratedTablesMatchTheSchemaFile) {
   const std::string text((std::istreambuf_iterator<char>(f)), {});
   const io::ArtifactSchema& schema = io::artifact_schema();
   EXPECT_EQ(text, schema.json);
-  EXPECT_EQ(std::string(schema.version), "1.1");
+  EXPECT_EQ(std::string(schema.version), "1.2");
   EXPECT_EQ(schema.major, 1);
   EXPECT_EQ(schema.user_block_size, 512u);
   // Every dataset the JSON lists appears in the tables, with its dtype and shape text.
@@ -949,19 +953,19 @@ TEST_F(DamagedArtifact, SchemaVersions) {
         H5Ldelete(f, "/databases/coupled_2", H5P_DEFAULT);
       },
       {"/ (attribute databases): empty; expected at least one database"});
-  // An object the schema does not list: refused in a 1.1 file ...
+  // An object the schema does not list: refused in a 1.2 file ...
   auto add_extra = [](hid_t f) {
     const double v = 1.0;
     replace_dataset(f, "/databases/outer/tables/0/future_thing", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE,
                     {}, &v, sizeof v);
   };
-  expect_rejected(add_extra, {"/databases/outer/tables/0/future_thing: not in schema 1.1"});
+  expect_rejected(add_extra, {"/databases/outer/tables/0/future_thing: not in schema 1.2"});
   expect_rejected(
       [](hid_t f) {
         const double v = 1.0;
         replace_dataset(f, "/extra", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, &v, sizeof v);
       },
-      {"/extra: not in schema 1.1"});
+      {"/extra: not in schema 1.2"});
   // ... and ignored in a file of a newer minor version.
   const std::string path = dir_.file("newer.h5");
   write_bytes(path, read_bytes(good_));
@@ -985,6 +989,13 @@ TEST_F(DamagedArtifact, OlderMinorWithoutParameterLimitsGetsTheDefaults) {
     H5File f(path);
     ASSERT_EQ(H5Ldelete(f.id, "/databases/outer/parameter_limits", H5P_DEFAULT), 0);
     ASSERT_EQ(H5Ldelete(f.id, "/databases/coupled_2/parameter_limits", H5P_DEFAULT), 0);
+    for (std::size_t d = 0; d < dbs_.size(); ++d)
+      for (std::size_t t = 0; t < dbs_[d].tables.size(); ++t)
+        for (const char* ds : {"candidate_budget", "cold_budget"}) {
+          const std::string p =
+              "/databases/" + dbs_[d].name + "/tables/" + std::to_string(t) + "/" + ds;
+          ASSERT_EQ(H5Ldelete(f.id, p.c_str(), H5P_DEFAULT), 0) << p;
+        }
     set_string_attribute(f.id, "/", "epc_schema_version", "1.0");
   }
   restamp(path);
@@ -993,6 +1004,7 @@ TEST_F(DamagedArtifact, OlderMinorWithoutParameterLimitsGetsTheDefaults) {
   EXPECT_EQ(r.schema_version, "1.0");
   DatabaseData expected = dbs_[0];
   expected.limits = ParameterLimits{};
+  for (ControllerTableData& t : expected.tables) t.candidate_budget = t.cold_budget = 0;
   EXPECT_EQ(difference(expected, r.databases[0], true), "");
   // The same file claiming 1.1 is missing a dataset of its version.
   {
@@ -1003,6 +1015,60 @@ TEST_F(DamagedArtifact, OlderMinorWithoutParameterLimitsGetsTheDefaults) {
   const LoadResult r11 = read_artifact(path);
   EXPECT_FALSE(r11.ok);
   EXPECT_TRUE(Contains(r11.error, "parameter_limits"));
+}
+
+// A file of schema 1.1 records no candidate budgets: it loads with 0 (not recorded), and the
+// database derives them from the stored statistics, the same as recorded ones.
+TEST_F(DamagedArtifact, OlderMinorWithoutBudgetsDerivesThem) {
+  const std::string path = dir_.file("older_budget.h5");
+  write_bytes(path, read_bytes(good_));
+  const std::size_t tables = dbs_[0].tables.size();
+  {
+    H5File f(path);
+    for (std::size_t d = 0; d < dbs_.size(); ++d)
+      for (std::size_t t = 0; t < dbs_[d].tables.size(); ++t)
+        for (const char* ds : {"candidate_budget", "cold_budget"}) {
+          const std::string p =
+              "/databases/" + dbs_[d].name + "/tables/" + std::to_string(t) + "/" + ds;
+          ASSERT_EQ(H5Ldelete(f.id, p.c_str(), H5P_DEFAULT), 0) << p;
+        }
+    set_string_attribute(f.id, "/", "epc_schema_version", "1.1");
+  }
+  restamp(path);
+  const LoadResult r = read_artifact(path);
+  ASSERT_TRUE(r.ok) << r.error;
+  ASSERT_EQ(r.databases[0].tables.size(), tables);
+  for (const ControllerTableData& t : r.databases[0].tables) {
+    EXPECT_EQ(t.candidate_budget, 0);
+    EXPECT_EQ(t.cold_budget, 0);
+  }
+  std::string error;
+  const auto recorded = Database::create(dbs_[0], &error);
+  ASSERT_TRUE(recorded) << error;
+  const auto derived = Database::create(r.databases[0], &error);
+  ASSERT_TRUE(derived) << error;
+  for (int t = 0; t < static_cast<int>(tables); ++t) {
+    EXPECT_EQ(derived->candidate_budget(t), recorded->candidate_budget(t));
+    EXPECT_EQ(derived->cold_budget(t), recorded->cold_budget(t));
+    EXPECT_GE(derived->candidate_budget(t), 1);
+  }
+  // The same file claiming 1.2 is missing datasets of its version.
+  {
+    H5File f(path);
+    set_string_attribute(f.id, "/", "epc_schema_version", "1.2");
+  }
+  restamp(path);
+  const LoadResult r12 = read_artifact(path);
+  EXPECT_FALSE(r12.ok);
+  EXPECT_TRUE(Contains(r12.error, "budget")) << r12.error;
+  // A negative budget is refused, naming the dataset.
+  expect_rejected(
+      [](hid_t f) {
+        const int32_t v = -3;
+        replace_dataset(f, "/databases/outer/tables/0/candidate_budget", H5T_STD_I32LE,
+                        H5T_NATIVE_INT32, {}, &v, sizeof v);
+      },
+      {"/databases/outer/tables/0/candidate_budget", "-3", ">= 0"});
 }
 
 TEST_F(DamagedArtifact, TableArraysThatDisagree) {

@@ -132,6 +132,7 @@ struct Auditor {
   long violations = 0;
   long fallback_hard_violations = 0;
   long status_count[4] = {0, 0, 0, 0};
+  long solved = 0, found_by_solve = 0, soft = 0;  // blocks past the budget, by what answered
 
   explicit Auditor(const Database& d) : db(d), lo(d.input_lower()), hi(d.input_upper()) {
     gu_nominal = MpcParameters::nominal(d.data().problem).gu;
@@ -233,7 +234,8 @@ void hostile(const MpcParameters& base, std::mt19937_64& rng, const ParameterLim
 }
 
 // n hostile queries through one workspace; returns the allocations seen while they ran.
-std::size_t run_hostile(const Fixture& fx, long n, std::uint64_t seed, Auditor& audit) {
+std::size_t run_hostile(const Fixture& fx, long n, std::uint64_t seed, Auditor& audit,
+                        const QueryOptions& options = QueryOptions{}) {
   QueryWorkspace ws(*fx.db);
   const ParameterLimits& limits = fx.db->data().limits;
   std::mt19937_64 rng(seed);
@@ -248,9 +250,12 @@ std::size_t run_hostile(const Fixture& fx, long n, std::uint64_t seed, Auditor& 
     hostile(fx.ticks[tick], rng, limits, audit.gu_nominal, p, &over, &looser);
     if (count) test::arm_allocation_counter();
     if (U(rng) < 0.01) ws.reset();
-    const QueryResult r = ws.query(p, QueryOptions{}, u0);
+    const QueryResult r = ws.query(p, options, u0);
     if (count) allocations += test::disarm_allocation_counter();
     audit.audit(p, r, u0, over, looser);
+    audit.solved += r.blocks_solved;
+    audit.found_by_solve += r.blocks_found_by_solve;
+    audit.soft += r.blocks_soft;
     if (audit.violations + audit.fallback_hard_violations > 5) break;  // enough said
     tick = (tick + 1) % fx.ticks.size();
   }
@@ -446,6 +451,33 @@ TEST(QueryHostile, AMillionHostileQueries) {
       EXPECT_GT(audit.status_count[s], 0) << "pass " << pass << ", status " << s;
   }
   EXPECT_GE(total, 1000000);
+}
+
+// The paths past the budget under the same hostile input: a budget of one check per block, so
+// that most blocks go to the exact solve (found or not among the stored controllers) and, where
+// that fails, to the soft fallback; and the soft fallback alone. Same guarantee, no allocation.
+TEST(QueryHostile, HostileQueriesPastTheBudget) {
+  QueryOptions one;
+  one.candidate_budget = 1;
+  one.cold_budget = 1;
+  QueryOptions soft_only = one;
+  soft_only.miss = MissPolicy::kSoftFallback;
+  for (int pass = 0; pass < 4; ++pass) {
+    const ParameterLimits limits = pass % 2 == 0 ? ParameterLimits{} : no_limits();
+    const Fixture fx = pass < 2 ? benchmark_fixture(limits) : default_fixture(limits);
+    for (const QueryOptions* q : {&one, &soft_only}) {
+      Auditor audit(*fx.db);
+      const std::size_t allocations = run_hostile(fx, 60000, 4321 + pass, audit, *q);
+      EXPECT_EQ(audit.violations, 0) << "pass " << pass;
+      EXPECT_EQ(audit.fallback_hard_violations, 0) << "pass " << pass;
+      EXPECT_EQ(allocations, 0u) << "pass " << pass;
+      EXPECT_GT(audit.soft, 0) << "pass " << pass;
+      if (q == &one) {
+        EXPECT_GT(audit.solved, 0) << "pass " << pass;
+        EXPECT_GT(audit.found_by_solve, 0) << "pass " << pass;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -300,6 +300,7 @@ int run_report(const ReportOptions& o) {
         "latency median %.2f us p99 %.2f us\n",
         r.label.c_str(), 100.0 * r.total.coverage, r.total.fallback_calls, r.total.candidates.mean,
         r.total.candidates.p99, r.total.latency_us.median, r.total.latency_us.p99);
+  for (const Run& r : runs) std::printf("  %s\n", budget_line(*r.db, r.total).c_str());
   for (const Run& r : runs) {
     if (!r.inner) continue;
     const InnerLoopCounts c = r.inner_record->total();

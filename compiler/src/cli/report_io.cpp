@@ -117,13 +117,28 @@ std::string size_json(const DatabaseData& d) {
   return o.str();
 }
 
+std::string budget_json(const Database& db) {
+  const BudgetSummary b = budget_summary(db);
+  auto list = [](const std::vector<int>& v) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+    return s + "]";
+  };
+  return "{\"per_query\": " + std::to_string(b.per_query) +
+         ", \"per_table\": " + list(b.per_table) +
+         ", \"cold_per_query\": " + std::to_string(b.cold_per_query) +
+         ", \"cold_per_table\": " + list(b.cold_per_table) +
+         ", \"recorded\": " + (b.recorded ? "true" : "false") + "}";
+}
+
 std::string run_json(const RunSummary& r, std::size_t index, int indent,
                      const std::string& misses) {
   const std::string p(static_cast<std::size_t>(indent + 2), ' ');
   std::ostringstream o;
   // summary = the totals plus the database's size.
   std::string summary = compiler::to_json(r.total, indent + 2);
-  summary.insert(1, "\n" + p + "  \"controllers\": " + std::to_string(r.controllers) + ",");
+  summary.insert(1, "\n" + p + "  \"controllers\": " + std::to_string(r.controllers) + ",\n" + p +
+                        "  \"candidate_budget\": " + budget_json(*r.db) + ",");
   o << "{\n";
   o << p << "\"label\": " << json_quote(r.label) << ",\n";
   o << p << "\"artifact\": " << json_quote(r.artifact) << ",\n";
@@ -153,6 +168,39 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent,
 
 }  // namespace
 
+BudgetSummary budget_summary(const Database& db) {
+  BudgetSummary b;
+  b.recorded = !db.data().tables.empty();
+  for (std::size_t t = 0; t < db.data().tables.size(); ++t) {
+    b.per_table.push_back(db.candidate_budget(static_cast<int>(t)));
+    b.cold_per_table.push_back(db.cold_budget(static_cast<int>(t)));
+    b.recorded = b.recorded && db.data().tables[t].candidate_budget > 0;
+  }
+  for (const auto& block : db.blocks().blocks) {
+    b.per_query += db.candidate_budget(block.table);
+    b.cold_per_query += db.cold_budget(block.table);
+  }
+  return b;
+}
+
+std::string budget_line(const Database& db, const compiler::ReportFigures& total) {
+  const BudgetSummary b = budget_summary(db);
+  std::ostringstream o;
+  o << "budget " << b.per_query << " checks per query (per table";
+  for (std::size_t t = 0; t < b.per_table.size(); ++t) o << (t ? ", " : " ") << b.per_table[t];
+  o << (b.recorded ? "; recorded" : "; derived at load")
+    << ")   miss cost: " << total.budget_miss_ticks << " ticks beyond it";
+  if (total.budget_miss_ticks > 0) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ", latency median %.2f us p99 %.2f us max %.2f us",
+                  total.miss_latency_us.median, total.miss_latency_us.p99,
+                  total.miss_latency_us.max);
+    o << buf << "; blocks solved " << total.blocks_found_by_solve + total.blocks_beyond_database
+      << " (" << total.blocks_found_by_solve << " found a stored controller)";
+  }
+  return o.str();
+}
+
 bool write_report(const std::string& dir, const ReportContext& ctx, std::string* error) {
   const fs::path root(dir);
   std::error_code ec;
@@ -171,7 +219,7 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
   std::ostringstream o;
   const RunSummary& main = ctx.runs.front();
   o << "{\n";
-  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.1\",\n";
+  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.2\",\n";
   o << "  \"artifact\": " << json_quote(main.artifact) << ",\n";
   o << "  \"evaluation\": " << json_quote(ctx.eval) << ",\n";
   o << "  \"plant\": " << json_quote(ctx.plant) << ",\n";

@@ -29,6 +29,18 @@ struct ReportContext {
   std::vector<RunSummary> runs;  ///< the first is the report's subject; a second compares
 };
 
+/// The database's candidate budgets (Database::candidate_budget, cold_budget): per query (summed
+/// over its blocks) and per table, and whether the artifact recorded them (else derived at load).
+struct BudgetSummary {
+  int per_query = 0, cold_per_query = 0;
+  std::vector<int> per_table, cold_per_table;
+  bool recorded = false;
+};
+BudgetSummary budget_summary(const Database& db);
+
+/// The terminal's line on the budget and what the ticks that exceeded it cost.
+std::string budget_line(const Database& db, const compiler::ReportFigures& total);
+
 /// Writes DIR/report.json and DIR/ticks/run<R>_<NNN>.csv. Returns false with *error.
 bool write_report(const std::string& dir, const ReportContext& ctx, std::string* error);
 

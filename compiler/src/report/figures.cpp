@@ -43,7 +43,7 @@ std::size_t bin(const std::vector<double>& edges, double v) {
 // Accumulates logs; the totals are computed over all ticks, not averaged per trajectory.
 struct Acc {
   ReportFigures f;
-  std::vector<double> candidates, latency;
+  std::vector<double> candidates, latency, miss_candidates, miss_latency;
   double abs_sum[3] = {0, 0, 0}, sq_sum[3] = {0, 0, 0};
   void add(const TrajectoryLog& log) {
     if (f.miss_map.speed_edges.empty()) f.miss_map = empty_map();
@@ -60,6 +60,15 @@ struct Acc {
       ++f.candidates_histogram[static_cast<std::size_t>(
           std::min(log.candidates[k], kHistogramBins))];
       latency.push_back(log.latency_us[k]);
+      // Logs made without the budget counts (tests that build them by hand) have none.
+      if (k < log.budget_misses.size() && log.budget_misses[k] > 0) {
+        ++f.budget_miss_ticks;
+        const int found = k < log.found_by_solve.size() ? log.found_by_solve[k] : 0;
+        f.blocks_found_by_solve += found;
+        f.blocks_beyond_database += log.budget_misses[k] - found;
+        miss_candidates.push_back(log.candidates[k]);
+        miss_latency.push_back(log.latency_us[k]);
+      }
       for (int i = 0; i < 3; ++i) {
         const double e = log.position[k](i) - log.reference[k](i);
         abs_sum[i] += std::abs(e);
@@ -85,6 +94,8 @@ struct Acc {
     f.coverage = f.queries ? static_cast<double>(f.hits) / static_cast<double>(f.queries) : 0.0;
     f.candidates = distribution(candidates);
     f.latency_us = distribution(latency);
+    f.miss_candidates = distribution(miss_candidates);
+    f.miss_latency_us = distribution(miss_latency);
     for (int i = 0; i < 3; ++i) {
       const double n = static_cast<double>(std::max(1L, f.queries));
       f.tracking_mae_m[i] = abs_sum[i] / n;
@@ -156,6 +167,11 @@ std::string to_json(const ReportFigures& f, int indent) {
   o << p << "\"candidates_checked\": " << dist(f.candidates) << ",\n";
   o << p << "\"candidates_histogram\": " << array(f.candidates_histogram) << ",\n";
   o << p << "\"query_latency_us\": " << dist(f.latency_us) << ",\n";
+  o << p << "\"miss_cost\": {\"ticks\": " << f.budget_miss_ticks
+    << ", \"query_latency_us\": " << dist(f.miss_latency_us)
+    << ", \"candidates_checked\": " << dist(f.miss_candidates)
+    << ", \"blocks_found_by_solve\": " << f.blocks_found_by_solve
+    << ", \"blocks_beyond_database\": " << f.blocks_beyond_database << "},\n";
   o << p << "\"tracking_mae_m\": " << xyz(f.tracking_mae_m) << ",\n";
   o << p << "\"tracking_rms_m\": " << xyz(f.tracking_rms_m) << ",\n";
   o << p << "\"constraint_violations\": " << f.constraint_violations << ",\n";

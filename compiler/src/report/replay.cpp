@@ -56,6 +56,10 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     log.t.push_back(t);
     log.status.push_back(static_cast<int>(r.status));
     log.candidates.push_back(r.candidates_checked);
+    log.budget_misses.push_back(r.status == QueryStatus::kRejectedInput
+                                    ? 0
+                                    : r.blocks - r.blocks_hit + r.blocks_found_by_solve);
+    log.found_by_solve.push_back(r.blocks_found_by_solve);
     log.latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     for (std::size_t b = 0; b < nb; ++b) log.controller[b].push_back(ws.controllers()[b]);
     log.position.push_back(truth.head<3>());

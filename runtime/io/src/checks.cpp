@@ -246,6 +246,14 @@ std::string check_table(const DatabaseData& db, std::size_t t, std::int64_t thet
   if (!(e = check_offsets(c.omega_offsets, c.omega.size(), oo, "omega")).empty()) return e;
   if (!(e = check_ids(c.omega, O, at(Ds::kTable_omega, n, t), "a controller")).empty()) return e;
 
+  for (const auto& [id, v] :
+       {std::pair<Ds, std::int32_t>{Ds::kTable_candidate_budget, c.candidate_budget},
+        {Ds::kTable_cold_budget, c.cold_budget}})
+    if (v < 0) {
+      os << at(id, n, t) << v << ", expected a count of checks >= 0 (0: not recorded)";
+      return os.str();
+    }
+
   const std::string co = at(Ds::kTable_cold_order, n, t);
   if (!(e = sized(Ds::kTable_cold_order, c.cold_order.size(), O, o_text)).empty()) return e;
   std::vector<char> listed(static_cast<std::size_t>(O), 0);

@@ -482,6 +482,8 @@ std::string encode(const DatabaseData& db, EncodedDatabase& out) {
     te.vector(Ds::kTable_omega_offsets, c.omega_offsets);
     te.vector(Ds::kTable_omega, c.omega);
     te.vector(Ds::kTable_cold_order, c.cold_order);
+    te.scalar<std::int32_t>(Ds::kTable_candidate_budget, c.candidate_budget);
+    te.scalar<std::int32_t>(Ds::kTable_cold_budget, c.cold_budget);
     if (!te.error.empty()) return table_path(db.name, t) + ": " + te.error;
   }
   return {};
@@ -584,6 +586,11 @@ void decode(const EncodedDatabase& in, DatabaseData& out) {
     c.omega_offsets = values<std::int64_t>(tat(Ds::kTable_omega_offsets));
     c.omega = values<std::int32_t>(tat(Ds::kTable_omega));
     c.cold_order = values<std::int32_t>(tat(Ds::kTable_cold_order));
+    // Files before schema 1.2 record no budgets: 0, derived by Database::create.
+    if (tat(Ds::kTable_candidate_budget).present)
+      c.candidate_budget = scalar<std::int32_t>(tat(Ds::kTable_candidate_budget));
+    if (tat(Ds::kTable_cold_budget).present)
+      c.cold_budget = scalar<std::int32_t>(tat(Ds::kTable_cold_budget));
   }
 }
 

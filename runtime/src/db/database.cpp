@@ -6,6 +6,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <tuple>
 
 #include "epc/db/problem_hash.hpp"
 #include "epc/mpc/limits.hpp"
@@ -49,7 +50,106 @@ MpcProblem truncate(const MpcProblem& p, int Nf) {
   return f;
 }
 
+// FNV-1a over the rows of a sorted active set: the key of Database::find_controller.
+std::uint64_t set_hash(const int* rows, int n) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (int i = 0; i < n; ++i) {
+    h ^= static_cast<std::uint32_t>(rows[i]);
+    h *= 1099511628211ull;
+  }
+  h ^= static_cast<std::uint64_t>(n) << 32;
+  return h * 1099511628211ull;
+}
+
+// The fewest leading entries of `weights` (in order) holding at least `share` of their sum,
+// at least 1, and the share they hold; {1, 1} when the sum is zero.
+std::pair<int, double> leading_share(const std::vector<double>& weights, double share) {
+  double total = 0.0;
+  for (double w : weights) total += w;
+  if (!(total > 0.0)) return {1, 1.0};
+  double acc = 0.0;
+  for (std::size_t k = 0; k < weights.size(); ++k) {
+    acc += weights[k];
+    // The comparison tolerates the rounding of the running sum: a share reached exactly in
+    // exact arithmetic is reached here.
+    if (acc >= share * total * (1.0 - 1e-12))
+      return {std::max(1, static_cast<int>(k + 1)), acc / total};
+  }
+  return {std::max(1, static_cast<int>(weights.size())), 1.0};
+}
+
 }  // namespace
+
+CandidateBudget derive_candidate_budgets(const ControllerTableData& tb, double coverage) {
+  CandidateBudget b;
+  const std::size_t O = static_cast<std::size_t>(std::max<int64_t>(0, tb.oriented()));
+  if (O == 0 || tb.cold_order.size() != O || tb.visits.size() != O ||
+      tb.omega_offsets.size() != O + 1) {
+    b.markov_share = b.cold_share = 1.0;
+    return b;
+  }
+  // Visits in the cold order: the Markov budget without transitions, and the cold share.
+  std::vector<double> cold(O);
+  for (std::size_t k = 0; k < O; ++k)
+    cold[k] = static_cast<double>(
+        std::max<int64_t>(0, tb.visits[static_cast<std::size_t>(tb.cold_order[k])]));
+  // The position at which the query reaches each recorded transition j -> i: its rank in
+  // Omega(j), or after Omega(j) its place in the cold order among the controllers Omega(j)
+  // does not list (the query skips those it checked already).
+  std::vector<int> cold_pos(O, 0);
+  for (std::size_t k = 0; k < O; ++k)
+    cold_pos[static_cast<std::size_t>(tb.cold_order[k])] = static_cast<int>(k);
+  std::vector<double> at_rank(O, 0.0);
+  std::vector<int> rank_in_omega(O, -1);
+  std::size_t p = 0;
+  const std::size_t np = tb.phi_from.size();
+  while (p < np) {
+    const int j = tb.phi_from[p];
+    const auto ju = static_cast<std::size_t>(j);
+    const int64_t o0 = tb.omega_offsets[ju], o1 = tb.omega_offsets[ju + 1];
+    for (int64_t k = o0; k < o1; ++k)
+      rank_in_omega[static_cast<std::size_t>(tb.omega[static_cast<std::size_t>(k)])] =
+          static_cast<int>(k - o0);
+    for (; p < np && tb.phi_from[p] == j; ++p) {
+      const int i = tb.phi_to[p];
+      int rank = rank_in_omega[static_cast<std::size_t>(i)];
+      if (rank < 0) {
+        const int c = cold_pos[static_cast<std::size_t>(i)];
+        int before = 0;  // Omega(j) entries that the cold order lists before i
+        for (int64_t k = o0; k < o1; ++k)
+          before += cold_pos[static_cast<std::size_t>(tb.omega[static_cast<std::size_t>(k)])] < c;
+        rank = static_cast<int>(o1 - o0) + c - before;
+      }
+      at_rank[static_cast<std::size_t>(std::min<int>(rank, static_cast<int>(O) - 1))] +=
+          static_cast<double>(tb.phi_count[p]);
+    }
+    for (int64_t k = o0; k < o1; ++k)
+      rank_in_omega[static_cast<std::size_t>(tb.omega[static_cast<std::size_t>(k)])] = -1;
+  }
+  double transitions = 0.0;
+  for (double w : at_rank) transitions += w;
+  if (transitions > 0.0)
+    std::tie(b.markov, b.markov_share) = leading_share(at_rank, coverage);
+  else
+    std::tie(b.markov, b.markov_share) = leading_share(cold, coverage);
+  b.markov = std::min(b.markov, static_cast<int>(O));
+  b.cold = b.markov;
+  double visits = 0.0, leading = 0.0;
+  for (std::size_t k = 0; k < O; ++k) {
+    visits += cold[k];
+    if (k < static_cast<std::size_t>(b.cold)) leading += cold[k];
+  }
+  b.cold_share = visits > 0.0 ? leading / visits : 1.0;
+  return b;
+}
+
+void record_candidate_budgets(DatabaseData& data) {
+  for (ControllerTableData& tb : data.tables) {
+    const CandidateBudget b = derive_candidate_budgets(tb);
+    tb.candidate_budget = b.markov;
+    tb.cold_budget = b.cold;
+  }
+}
 
 Vec hover_input_for(const std::string& model, const VehicleParams& vehicle, int nu) {
   Vec u = Vec::Zero(nu);
@@ -153,6 +253,8 @@ std::string validate_tables(const DatabaseData& data, const BlockStructure& bloc
     for (int32_t o : tb.omega)
       if (o < 0 || static_cast<std::size_t>(o) >= O)
         return table_error(t, "omega", "id out of range");
+    if (tb.candidate_budget < 0 || tb.cold_budget < 0)
+      return table_error(t, "candidate_budget", "expected a count >= 0 (0: not recorded)");
     if (tb.cold_order.size() != O) return table_error(t, "cold_order", "expected O entries");
     std::vector<char> seen(O, 0);
     for (int32_t o : tb.cold_order) {
@@ -267,6 +369,54 @@ std::string Database::build(const DatabaseOptions& options) {
     for (int v : f.blocks.blocks[b].vars)
       if (v < p.nu) f.block_of_first_input[static_cast<std::size_t>(v)] = static_cast<int>(b);
 
+  // Budgets: recorded, or derived from the statistics; and the index of the stored sets.
+  budget_.clear();
+  derived_budget_.clear();
+  set_index_.clear();
+  for (const ControllerTableData& tb : data_.tables) {
+    derived_budget_.push_back(derive_candidate_budgets(tb));
+    CandidateBudget b = derived_budget_.back();
+    if (tb.candidate_budget > 0) b.markov = tb.candidate_budget;
+    if (tb.cold_budget > 0) b.cold = tb.cold_budget;
+    budget_.push_back(b);
+    SetIndex ix;
+    const int O = static_cast<int>(tb.oriented());
+    ix.offsets.assign(1, 0);
+    for (int o = 0; o < O; ++o) {
+      const bool sym = tb.symmetric();
+      const auto e = static_cast<std::size_t>(sym ? o / 2 : o);
+      const bool mirrored = sym && (o % 2) == 1;
+      const std::size_t begin = ix.rows.size();
+      for (int64_t i = tb.active_offsets[e]; i < tb.active_offsets[e + 1]; ++i) {
+        const int r = tb.active_rows[static_cast<std::size_t>(i)];
+        ix.rows.push_back(mirrored ? tb.mirror[static_cast<std::size_t>(r)] : r);
+      }
+      std::sort(ix.rows.begin() + static_cast<std::ptrdiff_t>(begin), ix.rows.end());
+      ix.offsets.push_back(static_cast<int64_t>(ix.rows.size()));
+    }
+    std::size_t slots = 2;
+    while (slots < 2 * static_cast<std::size_t>(O)) slots *= 2;
+    ix.slots.assign(slots, -1);
+    for (int o = 0; o < O; ++o) {
+      const int* rows = ix.rows.data() + ix.offsets[static_cast<std::size_t>(o)];
+      const int n = static_cast<int>(ix.offsets[static_cast<std::size_t>(o) + 1] -
+                                     ix.offsets[static_cast<std::size_t>(o)]);
+      std::size_t k = set_hash(rows, n) & (slots - 1);
+      // A set stored twice keeps its first (most important) id: what the query would reach.
+      bool twice = false;
+      while (ix.slots[k] >= 0 && !twice) {
+        const int q = ix.slots[k];
+        const int* qr = ix.rows.data() + ix.offsets[static_cast<std::size_t>(q)];
+        const int qn = static_cast<int>(ix.offsets[static_cast<std::size_t>(q) + 1] -
+                                        ix.offsets[static_cast<std::size_t>(q)]);
+        twice = qn == n && std::equal(rows, rows + n, qr);
+        if (!twice) k = (k + 1) & (slots - 1);
+      }
+      if (!twice) ix.slots[k] = o;
+    }
+    set_index_.push_back(std::move(ix));
+  }
+
   eform_.clear();
   if (options.eform_cache) {
     eform_.resize(blocks_.blocks.size());
@@ -302,6 +452,22 @@ ControllerView Database::controller(int t, int o) const {
 
 const EFormLaw& Database::eform(int b, int o) const {
   return eform_[static_cast<std::size_t>(b)][static_cast<std::size_t>(o)];
+}
+
+int Database::find_controller(int t, IndexSpan sorted_rows) const {
+  const SetIndex& ix = set_index_[static_cast<std::size_t>(t)];
+  const std::size_t mask = ix.slots.size() - 1;
+  std::size_t k = set_hash(sorted_rows.data, sorted_rows.size) & mask;
+  for (std::size_t probe = 0; probe <= mask; ++probe, k = (k + 1) & mask) {
+    const int o = ix.slots[k];
+    if (o < 0) return -1;
+    const int64_t b = ix.offsets[static_cast<std::size_t>(o)];
+    const int n = static_cast<int>(ix.offsets[static_cast<std::size_t>(o) + 1] - b);
+    if (n == sorted_rows.size &&
+        std::equal(sorted_rows.begin(), sorted_rows.end(), ix.rows.data() + b))
+      return o;
+  }
+  return -1;
 }
 
 long Database::controllers() const {

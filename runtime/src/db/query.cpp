@@ -123,6 +123,17 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
     max_n = std::max(max_n, q.n());
   }
   fallback_done_.assign(f.block_qps.size(), 0);
+  int max_block_n = 0;
+  for (int b = 0; b < static_cast<int>(db.blocks().blocks.size()); ++b) {
+    const ParametricQp& q = db.block_qp(b);
+    exact_qp_.emplace_back(q.n(), q.m(), 0, fallback_settings(db));
+    const bool ok = exact_qp_.back().setup(q.H(), q.Gamma(), IndexSpan{}, Vec());
+    (void)ok;  // as for the fallback: a failure answers kNotSetUp, and the block goes soft
+    max_block_n = std::max(max_block_n, q.n());
+  }
+  solved_last_.assign(db.blocks().blocks.size(), 0);
+  exact_h_.resize(std::max(1, max_block_n));
+  warm_rows_.resize(static_cast<std::size_t>(std::max(1, max_block_n)));
   fallback_h_.resize(max_n);
   theta_.resize(L.theta_size());
   g_.resize(L.bound_size());
@@ -151,11 +162,26 @@ void QueryWorkspace::reset() {
   std::fill(previous_.begin(), previous_.end(), -1);
   std::fill(used_.begin(), used_.end(), -1);
   std::fill(fallback_warm_size_.begin(), fallback_warm_size_.end(), 0);
+  std::fill(solved_last_.begin(), solved_last_.end(), 0);
   has_last_ = false;
   last_u0_ = db_->safe_input();
 }
 
-bool QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) {
+int QueryWorkspace::oriented_rows(int b, int o, int* out) const {
+  const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
+  const ControllerTableData& tb = db_->table(t);
+  const bool symmetric = tb.symmetric();
+  const auto e = static_cast<std::size_t>(symmetric ? o >> 1 : o);
+  const int n = static_cast<int>(tb.active_offsets[e + 1] - tb.active_offsets[e]);
+  const int* stored = tb.active_rows.data() + tb.active_offsets[e];
+  if (symmetric && (o & 1))
+    for (int i = 0; i < n; ++i) out[i] = tb.mirror[static_cast<std::size_t>(stored[i])];
+  else
+    for (int i = 0; i < n; ++i) out[i] = stored[i];
+  return n;
+}
+
+LawCheck QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) {
   const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
   const ControllerTableData& tb = db_->table(t);
   const ParametricQp& qp = db_->block_qp(b);
@@ -175,14 +201,14 @@ bool QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) 
     case LawForm::kCompact: {
       // The lazy form: only U_unc and the bounds were prepared for this block (query()).
       const double* M = tb.matrices.data() + tb.matrix_offsets[e];
-      return compact_check_lazy(qp, rows, M, options.tolerances, ws).applies;
+      return compact_check_lazy(qp, rows, M, options.tolerances, ws);
     }
     case LawForm::kEForm:
-      return db_->eform(b, o).check(qp, options.tolerances, ws).applies;
+      return db_->eform(b, o).check(qp, options.tolerances, ws);
     case LawForm::kUncached:
-      return uncached_check(qp, rows, options.tolerances, ws).applies;
+      return uncached_check(qp, rows, options.tolerances, ws);
   }
-  return false;
+  return LawCheck{};
 }
 
 // After a passing check_candidate(b, o): write the block's first inputs (and plan).
@@ -198,6 +224,58 @@ void QueryWorkspace::apply_hit(int b, int o, const QueryOptions& options, VecRef
   if (options.want_plan)
     for (std::size_t i = 0; i < qp.vars().size(); ++i)
       plan_(qp.vars()[i]) = ws.U(static_cast<Index>(i));
+}
+
+// The exact QP of block b (horizon N, every row hard): h = Htheta theta_b and gamma from the
+// gathered parameters, started from the solver's own last active set when the block's last
+// tick was a solve (its factorization is kept) and otherwise from the rows of candidate warm_o.
+// An optimal active set that a stored controller holds is checked with that controller's law,
+// so that the answer is the database's to the bit; otherwise the solver's first inputs are the
+// command (the exact MPC optimum, verified by SoftConstrainedQp).
+int QueryWorkspace::solve_block(int b, int warm_o, const QueryOptions& options, VecRef u0,
+                                QueryResult& result) {
+  const ParametricQp& qp = db_->block_qp(b);
+  LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
+  SoftConstrainedQp& solver = exact_qp_[static_cast<std::size_t>(b)];
+  const auto bu = static_cast<std::size_t>(b);
+  // gather() leaves U_unc and the bounds the checks read bitwise as they were.
+  qp.gather(theta_, g_, ws);
+  auto h = exact_h_.head(qp.n());
+  qp.linear_term(ws, h);
+  int warm_n = 0;
+  if (options.warm_start == WarmStart::kCold) {
+    warm_n = 0;
+  } else if (solved_last_[bu]) {
+    const IndexSpan a = solver.active_set();
+    warm_n = std::min(a.size, static_cast<int>(warm_rows_.size()));
+    std::copy(a.begin(), a.begin() + warm_n, warm_rows_.begin());
+  } else if (warm_o >= 0) {
+    warm_n = oriented_rows(b, warm_o, warm_rows_.data());
+  }
+  // Verified below only where no stored law checks the same answer.
+  const QpStatus st = solver.solve_unverified(h, ws.gamma, IndexSpan{warm_rows_.data(), warm_n});
+  ++result.solves;
+  result.solve_iterations += solver.iterations();
+  if (st != QpStatus::kOptimal || !solver.solution().allFinite()) {
+    solved_last_[bu] = 0;
+    return -2;
+  }
+  solved_last_[bu] = 1;
+  const int t = db_->blocks().blocks[bu].table;
+  const int o = db_->find_controller(t, solver.active_set());
+  if (o >= 0 && stamp_[static_cast<std::size_t>(t)][static_cast<std::size_t>(o)] != generation_) {
+    // The stored law's KKT check verifies the optimum and gives the answer the database's bits
+    // (part of the solve: not a candidate of the search, so the budgets do not count it).
+    stamp_[static_cast<std::size_t>(t)][static_cast<std::size_t>(o)] = generation_;
+    if (check_candidate(b, o, options).applies) return o;
+  }
+  if (!solver.verify_solution(ws.gamma)) {
+    solved_last_[bu] = 0;
+    return -2;
+  }
+  for (int i = 0; i < qp.nu_first(); ++i)
+    u0(qp.vars()[static_cast<std::size_t>(i)]) = solver.solution()(i);
+  return -1;
 }
 
 bool QueryWorkspace::solve_fallback_block(int fb, VecRef u0, QueryResult& result) {
@@ -300,7 +378,7 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     if (gamma < -options.tolerances.primal) infeasible = true;
   }
 
-  int budget = options.max_candidates > 0 ? options.max_candidates : -1;
+  int budget = options.max_candidates > 0 ? options.max_candidates : -1;  // over all blocks
   bool any_fallback = false, any_last_resort = false;
   std::fill(fallback_done_.begin(), fallback_done_.end(), 0);
   bool fallback_params_ready = false;
@@ -320,35 +398,76 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
       for (auto& s : stamp_) std::fill(s.begin(), s.end(), 0u);
       generation_ = 1;
     }
+    const int prev = previous_[static_cast<std::size_t>(b)];
+    // This block's checks: the Markov-derived budget of its table (after a reset the cold
+    // one), an explicit one, or none; `budget` caps all blocks together.
+    int block_budget = -1;
+    if (options.order == QueryOrder::kMarkov) {
+      const int want = prev >= 0 ? options.candidate_budget : options.cold_budget;
+      block_budget = want > 0    ? want
+                     : want == 0 ? -1
+                     : prev >= 0 ? db.candidate_budget(t)
+                                 : db.cold_budget(t);
+    } else if (options.candidate_budget > 0) {
+      block_budget = options.candidate_budget;
+    }
     int found = -1;
+    // What the checks learned for a solve: the first candidate (the likeliest) and the one
+    // with the smallest violation.
+    int first = -1, nearest = -1;
+    double nearest_worst = std::numeric_limits<double>::infinity();
     auto try_candidate = [&](int o) {
       if (stamp[static_cast<std::size_t>(o)] == generation_) return false;
       stamp[static_cast<std::size_t>(o)] = generation_;
-      if (budget == 0) return false;
+      if (budget == 0 || block_budget == 0) return false;
       if (budget > 0) --budget;
+      if (block_budget > 0) --block_budget;
       ++result.candidates_checked;
-      if (check_candidate(b, o, options)) {
+      const LawCheck c = check_candidate(b, o, options);
+      if (c.applies) {
         found = o;
         return true;
       }
+      if (first < 0) first = o;
+      if (c.worst < nearest_worst) {  // NaN never wins
+        nearest_worst = c.worst;
+        nearest = o;
+      }
       return false;
     };
+    auto more = [&]() { return found < 0 && budget != 0 && block_budget != 0; };
     if (!infeasible) {
       if (options.order == QueryOrder::kMarkov) {
-        const int prev = previous_[static_cast<std::size_t>(b)];
         if (prev >= 0) {
           for (int64_t i = tb.omega_offsets[static_cast<std::size_t>(prev)];
-               i < tb.omega_offsets[static_cast<std::size_t>(prev) + 1] && found < 0 && budget != 0;
-               ++i)
+               i < tb.omega_offsets[static_cast<std::size_t>(prev) + 1] && more(); ++i)
             try_candidate(tb.omega[static_cast<std::size_t>(i)]);
         }
-        for (std::size_t i = 0; i < tb.cold_order.size() && found < 0 && budget != 0; ++i)
+        for (std::size_t i = 0; i < tb.cold_order.size() && more(); ++i)
           try_candidate(tb.cold_order[i]);
       } else {
         const std::vector<int>& ord = db.importance_order(t);
-        for (std::size_t i = 0; i < ord.size() && found < 0 && budget != 0; ++i)
-          try_candidate(ord[i]);
+        for (std::size_t i = 0; i < ord.size() && more(); ++i) try_candidate(ord[i]);
       }
+    }
+    if (found >= 0) solved_last_[static_cast<std::size_t>(b)] = 0;
+    // No candidate within the budget: the exact QP, started from what the checks learned.
+    bool solved = false;
+    // A table without controllers (compiler::fallback_database: the soft fallback on its own)
+    // has nothing to start from or to find: such a block goes to the soft fallback directly.
+    if (found < 0 && !infeasible && options.miss == MissPolicy::kSolve && tb.oriented() > 0) {
+      const int warm = options.warm_start == WarmStart::kNearest        ? nearest
+                       : options.warm_start == WarmStart::kMostProbable ? first
+                                                                        : -1;
+      const int o = solve_block(b, warm, options, u0, result);
+      if (o >= 0) {
+        found = o;
+        ++result.blocks_found_by_solve;
+      } else if (o == -1) {
+        solved = true;
+      }
+    } else if (found < 0) {
+      solved_last_[static_cast<std::size_t>(b)] = 0;
     }
     if (found >= 0) {
       // `found` was the last candidate checked, so the workspace holds its multipliers.
@@ -361,6 +480,12 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     // The Markov state keeps the last controller that applied: after a miss the vehicle is
     // usually still next to its region, so its successors remain the best first guesses.
     used_[static_cast<std::size_t>(b)] = -1;
+    any_fallback = true;
+    if (solved) {
+      ++result.blocks_solved;
+      continue;
+    }
+    ++result.blocks_soft;
     // Fallback for the first-step inputs of this block.
     if (!fallback_params_ready) {
       const FallbackProblem& f = db.fallback();
@@ -382,7 +507,6 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
       fallback_done_[static_cast<std::size_t>(fb)] = 1;
       ok = solve_fallback_block(fb, u0, result) && ok;
     }
-    any_fallback = true;
     if (!ok) {
       last_resort(b, u0);
       any_last_resort = true;

@@ -53,6 +53,12 @@ bool SoftConstrainedQp::setup(ConstMatRef H, ConstMatRef Gamma, IndexSpan soft_r
 }
 
 QpStatus SoftConstrainedQp::solve(ConstVecRef h, ConstVecRef gamma, IndexSpan warm) {
+  solve_unverified(h, gamma, warm);
+  if (status_ == QpStatus::kOptimal) verify_solution(gamma);
+  return status_;
+}
+
+QpStatus SoftConstrainedQp::solve_unverified(ConstVecRef h, ConstVecRef gamma, IndexSpan warm) {
   // Rejections go through the inner solver too, so that its results are cleared the same way.
   if (!set_up_ || h.size() != n_) {
     status_ = qp_.solve(lin_aug_.head(0), gamma, warm);
@@ -60,8 +66,16 @@ QpStatus SoftConstrainedQp::solve(ConstVecRef h, ConstVecRef gamma, IndexSpan wa
   }
   lin_aug_.head(n_) = h;
   status_ = qp_.solve(lin_aug_, gamma, warm);
-  if (status_ == QpStatus::kOptimal && !verify(gamma)) status_ = QpStatus::kNumericalFailure;
   return status_;
+}
+
+bool SoftConstrainedQp::verify_solution(ConstVecRef gamma) {
+  if (status_ != QpStatus::kOptimal) return false;
+  if (gamma.size() != m_ || !verify(gamma)) {
+    status_ = QpStatus::kNumericalFailure;
+    return false;
+  }
+  return true;
 }
 
 // The KKT conditions of the augmented problem at the reported point, from the original data

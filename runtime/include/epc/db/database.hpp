@@ -47,6 +47,34 @@ struct ControllerView {
   const double* M = nullptr;  ///< na x na, column-major
 };
 
+/// Share of the recorded transitions the default budget of a table finds within it
+/// (derive_candidate_budgets).
+inline constexpr double kBudgetCoverage = 0.999;
+
+/// The Markov-derived candidate budgets of one table (docs/runtime.md, "The budget").
+struct CandidateBudget {
+  /// Checks per block after a tick with a database answer: the fewest K such that, over the
+  /// transitions j -> i counted in Phi (each weighted by its count), the share whose successor
+  /// i is among the first K candidates the query tries after j (Omega(j), then the cold order)
+  /// is at least `coverage`. Without transitions, the same over the visits in the cold order.
+  int markov = 1;
+  /// Checks per block after a reset (no previous controller), down the cold order: the same
+  /// count, so that the first tick after a reset is bounded like any other (measured against
+  /// other counts in docs/RESULTS.md, "The bounded tick").
+  int cold = 1;
+  double markov_share = 0.0;  ///< share of the transitions `markov` reaches (>= coverage, or 1)
+  double cold_share = 0.0;    ///< share of the visits the first `cold` of the cold order hold
+};
+
+/// Both budgets of `tb` from its Phi, Omega, cold order and visits; each at least 1 and at most
+/// the table's oriented controllers (1 for an empty table). Allocates.
+CandidateBudget derive_candidate_budgets(const ControllerTableData& tb,
+                                         double coverage = kBudgetCoverage);
+
+/// Records derive_candidate_budgets in every table of `data` (candidate_budget, cold_budget), so
+/// that the artifact written from it carries the budgets it is queried with. Allocates.
+void record_candidate_budgets(DatabaseData& data);
+
 class Database {
  public:
   /// Validates `data` (problem, block structure, every table array) and builds the caches.
@@ -84,6 +112,20 @@ class Database {
   /// Total number of oriented controllers over all tables.
   long controllers() const;
 
+  /// Default checks per block of the Markov query on table t after a database answer and
+  /// after a reset: the artifact's recorded budgets (ControllerTableData::candidate_budget,
+  /// cold_budget), or where it records none, derive_candidate_budgets. Each >= 1.
+  int candidate_budget(int t) const { return budget_[static_cast<std::size_t>(t)].markov; }
+  int cold_budget(int t) const { return budget_[static_cast<std::size_t>(t)].cold; }
+  /// The budgets of table t as derived from its statistics (what an artifact without recorded
+  /// budgets gets), with the shares they reach.
+  const CandidateBudget& derived_budget(int t) const {
+    return derived_budget_[static_cast<std::size_t>(t)];
+  }
+  /// The oriented controller of table t whose active rows are exactly `sorted_rows` (ascending,
+  /// table-local, as DualActiveSetQp::active_set() reports them), or -1. Does not allocate.
+  int find_controller(int t, IndexSpan sorted_rows) const;
+
  private:
   Database() = default;
   std::string build(const DatabaseOptions& options);
@@ -96,7 +138,16 @@ class Database {
   std::uint64_t hash_ = 0;
   FallbackProblem fallback_;
   std::vector<std::vector<int>> importance_order_;
-  std::vector<std::vector<EFormLaw>> eform_;  // [block][oriented]
+  std::vector<std::vector<EFormLaw>> eform_;              // [block][oriented]
+  std::vector<CandidateBudget> budget_, derived_budget_;  // per table
+  // Per table: the sorted rows of every oriented controller (flat, with offsets) and an
+  // open-addressing hash of them (find_controller): slot -> oriented id, -1 empty.
+  struct SetIndex {
+    std::vector<int> rows;
+    std::vector<int64_t> offsets;
+    std::vector<int> slots;
+  };
+  std::vector<SetIndex> set_index_;
   Vec safe_input_, input_lower_, input_upper_;
 };
 

@@ -61,6 +61,13 @@ struct ControllerTableData {
   /// Cold-start order: every oriented controller, most visited first.
   std::vector<int32_t> cold_order;
 
+  /// Default candidate budgets of the Markov query (docs/runtime.md, "The budget"), derived
+  /// from the statistics above by derive_candidate_budgets (database.hpp): the checks per block
+  /// and tick after a database answer (`candidate_budget`) and after a reset (`cold_budget`).
+  /// 0 = not recorded (artifacts before schema 1.2): Database::create derives them.
+  int32_t candidate_budget = 0;
+  int32_t cold_budget = 0;
+
   int64_t entries() const { return static_cast<int64_t>(active_offsets.size()) - 1; }
   bool symmetric() const { return !mirror.empty(); }
   int64_t oriented() const { return symmetric() ? 2 * entries() : entries(); }

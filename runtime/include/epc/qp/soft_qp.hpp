@@ -38,6 +38,15 @@ class SoftConstrainedQp {
   /// small against the size of its terms); one that fails is kNumericalFailure. Does not
   /// allocate.
   QpStatus solve(ConstVecRef h, ConstVecRef gamma, IndexSpan warm = {});
+  /// solve() without the verification: an optimal status is the inner solver's, unchecked.
+  /// For a caller that verifies the answer in another way (the runtime query checks a stored
+  /// controller of the same active set) and calls verify_solution() only when it does not.
+  /// Does not allocate.
+  QpStatus solve_unverified(ConstVecRef h, ConstVecRef gamma, IndexSpan warm = {});
+  /// The verification of solve() on the last solution, for the gamma it was solved with: false
+  /// (and status() becomes kNumericalFailure) when an optimal answer fails it, or when the last
+  /// solve was not optimal. Does not allocate.
+  bool verify_solution(ConstVecRef gamma);
 
   /// U (n) of the last solve. A view into the solver; valid until the next solve().
   Eigen::Ref<const Vec> solution() const { return qp_.solution().head(n_); }

@@ -29,6 +29,11 @@ struct ReportFigures {
   Distribution candidates;
   std::vector<long> candidates_histogram;  ///< [c] = queries that checked c candidates (last: >=)
   Distribution latency_us;
+  /// The miss cost: ticks on which some block found no candidate within its budget (so a solve
+  /// or the soft fallback ran), their query latency and candidates, and the blocks of them
+  /// whose solve found a stored controller (counted as hits) or did not.
+  long budget_miss_ticks = 0, blocks_found_by_solve = 0, blocks_beyond_database = 0;
+  Distribution miss_latency_us, miss_candidates;
   double tracking_mae_m[3] = {0, 0, 0};
   double tracking_rms_m[3] = {0, 0, 0};
   long constraint_violations = 0;  ///< ticks whose excess > violation_tolerance

@@ -17,9 +17,13 @@ namespace epc::compiler {
 
 struct TrajectoryLog {
   std::string name;
-  std::vector<double> t;                     ///< s
-  std::vector<int> status;                   ///< QueryStatus as int
-  std::vector<int> candidates;               ///< candidates checked
+  std::vector<double> t;        ///< s
+  std::vector<int> status;      ///< QueryStatus as int
+  std::vector<int> candidates;  ///< candidates checked
+  /// Blocks that found no candidate within the budget (answered by the solve or the soft
+  /// fallback, QueryResult::solves + blocks_soft), and of them the blocks whose solve found a
+  /// stored controller (QueryResult::blocks_found_by_solve): the ticks a miss cost was paid on.
+  std::vector<int> budget_misses, found_by_solve;
   std::vector<double> latency_us;            ///< wall time of the query call
   std::vector<std::vector<int>> controller;  ///< [block][tick], -1 = fallback
   std::vector<Vec3> position, reference, velocity, command;
