@@ -14,6 +14,7 @@ option(EPC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 # (Eigen, CLI11, yaml-cpp) are parsed and their inline code generated once per batch, not
 # once per file, which cuts a full build by about a third. Turn off for quick incremental
 # rebuilds of a single file.
+option(EPC_WITH_MPI "epc build under mpirun: the ranks of one job explore one build (OpenMPI)" ON)
 option(EPC_UNITY_BUILD "Compile the libraries and the CLI in unity batches" ON)
 set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address,undefined or thread")
 

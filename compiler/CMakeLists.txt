@@ -46,6 +46,13 @@ target_link_libraries(epc_compiler PUBLIC epc::runtime epc::io epc::snapshot Pkg
 file(GLOB EPC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(epc ${EPC_CLI_SOURCES})
 target_link_libraries(epc PRIVATE epc_compiler epc::io CLI11::CLI11 epc_warnings)
+# Cluster builds (cli/mpi_build.cpp): only the command line links MPI; without it, an epc
+# started as one of several ranks says so and stops.
+if(EPC_WITH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(epc PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(epc PRIVATE EPC_WITH_MPI)
+endif()
 # One translation unit for the command-line front end (EPC_UNITY_BUILD): every file of it
 # includes the header-only CLI11, whose inline code is otherwise compiled once per file.
 set_target_properties(epc PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 0)

@@ -12,6 +12,7 @@ PACKAGES=(
   libboost-serialization-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev
+  libopenmpi-dev openmpi-bin
   python3 python3-matplotlib python3-h5py python3-numpy
   chromium
 )

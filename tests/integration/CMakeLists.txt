@@ -24,7 +24,7 @@ endif()
 # test config. One entry per mode, each well under two minutes even in a sanitizer build;
 # they share no files (each mode cleans and uses build_cli/MODE).
 if(TARGET epc)
-  foreach(mode IN ITEMS determinism interrupt shards errors references grow)
+  foreach(mode IN ITEMS determinism interrupt shards errors references grow mpi)
     string(SUBSTRING ${mode} 0 1 first)
     string(TOUPPER ${first} first)
     string(SUBSTRING ${mode} 1 -1 rest)
@@ -34,6 +34,9 @@ if(TARGET epc)
     set_tests_properties(Integration.BuildCli.${first}${rest} PROPERTIES LABELS integration
       TIMEOUT 600)
   endforeach()
+  # OpenMPI keeps its runtime's allocations to the end of the process: a leak report there
+  # says nothing about epc (the other sanitizer checks stay on).
+  set_tests_properties(Integration.BuildCli.Mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 endif()
 
 # epc report end to end: the JSON against an independent recount from the tick logs, CSV and

@@ -5,12 +5,12 @@
 # merge, config errors that name file:line and key, help texts and the build summary.
 #
 # usage: test_build_cli.sh EPC SOURCE_DIR WORK_DIR [MODE...]
-#   MODE: determinism, interrupt, shards, errors, references, grow, or all (default). Each mode works in its
+#   MODE: determinism, interrupt, shards, errors, references, grow, mpi, or all (default). Each mode works in its
 #   own WORK_DIR/MODE, cleaned at its start, so the modes can run as separate CTest entries.
 set -u -o pipefail
 
 if [ $# -lt 3 ]; then
-  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|references|grow|all]..." >&2
+  echo "usage: $0 EPC SOURCE_DIR WORK_DIR [determinism|interrupt|shards|errors|references|grow|mpi|all]..." >&2
   exit 2
 fi
 EPC=$1
@@ -665,6 +665,90 @@ PY
   pass "grow: no new logs, another problem, the output as input, a missing name refused (rc 2)"
 }
 
+# ---------------------------------------------------------------------------------------
+# Cluster builds: `mpirun -np K epc build` writes the bytes of `epc build --threads 1`
+# whatever K and --threads; a rank killed mid-build ends the job with the last checkpoint,
+# which a single process resumes to the same bytes, and a single process's checkpoint
+# resumes under MPI.
+# run_raw NAME COMMAND...: like run, for a command that is not epc itself (mpirun).
+run_raw() {
+  local name=$1
+  shift
+  "$@" >"$W/$name.out" 2>"$W/$name.err"
+  RC=$?
+}
+
+mode_mpi() {
+  make_dir mpi
+  command -v mpirun >/dev/null || fail "mpirun not found (scripts/setup.sh installs openmpi-bin)"
+  # Root runs (CI), and more ranks than cores.
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  export OMPI_MCA_rmaps_base_oversubscribe=1
+  reference
+  local k
+  for k in 2 3; do
+    run_raw np$k timeout 300 mpirun --oversubscribe -np $k "$EPC" build "$CONFIG" -o "$D/np$k.h5" \
+      --threads $((k - 1)) --seed 0 --no-evaluation
+    expect_rc np$k 0 "mpirun -np $k epc build"
+    same "$D/ref.h5" "$D/np$k.h5" "mpirun -np $k (--threads $((k - 1))) vs epc build --threads 1"
+  done
+  expect_grep np3 err "MPI job of 3 ranks" "the job's line"
+  expect_grep np3 out "  ranks               rank 0 merged for" "per-rank figures in the summary"
+  expect_grep np3 out "; 2: busy" "per-rank figures in the summary"
+  pass "mpi: -np 2 and -np 3 builds are byte-identical to the one-thread build"
+
+  # A worker rank killed: the job fails, the last checkpoint remains, a single process
+  # resumes it to the uninterrupted bytes.
+  long_config
+  local dir=$D/kill
+  mkdir -p "$dir"
+  OUT=$dir/out.h5
+  CKPT=$OUT.checkpoint
+  timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" -o "$OUT" --threads 1 \
+    --checkpoint-interval 0.05 --no-evaluation >"$dir/build.out" 2>"$dir/build.err" &
+  local job=$! n=0 victim=""
+  while [ -z "$victim" ] || [ ! -e "$CKPT" ]; do
+    kill -0 "$job" 2>/dev/null || break
+    n=$((n + 1))
+    [ $n -gt 6000 ] && { kill -9 "$job"; fail "mpi kill: no checkpoint after 120 s"; }
+    if [ -z "$victim" ]; then
+      local p
+      for p in $(pgrep -f "build $LONG_CONFIG -o $OUT"); do
+        tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=1' &&
+          victim=$p
+      done
+    fi
+    sleep 0.02
+  done
+  [ -n "$victim" ] || fail "mpi kill: rank 1 was not found before the job ended"
+  kill -9 "$victim" 2>/dev/null || fail "mpi kill: the job ended before rank 1 could be killed"
+  wait "$job"
+  local rc=$?
+  [ $rc -ne 0 ] || fail "mpi kill: the job exited 0 with rank 1 killed"
+  [ -e "$OUT" ] && fail "mpi kill: an artifact was written by the failed job"
+  [ -f "$CKPT" ] || fail "mpi kill: no checkpoint left"
+  REF=$LONG_REF
+  ICONFIG=$LONG_CONFIG
+  resume_and_compare kill 2
+  pass "mpi: a killed rank ends the job (exit $rc); one process resumes it to the same bytes"
+
+  # A single process interrupted, resumed under MPI.
+  interrupt INT single "$LONG_CONFIG" || fail "single: the build finished before SIGINT"
+  run_raw resume_mpi timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" -o "$OUT" \
+    --threads 1 --resume --no-evaluation
+  expect_rc resume_mpi 0 "mpirun -np 3 epc build --resume"
+  expect_grep resume_mpi err "resuming at trajectory" "--resume under MPI"
+  same "$LONG_REF" "$OUT" "a one-process checkpoint resumed under MPI"
+  pass "mpi: a one-process checkpoint resumed by three ranks gives the same bytes"
+
+  run_raw shard timeout 120 mpirun --oversubscribe -np 2 "$EPC" build "$CONFIG" -o "$D/shard.h5" \
+    --shard 0/2 --no-evaluation
+  expect_rc shard 2 "--shard under MPI"
+  expect_grep shard err "the ranks already split the trajectories" "--shard under MPI"
+  [ -e "$D/shard.h5" ] && fail "--shard under MPI wrote an artifact"
+  pass "mpi: --shard in an MPI job refused (rc 2)"
+}
+
 for mode in "${MODES[@]}"; do
   case $mode in
     determinism) mode_determinism ;;
@@ -673,6 +757,7 @@ for mode in "${MODES[@]}"; do
     errors) mode_errors ;;
     references) mode_references ;;
     grow) mode_grow ;;
+    mpi) mode_mpi ;;
     all)
       rm -rf "$WORK"
       mode_determinism
@@ -681,6 +766,7 @@ for mode in "${MODES[@]}"; do
       mode_errors
       mode_references
       mode_grow
+      mode_mpi
       ;;
     *) fail "unknown mode '$mode'" ;;
   esac

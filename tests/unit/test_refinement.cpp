@@ -12,6 +12,7 @@
 
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
+#include "epc/compiler/explore/flight_wire.hpp"
 #include "epc/compiler/explore/refinement.hpp"
 #include "epc/compiler/explore/table_budget.hpp"
 #include "epc/compiler/sim/simulator.hpp"
@@ -385,6 +386,40 @@ TEST(EvaluationSet, SharedSeedsAndLogsAreNamedAndTheDefaultSetsAreDisjoint) {
   EXPECT_TRUE(shared_references(seen, cfg.evaluation.trajectories).empty());
   // Nor the refinement on what was explored.
   EXPECT_TRUE(shared_references(cfg.trajectories, cfg.refinement.validation).empty());
+}
+
+TEST(FlightWire, ExperienceRoundTripsBitForBitAndMergesTheSame) {
+  const DatabaseData base = test::base_data();
+  ExperienceFlier flier(base);
+  const auto plants = double_integrator_plants(0.01);
+  const auto traj = fast_lemniscates(3, 1).make(0);
+  const auto plant = plants->make(9);
+  const FlightExperience f = flier.fly(*traj, *plant, start_offsets(), 9);
+  ASSERT_GT(f.content.tables.size(), 0u);
+  const std::string bytes = encode_flight(f);
+  FlightExperience g;
+  ASSERT_TRUE(decode_flight(bytes, base, g));
+  EXPECT_EQ(g.first_tick, f.first_tick);
+  EXPECT_EQ(g.failure_ticks, f.failure_ticks);
+  EXPECT_EQ(g.ticks, f.ticks);
+  EXPECT_EQ(g.qp_iterations, f.qp_iterations);
+  EXPECT_EQ(g.max_abs_velocity, f.max_abs_velocity);
+  EXPECT_EQ(g.tracking_sq_sum, f.tracking_sq_sum);
+  ASSERT_EQ(g.content.tables.size(), f.content.tables.size());
+  for (std::size_t t = 0; t < f.content.tables.size(); ++t) {
+    EXPECT_EQ(g.content.tables[t].matrices, f.content.tables[t].matrices);
+    EXPECT_EQ(g.content.tables[t].witness_theta, f.content.tables[t].witness_theta);
+    EXPECT_EQ(g.content.tables[t].phi_count, f.content.tables[t].phi_count);
+  }
+  // Merged, the decoded flight builds the database the original does.
+  DatabaseBuilder a(base), b(base);
+  ASSERT_EQ(a.absorb(f.content), "");
+  ASSERT_EQ(b.absorb(g.content), "");
+  EXPECT_EQ(a.finish().tables[0].active_rows, b.finish().tables[0].active_rows);
+  // Damaged bytes are refused, not misread.
+  FlightExperience h;
+  EXPECT_FALSE(decode_flight(bytes.substr(0, bytes.size() / 2), base, h));
+  EXPECT_FALSE(decode_flight("", base, h));
 }
 
 }  // namespace

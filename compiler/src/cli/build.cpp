@@ -24,6 +24,7 @@
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
 #include "epc/io/output_file.hpp"
+#include "mpi_build.hpp"
 #include "options.hpp"
 #include "progress.hpp"
 #include "summary.hpp"
@@ -172,6 +173,24 @@ int run_build(const BuildOptions& o) {
                  o.shard.c_str());
     return 2;
   }
+  // A cluster job: every rank reads the same inputs; rank 0 builds, the others fly for it.
+  std::unique_ptr<RankSession> ranks;
+  if (launched_as_ranks()) {
+    if (!built_with_mpi()) {
+      std::fprintf(stderr,
+                   "epc build: started as one of several MPI ranks, but this epc was built "
+                   "without MPI (configure with -DEPC_WITH_MPI=ON)\n");
+      return 2;
+    }
+    if (shard_count != 1) {
+      std::fprintf(stderr,
+                   "epc build: --shard %s in an MPI job: the ranks already split the "
+                   "trajectories; give one or the other\n",
+                   o.shard.c_str());
+      return 2;
+    }
+    ranks = std::make_unique<RankSession>();
+  }
   const std::string ckpt = o.checkpoint.empty() ? o.output + ".checkpoint" : o.checkpoint;
   // The outputs before anything is read or flown: a missing folder, a device or folder at
   // the output, or an output that is an input would otherwise surface after the build.
@@ -205,6 +224,16 @@ int run_build(const BuildOptions& o) {
   }
   const std::shared_ptr<PlantFactory> plants = make_plants(cfg);
   Exploration ex(base, interleave(cfg.trajectories), plants, settings);
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  if (ranks && ranks->rank() != 0) {
+    // A signal stops this rank's flights at their next tick; rank 0 then merges nothing of
+    // the batch and ends the job with a checkpoint.
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    return ranks->serve(ex, base, threads, &g_cancel);
+  }
+  const int flying_ranks = ranks ? std::max(1, ranks->size() - 1) : 1;
+  if (ranks && ranks->size() > 1) ex.set_batch_flier(ranks->coordinator(base, threads, &g_cancel));
 
   const double interval =
       o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
@@ -251,11 +280,14 @@ int run_build(const BuildOptions& o) {
     }
   }
 
-  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  if (!o.quiet)
+  if (!o.quiet) {
     std::fprintf(stderr, "epc build: %s: %zu trajectories (shard %d/%d), %s, %d threads\n",
                  o.config.c_str(), ex.items().size(), shard_index, shard_count,
                  plants->describe().c_str(), threads);
+    if (ranks && ranks->size() > 1)
+      std::fprintf(stderr, "epc build: MPI job of %d ranks: %d fly with %d threads each\n",
+                   ranks->size(), ranks->size() - 1, threads);
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   Progress progress(o.quiet, isatty(STDERR_FILENO) != 0);
@@ -274,7 +306,7 @@ int run_build(const BuildOptions& o) {
   const long ticks_before = ex.progress().ticks;
   // Batches of several flights per worker keep the workers busy across flights of unequal
   // length; merging stays in trajectory order.
-  while (ex.step(threads, 4 * threads, &g_cancel)) {
+  while (ex.step(threads, 4 * threads * flying_ranks, &g_cancel)) {
     progress.update(ex.progress());
     if (g_cancel.load()) break;
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() >=
@@ -283,6 +315,8 @@ int run_build(const BuildOptions& o) {
   }
   progress.update(ex.progress(), true);
   progress.end();
+  // The other ranks are done: refinement, the inner loop and the evaluation fly here.
+  if (ranks) ranks->release_workers();
   if (g_cancel.load()) {
     save();
     std::fprintf(stderr,
@@ -413,6 +447,15 @@ int run_build(const BuildOptions& o) {
   fig.from = o.from;
   fig.validation = refine_now ? cfg.refinement.validation_file : std::string();
   print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
+  if (ranks && ranks->size() > 1) {
+    // Per rank: time spent flying and the experience it sent to rank 0 (the reduce).
+    std::printf("  ranks               rank 0 merged for %.1f s; ", ex.progress().merge_seconds);
+    for (int r = 1; r < ranks->size(); ++r)
+      std::printf("%s%d: busy %.1f s, sent %.2f MB", r > 1 ? "; " : "", r,
+                  ranks->busy_seconds()[static_cast<std::size_t>(r)],
+                  ranks->bytes()[static_cast<std::size_t>(r)] / 1e6);
+    std::printf("\n");
+  }
   if (cfg.has_inner) {
     std::printf(
         "  inner database      '%s': %d trajectories, %ld inner ticks, %ld QP failures, "

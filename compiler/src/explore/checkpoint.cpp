@@ -10,15 +10,9 @@
 #include <sstream>
 
 #include "epc/io/output_file.hpp"
+#include "table_serialization.hpp"
 
 namespace boost::serialization {
-
-template <class Archive>
-void serialize(Archive& ar, epc::ControllerTableData& t, const unsigned /*version*/) {
-  ar& t.table_rows& t.table_vars& t.mirror& t.active_offsets& t.active_rows& t.matrix_offsets& t
-      .matrices& t.witness_theta& t.witness_bounds& t.witness_block& t.witness_mirrored& t.visits& t
-      .importance& t.phi_from& t.phi_to& t.phi_count& t.omega_offsets& t.omega& t.cold_order;
-}
 
 template <class Archive>
 void serialize(Archive& ar, epc::compiler::ExplorationState& s, const unsigned /*version*/) {

@@ -4,6 +4,7 @@
 #include "epc/compiler/explore/table_budget.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -50,32 +51,35 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
     return false;
   }
   const int n = std::min(std::max(1, batch), total - st_.next);
-  const int workers = std::max(1, std::min(threads, n));
-  while (static_cast<int>(fliers_.size()) < workers)
-    fliers_.push_back(std::make_unique<ExperienceFlier>(base_));
+  std::vector<FlightExperience> results;
+  if (batch_flier_) {
+    const std::vector<int> batch_items(items_.begin() + st_.next, items_.begin() + st_.next + n);
+    if (!batch_flier_(batch_items, results) || static_cast<int>(results.size()) != n)
+      return true;  // cancelled: nothing of this batch is merged
+  } else {
+    const int workers = std::max(1, std::min(threads, n));
+    while (static_cast<int>(fliers_.size()) < workers)
+      fliers_.push_back(std::make_unique<ExperienceFlier>(base_));
+    std::vector<std::optional<FlightExperience>> flown(static_cast<std::size_t>(n));
+    parallel_for(
+        n, workers,
+        [&](int j, int w) {
+          const int item = items_[static_cast<std::size_t>(st_.next + j)];
+          FlightExperience f = fly_item(item, *fliers_[static_cast<std::size_t>(w)], cancel);
+          // A flight cut short by a signal is not merged: the batch is flown again on resume.
+          if (cancel && cancel->load()) return;
+          flown[static_cast<std::size_t>(j)] = std::move(f);
+        },
+        cancel);
+    for (auto& r : flown) {
+      if (!r) return true;  // cancelled: nothing of this batch is merged
+      results.push_back(std::move(*r));
+    }
+  }
 
-  std::vector<std::optional<FlightExperience>> results(static_cast<std::size_t>(n));
-  parallel_for(
-      n, workers,
-      [&](int j, int w) {
-        const int item = items_[static_cast<std::size_t>(st_.next + j)];
-        const std::unique_ptr<Trajectory> traj = source_.make(item);
-        const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
-        const std::unique_ptr<Plant> plant = plants_->make(stream);
-        FlightOptions flight = settings_.flight;
-        if (source_.adjust) source_.adjust(item, flight);
-        FlightExperience f =
-            fliers_[static_cast<std::size_t>(w)]->fly(*traj, *plant, flight, stream, cancel);
-        // A flight cut short by a signal is not merged: the batch is flown again on resume.
-        if (cancel && cancel->load()) return;
-        results[static_cast<std::size_t>(j)] = std::move(f);
-      },
-      cancel);
-  for (const auto& r : results)
-    if (!r) return true;  // cancelled: nothing of this batch is merged
-
+  const auto m0 = std::chrono::steady_clock::now();
   for (int j = 0; j < n && !st_.stopped; ++j) {
-    merge(*results[static_cast<std::size_t>(j)]);
+    merge(results[static_cast<std::size_t>(j)]);
     ++st_.next;
     const ExplorationProgress pr = progress();
     if (settings_.max_controllers > 0 && builder_->entries() >= settings_.max_controllers) {
@@ -89,11 +93,22 @@ bool Exploration::step(int threads, int batch, const std::atomic<bool>* cancel) 
       st_.stop_reason = "target coverage reached";
     }
   }
+  merge_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - m0).count();
   if (!st_.stopped && st_.next >= total) {
     st_.stopped = true;
     st_.stop_reason = "trajectories exhausted";
   }
   return !st_.stopped;
+}
+
+FlightExperience Exploration::fly_item(int item, ExperienceFlier& flier,
+                                       const std::atomic<bool>* cancel) const {
+  const std::unique_ptr<Trajectory> traj = source_.make(item);
+  const std::uint64_t stream = mix_stream(settings_.seed, static_cast<std::uint64_t>(item));
+  const std::unique_ptr<Plant> plant = plants_->make(stream);
+  FlightOptions flight = settings_.flight;
+  if (source_.adjust) source_.adjust(item, flight);
+  return flier.fly(*traj, *plant, flight, stream, cancel);
 }
 
 void Exploration::merge(const FlightExperience& f) {
@@ -150,6 +165,7 @@ ExplorationProgress Exploration::progress() const {
         st_.ticks == 0 ? 0.0
                        : 1.0 - static_cast<double>(st_.misses) / static_cast<double>(st_.ticks);
   p.stopped = st_.stopped;
+  p.merge_seconds = merge_seconds_;
   return p;
 }
 

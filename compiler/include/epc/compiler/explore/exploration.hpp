@@ -63,7 +63,15 @@ struct ExplorationProgress {
   long ticks = 0, misses = 0, controllers = 0;
   double window_coverage = 0.0;  ///< over the last coverage_window ticks (all, if 0)
   bool stopped = false;
+  double merge_seconds = 0.0;  ///< wall time spent merging flights by this process (not saved)
 };
+
+/// Flies the trajectory items `items` (indices into the source) and returns one experience
+/// per item, in the order given; false when cancelled (nothing of the batch is merged).
+/// Exploration::step() uses local worker threads unless another flier is set (a cluster's
+/// ranks, cli/mpi_build.hpp).
+using BatchFlier =
+    std::function<bool(const std::vector<int>& items, std::vector<FlightExperience>& out)>;
 
 class Exploration {
  public:
@@ -79,6 +87,14 @@ class Exploration {
   /// Returns false once exploration is over (list exhausted or a stop criterion met).
   /// `cancel` (optional) is polled between flights; a cancelled batch merges nothing.
   bool step(int threads, int batch, const std::atomic<bool>* cancel = nullptr);
+
+  /// Flies the batches of step() through `flier` instead of local threads. The merge, and so
+  /// the result, is the same: experiences are merged in item order.
+  void set_batch_flier(BatchFlier flier) { batch_flier_ = std::move(flier); }
+  /// One flight of trajectory item `item` exactly as step() flies it (for a remote worker):
+  /// a pure function of the configs, the seed and the item. Allocates.
+  FlightExperience fly_item(int item, ExperienceFlier& flier,
+                            const std::atomic<bool>* cancel = nullptr) const;
 
   ExplorationProgress progress() const;
   /// The state at the current trajectory boundary, for a checkpoint. Allocates.
@@ -104,6 +120,8 @@ class Exploration {
   std::vector<int> items_;  // trajectory indices of this shard, in order
   std::unique_ptr<DatabaseBuilder> builder_;
   std::vector<std::unique_ptr<ExperienceFlier>> fliers_;
+  BatchFlier batch_flier_;
+  double merge_seconds_ = 0.0;
   ExplorationState st_;  // tables unused here: the builder holds them
 };
 
