@@ -63,6 +63,7 @@ endforeach()
 
 add_subdirectory(integration)
 add_subdirectory(adversarial)
+add_subdirectory(export)
 
 if(EPC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

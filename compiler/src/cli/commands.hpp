@@ -16,6 +16,8 @@ void register_report(CLI::App& app);
 void register_validate(CLI::App& app);
 /// `epc inspect DB.h5`: show what an artifact holds.
 void register_inspect(CLI::App& app);
+/// `epc export DB.h5 -o DIR`: one database as dependency-free C99 (docs/export.md).
+void register_export(CLI::App& app);
 
 /// `epc experiment FILE.yaml`: fly references with several controllers, print the tables.
 void register_experiment(CLI::App& app);

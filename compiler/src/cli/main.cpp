@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   epc::cli::register_simulate(app);
   epc::cli::register_validate(app);
   epc::cli::register_inspect(app);
+  epc::cli::register_export(app);
   epc::cli::register_experiment(app);
   epc::cli::register_tune(app);
   epc::cli::register_wind_field(app);

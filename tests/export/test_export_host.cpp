@@ -1,0 +1,225 @@
+// The export's host proof (docs/export.md, "Proof"): a small database exported to C99, compiled
+// with the system C compiler under strict warnings (and the sanitizers in a sanitizer build),
+// replays more than 20 000 recorded ticks with hits, misses, rejected inputs and resets; the C++
+// runtime answers the same ticks. Double: the same decisions, controllers and counters, commands
+// within 1e-12. Float: hit/miss decisions equal on at least 99.9 % of the ticks, commands within
+// the documented fraction of the command range. The compiled export imports nothing but the
+// square root and the absolute value, and has no mutable global state.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "epc/io/artifact.hpp"
+#include "export/export_fixture.hpp"
+
+namespace {
+
+using namespace epc;
+using namespace epc::test::exp;
+
+std::string work(const std::string& name) {
+  return std::string(EPC_EXPORT_WORK) + "/host_" + name;
+}
+
+std::vector<Answer> replay_c(const std::string& dir, int real_size) {
+  const Replay& r = replay();
+  std::vector<Answer> out;
+  EXPECT_EQ(replay_host(dir, r.ticks, real_size, r.db->layout().nu,
+                        static_cast<int>(r.db->blocks().blocks.size()), &out),
+            "");
+  return out;
+}
+
+TEST(ExportHost, DoubleEqualsTheRuntime) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  const std::string dir = work("double");
+  ASSERT_EQ(export_to(*r.db, compiler::ExportPrecision::kDouble, dir), "");
+  ASSERT_EQ(compile_host_harness(dir), "");
+  const std::vector<Answer> c = replay_c(dir, 8);
+  ASSERT_EQ(c.size(), r.ticks.size());
+  const Comparison cmp = compare(r.runtime, c);
+  print("double export vs runtime", cmp);
+  print_differences(r.runtime, c, cmp);
+  // The replay exercises every path: hits, fallback solves, rejected ticks.
+  EXPECT_GE(cmp.ticks, 20000);
+  EXPECT_GT(cmp.database_ticks, cmp.ticks / 2);
+  EXPECT_GE(cmp.fallback_ticks, 200);
+  EXPECT_GE(cmp.rejected_ticks, 20);
+  EXPECT_EQ(cmp.decision_differs, 0);
+  EXPECT_EQ(cmp.status_differs, 0);
+  EXPECT_EQ(cmp.controllers_differ, 0);
+  EXPECT_EQ(cmp.counters_differ, 0);
+  EXPECT_LE(cmp.max_abs_error, 1e-12);
+}
+
+TEST(ExportHost, FloatWithinTheDocumentedTolerance) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  const std::string dir = work("float");
+  ASSERT_EQ(export_to(*r.db, compiler::ExportPrecision::kFloat, dir), "");
+  ASSERT_EQ(compile_host_harness(dir), "");
+  const std::vector<Answer> c = replay_c(dir, 4);
+  ASSERT_EQ(c.size(), r.ticks.size());
+  const Comparison cmp = compare(r.runtime, c);
+  print("float export vs double runtime", cmp);
+  const double range = (r.db->input_upper() - r.db->input_lower()).maxCoeff();
+  std::printf("float: max |du| / command range %.3g (same decision %.3g)\n",
+              cmp.max_abs_error / range, cmp.max_abs_error_same / range);
+  EXPECT_GE(cmp.ticks, 20000);
+  EXPECT_LE(static_cast<double>(cmp.decision_differs), 1e-3 * static_cast<double>(cmp.ticks));
+  // docs/export.md, "Precision": within 1e-5 of the command range where the decisions agree.
+  EXPECT_LE(cmp.max_abs_error_same, 1e-5 * range);
+}
+
+}  // namespace
+
+namespace {
+
+// Both precisions: clean under stricter warnings than the contract (conversions, prototypes,
+// shadowing, double promotion for float), the header usable from C++, and the objects import
+// nothing but sqrt/fabs (sqrtf/fabsf) and define no writable data.
+TEST(ExportHost, CompilesCleanlyAndImportsOnlyMath) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  for (const auto precision :
+       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
+    const bool single = precision == compiler::ExportPrecision::kFloat;
+    const std::string dir = work(single ? "clean_float" : "clean_double");
+    ASSERT_EQ(export_to(*r.db, precision, dir), "");
+    const std::string strict = std::string(strict_c_flags()) +
+                               " -O2 -fno-pic -Wconversion -Wshadow -Wstrict-prototypes "
+                               "-Wmissing-prototypes -Wcast-qual -Wundef" +
+                               (single ? " -Wdouble-promotion" : "");
+    for (const char* f : {"epcx.c", "epcx_data.c"}) {
+      const std::string obj = dir + "/" + std::string(f) + ".o";
+      const std::string cmd = std::string(EPC_C_COMPILER) + " " + strict + " -c " + dir + "/" + f +
+                              " -o " + obj + " > " + dir + "/cc.log 2>&1";
+      ASSERT_EQ(run(cmd), 0) << cmd << "\n" << file_text(dir + "/cc.log");
+      // Undefined symbols: the other file's tables, the precision's square root and absolute
+      // value, and the memory functions GCC may emit for loops (it requires every freestanding
+      // environment to provide them).
+      ASSERT_EQ(run("nm -u " + obj + " > " + dir + "/undefined.txt"), 0);
+      std::istringstream undefined(file_text(dir + "/undefined.txt"));
+      std::string type, name;
+      while (undefined >> type >> name)
+        EXPECT_TRUE(name == "sqrt" || name == "fabs" || name == "sqrtf" || name == "fabsf" ||
+                    name == "memset" || name == "memcpy" || name == "memmove" || name == "epcx_db")
+            << f << " imports " << name;
+      // Defined symbols: code and read-only data only (no .data, .bss or common symbols;
+      // compiled without PIC, so that the tables of pointers are not relocated data).
+      ASSERT_EQ(run("nm --defined-only " + obj + " > " + dir + "/defined.txt"), 0);
+      std::istringstream defined(file_text(dir + "/defined.txt"));
+      std::string line;
+      while (std::getline(defined, line)) {
+        std::istringstream ls(line);
+        std::string addr, t, sym;
+        ls >> addr >> t >> sym;
+        EXPECT_EQ(std::string("DdBbCcGgSs").find(t), std::string::npos)
+            << f << ": writable symbol " << line;
+      }
+    }
+    // The header from C++ (extern "C").
+    std::ofstream(dir + "/use.cpp") << "#include \"epcx.h\"\nint main() {\n  static epcx_workspace "
+                                       "ws;\n  epcx_workspace_init(&ws);\n  return 0;\n}\n";
+    const std::string cxx = std::string(EPC_CXX_COMPILER) +
+                            " -std=c++17 -Wall -Wextra -Werror "
+                            "-pedantic -fsyntax-only -I" +
+                            dir + " " + dir + "/use.cpp > " + dir + "/cxx.log 2>&1";
+    EXPECT_EQ(run(cxx), 0) << file_text(dir + "/cxx.log");
+  }
+}
+
+// epc export end to end: the files equal generate_c_export's, the summary, and the errors
+// (exit 2, nothing written).
+TEST(ExportCli, WritesTheFilesAndRefusesBadInput) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  const std::string dir = work("cli");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  DatabaseData a = r.db->data(), b = r.db->data();
+  b.name = "second";
+  std::string error;
+  ASSERT_TRUE(io::write_artifact(dir + "/one.h5", {a}, &error)) << error;
+  ASSERT_TRUE(io::write_artifact(dir + "/two.h5", {a, b}, &error)) << error;
+  const std::string epc = EPC_CLI;
+  const std::string log = " > " + dir + "/out.txt 2>&1";
+  ASSERT_EQ(
+      run(epc + " export " + dir + "/one.h5 -o " + dir + "/c --name epcx --precision float" + log),
+      0)
+      << file_text(dir + "/out.txt");
+  EXPECT_NE(file_text(dir + "/out.txt").find("static data"), std::string::npos);
+  compiler::ExportOptions o;
+  o.name = "epcx";
+  o.precision = compiler::ExportPrecision::kFloat;
+  compiler::CExport e;
+  const std::unique_ptr<Database> loaded = Database::create(a, &error);
+  ASSERT_TRUE(loaded) << error;
+  ASSERT_TRUE(compiler::generate_c_export(*loaded, o, &e, &error)) << error;
+  ASSERT_EQ(e.files.size(), 3u);
+  for (const compiler::ExportFile& f : e.files) {
+    const std::string written = file_text(dir + "/c/" + f.name);
+    // The header names the artifact it came from; the rest is the same text.
+    if (f.name == "epcx.h")
+      EXPECT_NE(written.find("Source: one.h5, database 'outer'"), std::string::npos);
+    else
+      EXPECT_EQ(written, f.text) << f.name;
+  }
+  // Two databases: --database chooses; without it the command refuses.
+  EXPECT_EQ(run(epc + " export " + dir + "/two.h5 -o " + dir + "/d" + log), 2);
+  EXPECT_NE(file_text(dir + "/out.txt").find("choose one with --database"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/d/epc_db.h"));
+  EXPECT_EQ(run(epc + " export " + dir + "/two.h5 -o " + dir + "/d --database second" + log), 0);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/d/epc_db_data.c"));
+  EXPECT_EQ(run(epc + " export " + dir + "/two.h5 -o " + dir + "/e --database third" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --name 9lives" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --name int" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --precision half" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/missing.h5 -o " + dir + "/e" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/one.h5" + log), 2);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/e"));
+}
+
+}  // namespace
+
+namespace {
+
+// runtime/examples/embedded/flight_loop.c against a float export named epc_db: it compiles
+// under the strict flags, flies its setpoints without a last resort or a rejected tick, and
+// ends next to the setpoint it holds.
+TEST(ExportExample, FlightLoopFliesOnTheHost) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  const std::string dir = work("example");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  compiler::ExportOptions o;
+  o.precision = compiler::ExportPrecision::kFloat;  // the default name, epc_db
+  compiler::CExport e;
+  std::string error;
+  ASSERT_TRUE(compiler::generate_c_export(*r.db, o, &e, &error)) << error;
+  ASSERT_TRUE(compiler::write_c_export(e, dir, &error)) << error;
+  const std::string cmd = std::string(EPC_C_COMPILER) + " " + strict_c_flags() + " -O2 -I" + dir +
+                          " " EPC_SOURCE_DIR "/runtime/examples/embedded/flight_loop.c " + dir +
+                          "/epc_db.c " + dir + "/epc_db_data.c -lm -o " + dir + "/flight_loop > " +
+                          dir + "/cc.log 2>&1";
+  ASSERT_EQ(run(cmd), 0) << cmd << "\n" << file_text(dir + "/cc.log");
+  ASSERT_EQ(run(dir + "/flight_loop 1400 > " + dir + "/out.txt 2>&1"), 0)
+      << file_text(dir + "/out.txt");
+  const std::string out = file_text(dir + "/out.txt");
+  std::printf("%s", out.c_str());
+  double px = 0, py = 0, pz = 0, sx = 0, sy = 0, sz = 0;
+  const std::size_t at = out.find("position (");
+  ASSERT_NE(at, std::string::npos);
+  ASSERT_EQ(std::sscanf(out.c_str() + at, "position (%lf %lf %lf), setpoint (%lf %lf %lf)", &px,
+                        &py, &pz, &sx, &sy, &sz),
+            6);
+  EXPECT_LT(std::hypot(px - sx, py - sy, pz - sz), 0.05) << out;
+}
+
+}  // namespace
