@@ -697,6 +697,22 @@ mode_mpi() {
   expect_grep np3 out "; 2: busy" "per-rank figures in the summary"
   pass "mpi: -np 2 and -np 3 builds are byte-identical to the one-thread build"
 
+  # With a refinement: its restart flights are flown by the ranks too.
+  { cat "$SRC/datasets/explorations/ci_small.yaml"
+    printf 'refinement:\n  validation: %s\n  target_coverage: 1.0\n  max_rounds: 2\n' \
+      "$SRC/datasets/evaluation/ci_small.yaml"
+    printf '  max_restarts: 20\n'; } >"$D/refine_exploration.yaml"
+  write_config "$D/refine.yaml" "$SRC/datasets/problems/outer_loop.yaml" \
+    "$D/refine_exploration.yaml"
+  run refine1 build "$D/refine.yaml" -o "$D/refine1.h5" --threads 1 --no-evaluation
+  expect_rc refine1 0 "a refining build (--threads 1)"
+  expect_grep refine1 err "restart points" "the refining build's restart flights"
+  run_raw refine3 timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$D/refine.yaml" \
+    -o "$D/refine3.h5" --threads 1 --no-evaluation
+  expect_rc refine3 0 "mpirun -np 3 of a refining build"
+  same "$D/refine1.h5" "$D/refine3.h5" "a refining build under MPI vs one thread"
+  pass "mpi: a refining build (restart flights on the ranks) is byte-identical too"
+
   # A worker rank killed: the job fails, the last checkpoint remains, a single process
   # resumes it to the uninterrupted bytes.
   long_config

@@ -230,7 +230,10 @@ int run_build(const BuildOptions& o) {
     // the batch and ends the job with a checkpoint.
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    return ranks->serve(ex, base, threads, &g_cancel);
+    std::unique_ptr<RestartFlier> restarts;
+    if (cfg.has_refinement)
+      restarts = std::make_unique<RestartFlier>(cfg.refinement, *plants, settings.flight);
+    return ranks->serve(ex, restarts.get(), base, threads, &g_cancel);
   }
   const int flying_ranks = ranks ? std::max(1, ranks->size() - 1) : 1;
   if (ranks && ranks->size() > 1) ex.set_batch_flier(ranks->coordinator(base, threads, &g_cancel));
@@ -315,8 +318,6 @@ int run_build(const BuildOptions& o) {
   }
   progress.update(ex.progress(), true);
   progress.end();
-  // The other ranks are done: refinement, the inner loop and the evaluation fly here.
-  if (ranks) ranks->release_workers();
   if (g_cancel.load()) {
     save();
     std::fprintf(stderr,
@@ -354,8 +355,10 @@ int run_build(const BuildOptions& o) {
                      "controllers\n",
                      round, r.restarts, r.flights, r.added);
     };
+    RestartBatchFlier remote;
+    if (ranks && ranks->size() > 1) remote = ranks->restart_coordinator(base, threads, &g_cancel);
     refined = refine(base, ex.explored(), cfg.refinement, budget, *plants, settings.flight, o.seed,
-                     threads, &g_cancel, report_round);
+                     threads, &g_cancel, report_round, remote);
     if (refined.cancelled || g_cancel.load()) {
       save();
       std::fprintf(stderr,
@@ -373,6 +376,8 @@ int run_build(const BuildOptions& o) {
   }
   const double refine_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+  // The other ranks are done: the inner loop and the evaluation fly here.
+  if (ranks) ranks->release_workers();
   DatabaseData data = std::move(final.data);
   ex.add_statistics(data, final.pruned);
   record_budget(budget, final, data);

@@ -7,10 +7,12 @@
 // --threads 1` whatever K and the threads per rank (docs/exploration.md, "Builds on a
 // cluster").
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "epc/compiler/explore/exploration.hpp"
+#include "epc/compiler/explore/refinement.hpp"
 
 namespace epc::cli {
 
@@ -36,12 +38,15 @@ class RankSession {
   /// time per request. Per-rank figures accumulate in busy_seconds / bytes.
   compiler::BatchFlier coordinator(const DatabaseData& base, int chunk,
                                    const std::atomic<bool>* cancel);
+  /// Rank 0: the same for the refinement's restart flights.
+  compiler::RestartBatchFlier restart_coordinator(const DatabaseData& base, int chunk,
+                                                  const std::atomic<bool>* cancel);
   /// Rank 0: tells every other rank that the exploration is over.
   void release_workers();
-  /// Ranks 1..size-1: fly what rank 0 sends until it releases them, on `threads` threads.
-  /// Returns 0, or 1 after a failure (reported).
-  int serve(const compiler::Exploration& ex, const DatabaseData& base, int threads,
-            const std::atomic<bool>* cancel);
+  /// Ranks 1..size-1: fly what rank 0 sends (trajectories of `ex`, restart flights of
+  /// `restarts` when the build refines) until it releases them, on `threads` threads.
+  int serve(const compiler::Exploration& ex, const compiler::RestartFlier* restarts,
+            const DatabaseData& base, int threads, const std::atomic<bool>* cancel);
 
   /// Per rank (index = rank): seconds spent flying and bytes of experience sent, as rank 0
   /// saw them (rank 0 itself flies nothing).
@@ -49,6 +54,11 @@ class RankSession {
   const std::vector<double>& bytes() const { return bytes_; }
 
  private:
+  // Rank 0: hands out n flights, `chunk` at a time, through send(rank, first, count) and
+  // collects the experiences in order. False when cancelled or a rank failed.
+  bool spread(int n, int chunk, const std::function<void(int, int, int)>& send,
+              const DatabaseData& base, std::vector<compiler::FlightExperience>& out,
+              const std::atomic<bool>* cancel);
   int rank_ = 0, size_ = 1;
   bool released_ = false;
   std::vector<double> busy_, bytes_;

@@ -50,29 +50,47 @@ std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs,
   return thinned;
 }
 
+RestartFlier::RestartFlier(const RefinementSettings& settings, const PlantFactory& plants,
+                           const FlightOptions& flight)
+    : plants_(plants), restart_(flight), duration_(settings.restart_duration) {
+  const TrajectorySource source = interleave(settings.validation);
+  for (int i = 0; i < source.count; ++i) refs_.push_back(source.make(i));
+  restart_.settle_time = 0.0;
+  restart_.max_duration = settings.restart_duration;
+  restart_.initial_position_offset = 0.0;
+  restart_.initial_velocity_offset = 0.0;
+  restart_.kick_interval = 0.0;
+  restart_.has_start = true;
+}
+
+FlightExperience RestartFlier::fly(const RestartFlight& r, ExperienceFlier& flier,
+                                   const std::atomic<bool>* cancel) const {
+  if (r.trajectory < 0 || r.trajectory >= static_cast<int>(refs_.size()))
+    throw std::invalid_argument("restart flight: no validation reference " +
+                                std::to_string(r.trajectory));
+  FlightOptions fo = restart_;
+  fo.start_position = Vec3(r.p[0], r.p[1], r.p[2]);
+  fo.start_velocity = Vec3(r.v[0], r.v[1], r.v[2]);
+  const TrajectoryWindow traj(refs_[static_cast<std::size_t>(r.trajectory)], r.t, duration_,
+                              r.scale);
+  const std::unique_ptr<Plant> plant = plants_.make(r.stream);
+  return flier.fly(traj, *plant, fo, r.stream, cancel);
+}
+
 RefinementResult refine(const DatabaseData& base, DatabaseData explored,
                         const RefinementSettings& settings, const TableBudget& budget,
                         const PlantFactory& plants, const FlightOptions& flight, std::uint64_t seed,
                         int threads, const std::atomic<bool>* cancel,
-                        const RefinementProgress& progress) {
+                        const RefinementProgress& progress, const RestartBatchFlier& remote) {
   RefinementResult out;
   const TrajectorySource source = interleave(settings.validation);
-  // The validation references, made once: a CSV member's fit is not repeated every round.
-  std::vector<std::shared_ptr<const Trajectory>> refs;
-  for (int i = 0; i < source.count; ++i) refs.push_back(source.make(i));
+  const RestartFlier restarts(settings, plants, flight);
 
   ReplayOptions ro;
   ro.flight = settings.validation_flight;
   ro.flight.feedforward = flight.feedforward;
   ro.seed = settings.validation_seed;
   ro.threads = threads;
-
-  FlightOptions restart = flight;
-  restart.settle_time = 0.0;
-  restart.max_duration = settings.restart_duration;
-  restart.initial_position_offset = 0.0;
-  restart.initial_velocity_offset = 0.0;
-  restart.has_start = true;
 
   std::vector<std::unique_ptr<ExperienceFlier>> fliers;
   for (int round = 0;; ++round) {
@@ -103,55 +121,68 @@ RefinementResult refine(const DatabaseData& base, DatabaseData explored,
       break;
     }
 
-    // Restart flights: point j, perturbation m (m = 0 flies the miss state itself).
+    // Restart flights: point j, perturbation m (m = 0 flies the miss state itself), each a
+    // pure function of the round's seed and its index.
     const int per = std::max(1, settings.perturbations);
     const int n = static_cast<int>(points.size()) * per;
-    const int workers = std::max(1, std::min(threads, n));
-    while (static_cast<int>(fliers.size()) < workers)
-      fliers.push_back(std::make_unique<ExperienceFlier>(base));
-    std::vector<std::optional<FlightExperience>> flown(static_cast<std::size_t>(n));
     const std::uint64_t round_seed =
         mix_stream(seed ^ kRefinementStream, static_cast<std::uint64_t>(round));
-    parallel_for(
-        n, workers,
-        [&](int item, int w) {
-          const RestartPoint& pt = points[static_cast<std::size_t>(item / per)];
-          const int m = item % per;
-          std::uint64_t stream = mix_stream(round_seed, static_cast<std::uint64_t>(item));
-          FlightOptions fo = restart;
-          fo.start_position = pt.p;
-          fo.start_velocity = pt.v;
-          double scale = 1.0;
-          if (m > 0) {
-            std::uint64_t s = stream;
-            for (int i = 0; i < 3; ++i)
-              fo.start_position(i) += settings.position_perturbation * (2 * uniform01(s) - 1);
-            for (int i = 0; i < 3; ++i)
-              fo.start_velocity(i) += settings.velocity_perturbation * (2 * uniform01(s) - 1);
-            scale = 1.0 + settings.speed_perturbation * (2 * uniform01(s) - 1);
-            stream = s;
-          }
-          const TrajectoryWindow traj(refs[static_cast<std::size_t>(pt.trajectory)], pt.t,
-                                      settings.restart_duration, scale);
-          const std::unique_ptr<Plant> plant = plants.make(stream);
-          FlightExperience f =
-              fliers[static_cast<std::size_t>(w)]->fly(traj, *plant, fo, stream, cancel);
-          if (cancel && cancel->load()) return;
-          flown[static_cast<std::size_t>(item)] = std::move(f);
-        },
-        cancel);
-    for (const auto& f : flown)
-      if (!f) {
-        out.cancelled = true;
-        out.rounds.push_back(r);
-        out.explored = std::move(explored);
-        return out;
+    std::vector<RestartFlight> specs(static_cast<std::size_t>(n));
+    for (int item = 0; item < n; ++item) {
+      const RestartPoint& pt = points[static_cast<std::size_t>(item / per)];
+      RestartFlight& f = specs[static_cast<std::size_t>(item)];
+      f.trajectory = pt.trajectory;
+      f.t = pt.t;
+      f.stream = mix_stream(round_seed, static_cast<std::uint64_t>(item));
+      for (int i = 0; i < 3; ++i) {
+        f.p[i] = pt.p(i);
+        f.v[i] = pt.v(i);
       }
+      if (item % per > 0) {
+        std::uint64_t s = f.stream;
+        for (double& x : f.p) x += settings.position_perturbation * (2 * uniform01(s) - 1);
+        for (double& x : f.v) x += settings.velocity_perturbation * (2 * uniform01(s) - 1);
+        f.scale = 1.0 + settings.speed_perturbation * (2 * uniform01(s) - 1);
+        f.stream = s;
+      }
+    }
+    std::vector<FlightExperience> flown;
+    bool complete = true;
+    if (remote) {
+      complete = remote(specs, flown) && static_cast<int>(flown.size()) == n;
+    } else {
+      const int workers = std::max(1, std::min(threads, n));
+      while (static_cast<int>(fliers.size()) < workers)
+        fliers.push_back(std::make_unique<ExperienceFlier>(base));
+      std::vector<std::optional<FlightExperience>> local(static_cast<std::size_t>(n));
+      parallel_for(
+          n, workers,
+          [&](int item, int w) {
+            FlightExperience f = restarts.fly(specs[static_cast<std::size_t>(item)],
+                                              *fliers[static_cast<std::size_t>(w)], cancel);
+            if (cancel && cancel->load()) return;
+            local[static_cast<std::size_t>(item)] = std::move(f);
+          },
+          cancel);
+      for (auto& f : local) {
+        if (!f) {
+          complete = false;
+          break;
+        }
+        flown.push_back(std::move(*f));
+      }
+    }
+    if (!complete) {
+      out.cancelled = true;
+      out.rounds.push_back(r);
+      out.explored = std::move(explored);
+      return out;
+    }
     const long before = entries(explored);
     {
       DatabaseBuilder grow(std::move(explored), true);
       for (const auto& f : flown) {
-        const std::string bad = grow.absorb(f->content);
+        const std::string bad = grow.absorb(f.content);
         if (!bad.empty()) throw std::runtime_error("refinement merge: " + bad);
       }
       explored = grow.finish();

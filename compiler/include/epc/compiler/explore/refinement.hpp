@@ -71,10 +71,45 @@ struct RestartPoint {
 std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs, double spacing,
                                          int max_points);
 
+/// One restart flight, all that makes it: the validation reference, the time it restarts at,
+/// its time scale, the start state and the flight's stream. Plain data (sent between the
+/// ranks of a cluster build as bytes).
+struct RestartFlight {
+  std::int32_t trajectory = 0;
+  double t = 0.0, scale = 1.0;
+  double p[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+  std::uint64_t stream = 0;
+};
+
+/// How a refinement's restart flights fly: its validation references (made once) and the
+/// restart flight options. Shared read-only by worker threads (and built alike on every rank).
+class RestartFlier {
+ public:
+  /// `flight` carries the exploration's feedforward switch. Allocates.
+  RestartFlier(const RefinementSettings& settings, const PlantFactory& plants,
+               const FlightOptions& flight);
+  FlightExperience fly(const RestartFlight& r, ExperienceFlier& flier,
+                       const std::atomic<bool>* cancel = nullptr) const;
+  const std::vector<std::shared_ptr<const Trajectory>>& references() const { return refs_; }
+
+ private:
+  const PlantFactory& plants_;
+  std::vector<std::shared_ptr<const Trajectory>> refs_;
+  FlightOptions restart_;
+  double duration_;
+};
+
+/// Flies restart flights elsewhere (a cluster's ranks) and returns one experience per flight in
+/// the order given; false when cancelled.
+using RestartBatchFlier =
+    std::function<bool(const std::vector<RestartFlight>&, std::vector<FlightExperience>&)>;
+
 /// Called after each validation replay and after each round's flights.
 using RefinementProgress = std::function<void(const RefinementRound&, int round, bool flown)>;
 
-/// Refines `explored` (a builder's unpruned content of `base`'s problem). `flight` carries
+/// Refines `explored` (a builder's unpruned content of `base`'s problem). With `remote`, the
+/// restart flights fly there instead of on local threads (the same flights, so the same
+/// result). `flight` carries
 /// the exploration's feedforward switch; `seed` the build's. `threads` >= 1. Once `cancel`
 /// is set the loop stops between flights (result.cancelled, nothing of that round merged).
 /// Allocates.
@@ -82,7 +117,8 @@ RefinementResult refine(const DatabaseData& base, DatabaseData explored,
                         const RefinementSettings& settings, const TableBudget& budget,
                         const PlantFactory& plants, const FlightOptions& flight, std::uint64_t seed,
                         int threads, const std::atomic<bool>* cancel = nullptr,
-                        const RefinementProgress& progress = {});
+                        const RefinementProgress& progress = {},
+                        const RestartBatchFlier& remote = {});
 
 /// Records the refinement among `data`'s statistics ("refinement.*": rounds, validation
 /// coverage before and after, flights, controllers added).
