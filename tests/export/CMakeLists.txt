@@ -26,3 +26,9 @@ if(TARGET epc_compiler AND TARGET epc AND NOT EPC_SANITIZE)
   target_compile_definitions(test_export_targets PRIVATE
     EPC_EIGEN_INCLUDE="$<JOIN:$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>, -I>")
 endif()
+# The measurements of docs/RESULTS.md on any outer-loop artifact; not built by default.
+if(TARGET epc_compiler AND TARGET epc_io)
+  add_executable(export_bars EXCLUDE_FROM_ALL export_bars.cpp)
+  epc_test_target_setup(export_bars)
+  target_compile_definitions(export_bars PRIVATE EPC_C_COMPILER="${CMAKE_C_COMPILER}")
+endif()

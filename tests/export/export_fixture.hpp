@@ -147,6 +147,36 @@ inline std::vector<Tick> recorded_ticks(const MpcProblem& p, int flights, int st
   return ticks;
 }
 
+// Independent random ticks far from the recorded flights: positions up to 30 m from the
+// reference, velocities up to 4 m/s (beyond the 1.65 m/s bound: the state rows start violated),
+// input bounds tightened by up to 40 %. No Markov order helps and many blocks miss: the
+// worst-case cost of a query.
+inline std::vector<Tick> stress_ticks(const MpcProblem& p, int count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), u01(0.0, 1.0);
+  std::vector<Tick> ticks;
+  MpcParameters th = MpcParameters::nominal(p);
+  const Vec gu = th.gu;
+  for (int k = 0; k < count; ++k) {
+    Vec x(6);
+    x << 30 * u(rng), 30 * u(rng), 30 * u(rng), 4 * u(rng), 4 * u(rng), 4 * u(rng);
+    const Vec3 target(30 * u(rng), 30 * u(rng), 30 * u(rng));
+    for (int s = 0; s < p.N; ++s) {
+      th.r.segment<3>(6 * s) = target - x.head<3>();
+      th.r.segment<3>(6 * s + 3) = -x.tail<3>();
+    }
+    th.uref.setZero();
+    th.c.noalias() = p.A * x;
+    th.c -= x;
+    p.deviation_state_bounds(x, th.gx);
+    th.gu = gu * (1.0 - 0.4 * u01(rng));
+    Tick t;
+    t.p = th;
+    ticks.push_back(t);
+  }
+  return ticks;
+}
+
 inline int field_index(const char* rejected) {
   if (!rejected) return -1;
   const std::string s = rejected;
@@ -186,7 +216,7 @@ void put(std::ofstream& f, T v) {
 
 /// The tick file of harness.c, reals of `real_size` bytes (4 or 8).
 inline bool write_ticks(const std::string& path, const std::vector<Tick>& ticks, int real_size,
-                        int max_candidates = 0) {
+                        const QueryOptions& options = export_query_options()) {
   std::ofstream f(path, std::ios::binary);
   if (ticks.empty()) return false;
   const MpcParameters& p0 = ticks.front().p;
@@ -199,8 +229,8 @@ inline bool write_ticks(const std::string& path, const std::vector<Tick>& ticks,
       static_cast<std::uint32_t>(ticks.size()),
       params,
       static_cast<std::uint32_t>(p0.uref.size() / (p0.r.size() / p0.c.size())),
-      static_cast<std::uint32_t>(max_candidates),
-      0u};
+      static_cast<std::uint32_t>(options.max_candidates),
+      budgets(options)};
   f.write(reinterpret_cast<const char*>(header), sizeof header);
   for (const Tick& t : ticks) {
     put(f, static_cast<std::uint32_t>(t.reset ? 1 : 0));
@@ -425,8 +455,9 @@ inline std::string compile_host_harness(const std::string& dir) {
 /// Writes the ticks into dir/ticks.bin, runs dir/harness on them, reads dir/results.bin.
 /// Empty, or what failed.
 inline std::string replay_host(const std::string& dir, const std::vector<Tick>& ticks,
-                               int real_size, int nu, int blocks, std::vector<Answer>* out) {
-  if (!write_ticks(dir + "/ticks.bin", ticks, real_size)) return "cannot write the ticks";
+                               int real_size, int nu, int blocks, std::vector<Answer>* out,
+                               const QueryOptions& options = export_query_options()) {
+  if (!write_ticks(dir + "/ticks.bin", ticks, real_size, options)) return "cannot write the ticks";
   if (run(dir + "/harness " + dir + "/ticks.bin " + dir + "/results.bin") != 0)
     return "the harness failed";
   if (!read_results(dir + "/results.bin", real_size, nu, blocks, out))

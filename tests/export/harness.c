@@ -7,13 +7,14 @@
  *           counts each query with a platform cycle counter (cortex_m4/startup.c).
  *
  * Tick file: 8 uint32 (magic "EPCT", version 1, sizeof(real), ticks, parameters per tick, nu,
- * max_candidates, 0), then per tick a uint32 of flags (bit 0: reset the workspace first) and
- * the parameters r, c, uref, gx, gu as reals. Result file: 8 uint32 (magic "EPCR", version 1,
- * sizeof(real), ticks, nu, blocks, calibration: counter ticks of a 20000-instruction loop and
- * of an empty measurement), then per tick u0 (nu reals), 6 + blocks int32 (status,
- * candidates_checked, blocks_hit, fallback_iterations, clamped_bounds, rejected_field, the
- * controller of each block or -1) and the uint32 counter ticks of the query, and a trailer of
- * 2 uint32 (magic "EPCS", the deepest stack use in bytes; 0 on the host). */
+ * max_candidates, the candidate and cold budgets as two int16 (low, high)), then per tick a uint32
+ * of flags (bit 0: reset the workspace first) and the parameters r, c, uref, gx, gu as reals.
+ * Result file: 8 uint32 (magic "EPCR", version 1, sizeof(real), ticks, nu, blocks, calibration:
+ * counter ticks of a 20000-instruction loop and of an empty measurement), then per tick u0 (nu
+ * reals), 6 + blocks int32 (status, candidates_checked, blocks_hit, fallback_iterations,
+ * clamped_bounds, rejected_field, the controller of each block or -1) and the uint32 counter ticks
+ * of the query, and a trailer of 2 uint32 (magic "EPCS", the deepest stack use in bytes; 0 on the
+ * host). */
 #include <stdint.h>
 
 #include "epcx.h"
@@ -81,6 +82,8 @@ static int32_t run(const char* ticks_path, const char* results_path) {
   }
   ticks = header[3];
   options.max_candidates = (int32_t)header[6];
+  options.candidate_budget = (int32_t)(int16_t)(header[7] & 0xFFFFu);
+  options.cold_budget = (int32_t)(int16_t)(header[7] >> 16);
   out = IO_OPEN(results_path, 1);
   if (!IO_OK(out)) {
     PRINT("harness: cannot open the result file\n");

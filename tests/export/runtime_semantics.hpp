@@ -3,6 +3,8 @@
 // order with no per-block candidate budget, a miss answered by the soft-constrained fallback.
 // Where the runtime has options for budgets and a miss policy, they are set to that; runtime
 // headers only (the ARM64 replay uses it too).
+#include <cstdint>
+
 #include "epc/db/query.hpp"
 
 namespace epc::test::exp {
@@ -32,6 +34,31 @@ inline QueryOptions export_query_options() {
   no_cold_budget(o, 0);
   soft_fallback_on_miss(o, 0);
   return o;
+}
+
+/// The runtime's per-block budgets (k > 0, 0 none, -1 the database's), where it has them.
+template <class O>
+auto set_budgets(O& o, int candidate, int cold, int) -> decltype((void)o.cold_budget, bool()) {
+  o.candidate_budget = candidate;
+  o.cold_budget = cold;
+  return true;
+}
+template <class O>
+bool set_budgets(O&, int, int, long) {
+  return false;
+}
+/// The budgets of `o` for a tick file (int16 candidate budget low, cold budget high).
+template <class O>
+auto budget_word(const O& o, int) -> decltype((void)o.cold_budget, std::uint32_t()) {
+  return (static_cast<std::uint32_t>(static_cast<std::uint16_t>(o.cold_budget)) << 16) |
+         static_cast<std::uint16_t>(o.candidate_budget);
+}
+template <class O>
+std::uint32_t budget_word(const O&, long) {
+  return 0u;
+}
+inline std::uint32_t budgets(const QueryOptions& o) {
+  return budget_word(o, 0);
 }
 
 }  // namespace epc::test::exp

@@ -57,6 +57,48 @@ TEST(ExportHost, DoubleEqualsTheRuntime) {
   EXPECT_LE(cmp.max_abs_error, 1e-12);
 }
 
+// The options the runtime gained after the semantics the export's defaults mirror: per-block
+// candidate budgets (the database's Markov-derived ones), on the recorded ticks and on random
+// ticks far from any flight (full scans cut short, every block missing, fallback solves from
+// violated states), in both precisions.
+TEST(ExportHost, WithTheDatabaseBudgetsEqualsTheRuntime) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  QueryOptions options = export_query_options();
+  ASSERT_TRUE(set_budgets(options, -1, -1, 0)) << "the runtime has no candidate budgets";
+  std::vector<Tick> ticks = r.ticks;
+  const std::vector<Tick> far = stress_ticks(r.db->data().problem, 3000, 7);
+  ticks.insert(ticks.end(), far.begin(), far.end());
+  const std::vector<Answer> runtime = runtime_answers(*r.db, ticks, options);
+  const double range = (r.db->input_upper() - r.db->input_lower()).maxCoeff();
+  for (const auto precision :
+       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
+    const bool single = precision == compiler::ExportPrecision::kFloat;
+    const std::string dir = work(single ? "budget_float" : "budget_double");
+    ASSERT_EQ(export_to(*r.db, precision, dir), "");
+    ASSERT_EQ(compile_host_harness(dir), "");
+    std::vector<Answer> c;
+    ASSERT_EQ(replay_host(dir, ticks, single ? 4 : 8, r.nu(), r.blocks(), &c, options), "");
+    ASSERT_EQ(c.size(), ticks.size());
+    const Comparison cmp = compare(runtime, c);
+    print(single ? "float export with budgets vs runtime" : "double export with budgets vs runtime",
+          cmp);
+    EXPECT_GE(cmp.fallback_ticks, 2000);
+    if (!single) {
+      print_differences(runtime, c, cmp);
+      EXPECT_EQ(cmp.status_differs, 0);
+      EXPECT_EQ(cmp.controllers_differ, 0);
+      EXPECT_EQ(cmp.counters_differ, 0);
+      EXPECT_LE(cmp.max_abs_error, 1e-12);
+    } else {
+      EXPECT_LE(static_cast<double>(cmp.decision_differs), 1e-3 * static_cast<double>(cmp.ticks));
+      // docs/export.md, "Precision": the fallback from far-off, violated states within 1e-4 of
+      // the command range.
+      EXPECT_LE(cmp.max_abs_error_same, 1e-4 * range);
+    }
+  }
+}
+
 TEST(ExportHost, FloatWithinTheDocumentedTolerance) {
   const Replay& r = replay();
   ASSERT_TRUE(r.db);

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 
+#include "export/cortex_m4_run.hpp"
 #include "export/export_fixture.hpp"
 
 namespace {
@@ -35,65 +36,6 @@ bool have_tool(const std::string& tool) {
   return false;
 }
 
-const char* const kM4Flags =
-    "-mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb -Os -ffp-contract=off "
-    "-fno-math-errno -ffunction-sections -fdata-sections";
-
-// Bytes per (input file, output section kind) from a GNU ld map: kinds "text" (.text, .rodata),
-// "data" and "bss"; only the linked part (after "Linker script and memory map").
-std::map<std::string, std::uint64_t> map_sizes(const std::string& map_text) {
-  std::map<std::string, std::uint64_t> sizes;
-  std::istringstream in(map_text);
-  std::string line, pending;
-  bool linked = false;
-  while (std::getline(in, line)) {
-    if (line.rfind("Linker script and memory map", 0) == 0) linked = true;
-    if (!linked) continue;
-    std::istringstream ls(line);
-    std::vector<std::string> tok;
-    for (std::string t; ls >> t;) tok.push_back(t);
-    std::string section;
-    std::size_t at = 0;
-    if (line.size() > 1 && line[0] == ' ' && line[1] == '.') {
-      section = tok[0];
-      if (tok.size() == 1) {
-        pending = section;
-        continue;
-      }
-      at = 1;
-    } else if (!pending.empty() && !tok.empty() && tok[0].rfind("0x", 0) == 0) {
-      section = pending;
-      at = 0;
-    } else {
-      pending.clear();
-      continue;
-    }
-    pending.clear();
-    if (tok.size() < at + 3 || tok[at + 1].rfind("0x", 0) != 0) continue;
-    const std::uint64_t size = std::stoull(tok[at + 1], nullptr, 16);
-    std::string file = tok[at + 2];
-    file = file.substr(file.find_last_of('/') + 1);
-    std::string kind;
-    if (section.rfind(".text", 0) == 0 || section.rfind(".rodata", 0) == 0)
-      kind = "text";
-    else if (section.rfind(".data", 0) == 0)
-      kind = "data";
-    else if (section.rfind(".bss", 0) == 0 || section == "COMMON")
-      kind = "bss";
-    else
-      continue;
-    sizes[file + ":" + kind] += size;
-    sizes["all:" + kind] += size;
-  }
-  return sizes;
-}
-
-double quantile_of(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
-
 TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
   if (!have_tool("arm-none-eabi-gcc") || !have_tool("qemu-system-arm")) return;
   const Replay& r = replay();
@@ -104,39 +46,11 @@ TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
   ASSERT_EQ(compile_host_harness(dir), "");
   std::vector<Answer> host;
   ASSERT_EQ(replay_host(dir, r.ticks, 4, r.nu(), r.blocks(), &host), "");
-  // Cross-compile: the export and the harness under the strict flags, no C library.
-  const std::string src = EPC_SOURCE_DIR "/tests/export";
-  const std::string cc = std::string("arm-none-eabi-gcc ") + kM4Flags;
-  const std::string strict = std::string(strict_c_flags()) + " -Wdouble-promotion";
-  const std::string log = " >> " + dir + "/m4.log 2>&1";
-  const std::string steps[] = {
-      cc + " " + strict + " -c " + dir + "/epcx.c -o " + dir + "/epcx.o" + log,
-      cc + " " + strict + " -c " + dir + "/epcx_data.c -o " + dir + "/epcx_data.o" + log,
-      cc + " " + strict + " -I" + dir +
-          " -DEPC_HARNESS_SEMIHOSTING -DEPC_HARNESS_TICKS='\"ticks.bin\"' "
-          "-DEPC_HARNESS_RESULTS='\"m4_results.bin\"' -c " +
-          src + "/harness.c -o " + dir + "/harness.o" + log,
-      cc + " -std=c99 -Wall -Wextra -Werror -c " + src + "/cortex_m4/startup.c -o " + dir +
-          "/startup.o" + log,
-      cc + " -nostdlib -nostartfiles -T " + src + "/cortex_m4/mps2_an386.ld -Wl,-Map=" + dir +
-          "/harness.map -Wl,--gc-sections " + dir + "/startup.o " + dir + "/harness.o " + dir +
-          "/epcx.o " + dir + "/epcx_data.o -lgcc -o " + dir + "/harness.elf" + log,
-  };
-  for (const std::string& s : steps)
-    ASSERT_EQ(run(s), 0) << s << "\n" << file_text(dir + "/m4.log");
-  // -icount shift=6: 64 ns of virtual time per instruction; SysTick counts the board's 25 MHz
-  // clock, 1.6 ticks per instruction (calibrated by the harness).
-  const std::string qemu =
-      "cd " + dir +
-      " && timeout 240 qemu-system-arm -M mps2-an386 -cpu cortex-m4 -nographic -monitor none "
-      "-serial none -semihosting-config enable=on,target=native -icount shift=6,align=off,"
-      "sleep=off -kernel harness.elf" +
-      log;
-  ASSERT_EQ(run(qemu), 0) << qemu << "\n" << file_text(dir + "/m4.log");
-  std::vector<Answer> m4;
-  std::uint32_t calibration[2] = {0, 0}, stack = 0;
-  ASSERT_TRUE(
-      read_results(dir + "/m4_results.bin", 4, r.nu(), r.blocks(), &m4, calibration, &stack));
+  // Cross-compiled, linked without a C library, run on the board model over the ticks that
+  // replay_host wrote into dir/ticks.bin.
+  const CortexM4Run m4run = run_cortex_m4(dir, r.nu(), r.blocks(), 240);
+  ASSERT_EQ(m4run.error, "");
+  const std::vector<Answer>& m4 = m4run.answers;
   ASSERT_EQ(m4.size(), host.size());
 
   // Bit for bit the host's float export: every command, status, controller and counter.
@@ -166,42 +80,17 @@ TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
                                         std::max(1.0, std::abs(r.runtime[t].u0(i))));
 
   // Flash and RAM from the link map: the export has code and read-only data only.
-  const auto sizes = map_sizes(file_text(dir + "/harness.map"));
-  auto size_of = [&](const std::string& key) {
-    const auto it = sizes.find(key);
-    return it == sizes.end() ? std::uint64_t{0} : it->second;
-  };
-  const std::uint64_t code = size_of("epcx.o:text"), tables = size_of("epcx_data.o:text");
-  EXPECT_GT(code, 0u);
-  EXPECT_GT(tables, 0u);
-  EXPECT_EQ(size_of("epcx.o:data") + size_of("epcx.o:bss") + size_of("epcx_data.o:data") +
-                size_of("epcx_data.o:bss"),
-            0u);
-  const std::uint64_t workspace = size_of("harness.o:bss");  // the static epcx_workspace
-  EXPECT_GE(workspace, 1000u);
-  // Instructions per query: counter ticks less an empty measurement, over the calibration.
-  ASSERT_GT(calibration[0], calibration[1]);
-  const double per_tick = 20000.0 / static_cast<double>(calibration[0] - calibration[1]);
-  std::vector<double> all, hits, misses;
-  for (const Answer& a : m4) {
-    const double n = per_tick * (static_cast<double>(a.count) - calibration[1]);
-    all.push_back(n);
-    (a.status == 0 ? hits : misses).push_back(n);
-  }
-  const double worst = quantile_of(all, 1.0);
-  EXPECT_GT(quantile_of(all, 0.5), 100.0);
-  EXPECT_LT(worst, 5e6);
+  EXPECT_GT(m4run.code_bytes, 0u);
+  EXPECT_GT(m4run.table_bytes, 0u);
+  EXPECT_EQ(m4run.export_writable_bytes, 0u);
+  EXPECT_GE(m4run.workspace_bytes, 1000u);
+  const InstructionStats in = instruction_stats(m4run);
+  EXPECT_GT(in.median, 100.0);
+  EXPECT_LT(in.max, 5e6);
   std::printf(
-      "cortex-m4f: flash %llu bytes (query code %llu, tables %llu; whole test program %llu), RAM "
-      "workspace %llu bytes, stack high-water %u bytes (whole program); instructions per query "
-      "median %.0f, p99 %.0f, max %.0f (hits median %.0f p99 %.0f, misses median %.0f p99 %.0f);"
-      " max relative error against the double runtime %.3g (of the command range %.3g)\n",
-      static_cast<unsigned long long>(code + tables), static_cast<unsigned long long>(code),
-      static_cast<unsigned long long>(tables),
-      static_cast<unsigned long long>(size_of("all:text") + size_of("all:data")),
-      static_cast<unsigned long long>(workspace), stack, quantile_of(all, 0.5),
-      quantile_of(all, 0.99), worst, quantile_of(hits, 0.5), quantile_of(hits, 0.99),
-      quantile_of(misses, 0.5), quantile_of(misses, 0.99), max_rel, cmp.max_abs_error_same / range);
+      "%s; max relative error against the double runtime %.3g (of the command range "
+      "%.3g)\n",
+      describe(m4run, in).c_str(), max_rel, cmp.max_abs_error_same / range);
 }
 
 // The runtime core's sources the query path needs (the rest is built only when linking shows

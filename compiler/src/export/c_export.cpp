@@ -420,8 +420,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     const std::string om = w.ctrl(s + "omega", tb.omega, Part::kMarkov);
     const std::string co = w.ctrl(s + "cold_order", tb.cold_order, Part::kMarkov);
     tables << "  {" << tb.entries() << ", " << tb.oriented() << ", " << (tb.symmetric() ? 1 : 0)
-           << ", " << mirror << ", " << ao << ", " << ar << ", " << mo << ", " << mm << ", " << oo
-           << ", " << om << ", " << co << "},\n";
+           << ", " << db.candidate_budget(t) << ", " << db.cold_budget(t) << ", " << mirror << ", "
+           << ao << ", " << ar << ", " << mo << ", " << mm << ", " << oo << ", " << om << ", " << co
+           << "},\n";
   }
   tables << "};\n";
 
@@ -536,7 +537,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   const std::string g_A = w.reals("model_A", prob.A, Part::kGlobal);
   const std::string g_sx = w.reals("state_row_x", state_rows, Part::kGlobal);
   const std::string g_gx = w.reals("gx_nominal", prob.stacked_gx(), Part::kGlobal);
-  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (3 * 4 + 8 * ps), Part::kTables);
+  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (5 * 4 + 8 * ps), Part::kTables);
   w.raw(blocks.str(), static_cast<std::uint64_t>(nblocks) * (6 * 4 + 15 * ps), Part::kBlocks);
   w.raw(fallbacks.str(), static_cast<std::uint64_t>(nfb) * (6 * 4 + rs + 14 * ps), Part::kFallback);
   std::ostringstream dbs;
@@ -621,6 +622,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "} " << P << "_params;\n\n"
     << "typedef struct {\n"
     << "  int32_t max_candidates; /* checks per tick over all blocks; 0 = no cap */\n"
+    << "  /* Checks per block and tick after a database answer of the block, and after a reset:\n"
+    << "   * k > 0, 0 = no budget, -1 = the table's Markov-derived budget (" << P << "_table). */\n"
+    << "  int32_t candidate_budget;\n  int32_t cold_budget;\n"
     << "  " << P << "_real primal_tol;\n  " << P << "_real dual_tol;\n"
     << "} " << P << "_options;\n\n"
     << "typedef struct {\n"
@@ -695,12 +699,12 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "_params* p);\n"
     << "/* Forgets the Markov state, the warm starts and the last command (a mode switch). */\n"
     << "void " << P << "_reset(" << P << "_workspace* ws);\n"
-    << "/* max_candidates 0, the export's tolerances. */\n"
+    << "/* No cap and no budgets (every candidate may be checked), the export's tolerances. */\n"
     << P << "_options " << P << "_default_options(void);\n"
     << "/* One tick: parameters p, command u0 (nu) out. Always writes a finite u0 inside the\n"
     << " * nominal input box. Bounded time: at most every stored controller checked once per\n"
-    << " * block (or max_candidates in all), then at most " << U
-    << "_FB_MAX_ITERATIONS add/drop\n * steps per fallback block. */\n"
+    << " * block (or the budgets and max_candidates of the options), then at most\n * " << U
+    << "_FB_MAX_ITERATIONS add/drop steps per fallback block. */\n"
     << P << "_result " << P << "_query(" << P << "_workspace* ws, const " << P
     << "_params* p, const " << P << "_options* options,\n    " << P << "_real u0[" << U
     << "_NU]);\n\n";
@@ -709,6 +713,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << " * export's interface for tools and tests, not needed to call the query ---- */\n"
     << "typedef struct {\n"
     << "  int32_t entries, oriented, symmetric;\n"
+    << "  int32_t candidate_budget, cold_budget; /* Markov-derived checks per block and tick */\n"
     << "  const " << P << "_idx* mirror;          /* table rows: the mirrored row (symmetric) */\n"
     << "  const " << P << "_off* active_offsets;  /* entries + 1 */\n"
     << "  const " << P << "_idx* active_rows;     /* rows of each entry, local to the block */\n"

@@ -41,6 +41,8 @@ static real_t max_(real_t a, real_t b) { return a < b ? b : a; }
 @P@_options @P@_default_options(void) {
   @P@_options o;
   o.max_candidates = 0;
+  o.candidate_budget = 0;
+  o.cold_budget = 0;
   o.primal_tol = @U@_PRIMAL_TOL;
   o.dual_tol = @U@_DUAL_TOL;
   return o;
@@ -611,10 +613,13 @@ static void last_resort(const @P@_workspace* ws, const @P@_block* bk, real_t* u0
   }
 }
 
-/* Field f (0 r, 1 c, 2 uref, 3 gx, 4 gu): 1 if an entry is not finite, 2 if one exceeds the
- * limit, 0 otherwise. */
+/* 0 if every entry of x (n) is within the limit (which is finite: NaN and inf fail), else 1 if
+ * an entry is not finite, 2 if one exceeds the limit. One comparison per entry on the common
+ * path; the cause is looked for only when an entry failed. */
 static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
-  int32_t i, state = 0;
+  int32_t i, bad = 0, state = 0;
+  for (i = 0; i < n; ++i) bad |= !(@FABS@(x[i]) <= limit);
+  if (!bad) return 0;
   for (i = 0; i < n; ++i) {
     if (!isfinite(x[i])) return 1;
     if (!(@FABS@(x[i]) <= limit)) state = 2;
@@ -685,26 +690,34 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     prepare_block(bk, ws->theta, ws->g, ws->u_unc, ws->gam);
     if (!infeasible) {
       /* 3. The successors of the block's last controller, most frequent first, then the
-       * cold-start order; each candidate once per tick (the bit marks it). */
+       * cold-start order; each candidate once per tick (the bit marks it), at most the block's
+       * budget of them (after a reset the cold budget): k > 0, none for 0, the table's
+       * Markov-derived budget for a negative option. */
       const int32_t prev = ws->previous[b];
+      const int32_t want = prev >= 0 ? options->candidate_budget : options->cold_budget;
+      const int32_t table_budget = prev >= 0 ? tb->candidate_budget : tb->cold_budget;
       int32_t k, k0 = 0, k1 = 0;
+      int32_t block_budget = want > 0 ? want : want == 0 ? -1 : table_budget;
       if (prev >= 0) {
         k0 = (int32_t)tb->omega_offsets[prev];
         k1 = (int32_t)tb->omega_offsets[prev + 1];
       }
-      for (k = k0; k < k1 && found < 0 && budget != 0; ++k) {
+      for (k = k0; k < k1 && found < 0 && budget != 0 && block_budget != 0; ++k) {
         const int32_t o = tb->omega[k];
         const uint8_t bit = (uint8_t)(1u << (o & 7));
         if (ws->checked[o >> 3] & bit) continue;
         ws->checked[o >> 3] |= bit;
         if (budget > 0) --budget;
+        if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
         if (check_candidate(ws, bk, tb, o, primal_tol, dual_tol)) found = o;
       }
-      for (k = 0; k < tb->oriented && found < 0 && budget != 0; ++k) {
+      k1 = k; /* the successors marked: only they are cleared below */
+      for (k = 0; k < tb->oriented && found < 0 && budget != 0 && block_budget != 0; ++k) {
         const int32_t o = tb->cold_order[k];
         if (ws->checked[o >> 3] & (uint8_t)(1u << (o & 7))) continue;
         if (budget > 0) --budget;
+        if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
         if (check_candidate(ws, bk, tb, o, primal_tol, dual_tol)) found = o;
       }

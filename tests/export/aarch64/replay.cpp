@@ -65,6 +65,8 @@ int main(int argc, char** argv) {
   std::fwrite(oh, sizeof oh, 1, out);
   epc::QueryOptions options = epc::test::exp::export_query_options();
   options.max_candidates = static_cast<int>(h[6]);
+  epc::test::exp::set_budgets(options, static_cast<std::int16_t>(h[7] & 0xFFFFu),
+                              static_cast<std::int16_t>(h[7] >> 16), 0);
   epc::QueryWorkspace ws(*db);
   epc::MpcParameters p = epc::MpcParameters::nominal(db->data().problem);
   std::vector<double> v(params);

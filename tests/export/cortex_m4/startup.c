@@ -89,15 +89,30 @@ size_t strlen(const char* s) {
   return n;
 }
 
+/* Word by word where both pointers are aligned (the tables' and the workspace's reals are),
+ * byte by byte otherwise, as a C library's memcpy would roughly cost. */
 void* memcpy(void* dst, const void* src, size_t n) {
   uint8_t* d = (uint8_t*)dst;
   const uint8_t* s = (const uint8_t*)src;
+  if ((((uintptr_t)d | (uintptr_t)s) & 3u) == 0u) {
+    uint32_t* dw = (uint32_t*)dst;
+    const uint32_t* sw = (const uint32_t*)src;
+    for (; n >= 4u; n -= 4u) *dw++ = *sw++;
+    d = (uint8_t*)dw;
+    s = (const uint8_t*)sw;
+  }
   while (n--) *d++ = *s++;
   return dst;
 }
 
 void* memset(void* dst, int c, size_t n) {
   uint8_t* d = (uint8_t*)dst;
+  if (((uintptr_t)d & 3u) == 0u) {
+    const uint32_t w = 0x01010101u * (uint8_t)c;
+    uint32_t* dw = (uint32_t*)dst;
+    for (; n >= 4u; n -= 4u) *dw++ = w;
+    d = (uint8_t*)dw;
+  }
   while (n--) *d++ = (uint8_t)c;
   return dst;
 }
