@@ -177,6 +177,47 @@ inline std::vector<Tick> stress_ticks(const MpcProblem& p, int count, std::uint6
   return ticks;
 }
 
+/// Ticks for any database, whatever its model: runs of `run` ticks that start at the witness
+/// (the parameters a controller was created at) of a random stored entry and walk away from it
+/// by a relative step of `step` per tick on every entry of theta and of the bounds (hits near
+/// the witnesses, misses further out). Deterministic in `seed`.
+inline std::vector<Tick> witness_ticks(const Database& db, int count, int run, double step,
+                                       std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const ParameterLayout& L = db.layout();
+  const int ts = L.theta_size(), gs = L.bound_size();
+  std::vector<std::pair<const double*, const double*>> witnesses;
+  for (const ControllerTableData& tb : db.data().tables)
+    for (int64_t e = 0; e < tb.entries(); ++e)
+      witnesses.emplace_back(tb.witness_theta.data() + e * ts, tb.witness_bounds.data() + e * gs);
+  std::vector<Tick> ticks;
+  if (witnesses.empty()) return ticks;
+  std::uniform_int_distribution<std::size_t> pick(0, witnesses.size() - 1);
+  MpcParameters p = MpcParameters::nominal(db.data().problem);
+  Vec theta(ts), g(gs);
+  for (int k = 0; k < count; ++k) {
+    if (k % run == 0) {
+      const auto& w = witnesses[pick(rng)];
+      theta = Eigen::Map<const Vec>(w.first, ts);
+      g = Eigen::Map<const Vec>(w.second, gs);
+    } else {
+      for (Index i = 0; i < ts; ++i) theta(i) += step * (0.1 + std::abs(theta(i))) * n01(rng);
+      for (Index i = 0; i < gs; ++i) g(i) += step * (0.1 + std::abs(g(i))) * n01(rng);
+    }
+    p.r = theta.head(L.N * L.nx);
+    p.c = theta.segment(L.N * L.nx, L.nx);
+    p.uref = theta.tail(L.N * L.nu);
+    p.gx = g.head(L.mx);
+    p.gu = g.tail(L.mu);
+    Tick t;
+    t.p = p;
+    t.reset = k % (50 * run) == 0;
+    ticks.push_back(std::move(t));
+  }
+  return ticks;
+}
+
 inline int field_index(const char* rejected) {
   if (!rejected) return -1;
   const std::string s = rejected;

@@ -99,6 +99,59 @@ TEST(ExportHost, WithTheDatabaseBudgetsEqualsTheRuntime) {
   }
 }
 
+// A full-state database (one coupled block per class, no sign symmetry on every table, a
+// 12-state model) built by epc build from the small full-state config, on ticks that walk away
+// from its witnesses: the same equalities in double, and the float bars.
+TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
+  const std::string dir = work("full_state");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  ASSERT_EQ(run(std::string(EPC_CLI) +
+                " build " EPC_SOURCE_DIR "/datasets/configs/full_state_ci.yaml -o " + dir +
+                "/fs.h5 --threads 1 "
+                "--no-evaluation > " +
+                dir + "/build.log 2>&1"),
+            0)
+      << file_text(dir + "/build.log");
+  io::LoadResult loaded = io::read_artifact(dir + "/fs.h5");
+  ASSERT_TRUE(loaded.ok) << loaded.error;
+  std::string error;
+  const std::unique_ptr<Database> db = Database::create(std::move(loaded.databases[0]), &error);
+  ASSERT_TRUE(db) << error;
+  const std::vector<Tick> ticks = witness_ticks(*db, 6000, 20, 0.01, 11);
+  const std::vector<Answer> runtime = runtime_answers(*db, ticks, export_query_options());
+  const int nu = db->layout().nu, blocks = static_cast<int>(db->blocks().blocks.size());
+  const double range = (db->input_upper() - db->input_lower()).maxCoeff();
+  for (const auto precision :
+       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
+    const bool single = precision == compiler::ExportPrecision::kFloat;
+    const std::string d = dir + (single ? "/float" : "/double");
+    ASSERT_EQ(export_to(*db, precision, d), "");
+    ASSERT_EQ(compile_host_harness(d), "");
+    std::vector<Answer> c;
+    ASSERT_EQ(replay_host(d, ticks, single ? 4 : 8, nu, blocks, &c), "");
+    const Comparison cmp = compare(runtime, c);
+    print(single ? "full-state float export vs runtime" : "full-state double export vs runtime",
+          cmp);
+    std::printf("  max |du| / command range %.3g\n", cmp.max_abs_error_same / range);
+    EXPECT_GT(cmp.database_ticks, cmp.ticks / 10);
+    EXPECT_GT(cmp.fallback_ticks, cmp.ticks / 10);
+    if (!single) {
+      print_differences(runtime, c, cmp);
+      EXPECT_EQ(cmp.status_differs, 0);
+      EXPECT_EQ(cmp.controllers_differ, 0);
+      EXPECT_EQ(cmp.counters_differ, 0);
+      EXPECT_LE(cmp.max_abs_error, 1e-12);
+    } else {
+      // Single precision is not enough for the 12-state model at the outer loop's bars
+      // (docs/export.md, "Precision"): about 1 % of these ticks, all next to a region's
+      // boundary, fail a check in float that passes in double.
+      EXPECT_LE(static_cast<double>(cmp.decision_differs), 0.02 * static_cast<double>(cmp.ticks));
+      EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
+    }
+  }
+}
+
 TEST(ExportHost, FloatWithinTheDocumentedTolerance) {
   const Replay& r = replay();
   ASSERT_TRUE(r.db);
