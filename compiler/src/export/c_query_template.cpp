@@ -332,7 +332,7 @@ static int32_t qp_most_violated(const @P@_fallback* f, const @P@_fallback_state*
 static int32_t qp_main_loop(const @P@_fallback* f, @P@_fallback_state* s, const real_t* gamma) {
   const int32_t na = f->na, m = f->m;
   const real_t dep_tol = @U@_QP_DEPENDENCY_TOL;
-  int32_t exact = 1, guard, i, k;
+  int32_t exact = 1, guard, pass, i, k;
   /* Every pass adds a row or ends the solve, except one exact recomputation per added row. */
   for (guard = 0; guard <= 2 * @U@_FB_MAX_ITERATIONS + 2; ++guard) {
     int32_t p;
@@ -349,7 +349,8 @@ static int32_t qp_main_loop(const @P@_fallback* f, @P@_fallback_state* s, const 
     }
     exact = 0;
     norm_p = f->row_norm[p];
-    for (;;) {
+    /* Every pass takes an add/drop step (counted) or returns: at most the bound plus one. */
+    for (pass = 0; pass <= @U@_FB_MAX_ITERATIONS; ++pass) {
       const int32_t q = s->q_count;
       real_t z_norm, t_dual, violation, t_primal;
       int32_t block = -1, dependent;
