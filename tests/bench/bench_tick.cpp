@@ -14,8 +14,9 @@
 // flight; a workspace reset at each flight's start), and times each call with steady_clock.
 // "tight" runs the ticks back to back; "evict" writes a buffer of EPC_TICK_EVICT_KIB (512) KiB
 // between ticks, untimed, as the estimator and I/O of an onboard loop would, so that the tick
-// starts from cold caches. Counters: median, p99 and max per tick [us], the same at hits and at
-// misses, the miss share, candidates per query (p99, max) against the budget, solver steps.
+// starts from cold caches (the parameters are formed after it, as onboard). Counters: median, p99
+// and max per tick [us], the same at hits and at misses, the miss share, candidates per query (p99,
+// max) against the budget, solver steps.
 //
 // Inputs (environment):
 //   EPC_TICK_DATABASES  artifacts, ':'-separated, one benchmark family each (labelled N<horizon>)
@@ -262,13 +263,14 @@ void run(benchmark::State& state, const TickCase& c, Kind kind, bool evict, Quer
     const double t = c.time[i];
     for (int k = 0; k < c.state_size; ++k)
       x(k) = c.x[i * static_cast<std::size_t>(c.state_size) + static_cast<std::size_t>(k)];
-    // Work before the timed call: parameters for the query-only and floor benchmarks, a reset.
+    // Work before the timed call: the other work of the loop (eviction), then the parameters
+    // for the benchmarks that start from them (fresh in cache, as a former leaves them), a reset.
+    if (evict) evictor.run();
     if (kind == Kind::kQuery || kind == Kind::kReset || kind == Kind::kFloor ||
         kind == Kind::kQpWarm)
       former.form(x, traj, t, th);
     if (kind == Kind::kFloor) theta << th.r, th.c, th.uref;
     if (kind == Kind::kReset) ws.reset();
-    if (evict) evictor.run();
     QueryResult r;
     bool queried = false;
     const auto t0 = Clock::now();

@@ -295,6 +295,47 @@ TEST(BoundedTick, AnInfeasibleExactQpTakesTheSoftFallback) {
   EXPECT_GE(soft_blocks, 400);
 }
 
+// The query's layout holds every oriented controller once, with the rows, successors and M_a of
+// the table's own arrays (bitwise), in chains along Omega.
+TEST(BoundedTick, PackedLayoutHoldsTheTableInMarkovChains) {
+  const Fixture& f = fixture();
+  const Database& db = *f.db;
+  for (int t = 0; t < static_cast<int>(db.data().tables.size()); ++t) {
+    const ControllerTableData& tb = db.table(t);
+    const PackedTable& pt = db.packed(t);
+    const int O = static_cast<int>(tb.oriented());
+    ASSERT_EQ(static_cast<int>(pt.order.size()), O);
+    std::vector<int> sorted(pt.order.begin(), pt.order.end());
+    std::sort(sorted.begin(), sorted.end());
+    for (int o = 0; o < O; ++o) ASSERT_EQ(sorted[static_cast<std::size_t>(o)], o);
+    std::vector<char> placed(static_cast<std::size_t>(O), 0);
+    for (std::size_t k = 0; k < pt.order.size(); ++k) {
+      const int o = pt.order[k];
+      const ControllerView v = db.controller(t, o);
+      const int32_t* rec = pt.ints.data() + pt.head[static_cast<std::size_t>(o)];
+      ASSERT_EQ(rec[0], v.rows.size);
+      for (int i = 0; i < v.rows.size; ++i)
+        EXPECT_EQ(rec[3 + i],
+                  v.mirrored ? tb.mirror[static_cast<std::size_t>(v.rows[i])] : v.rows[i]);
+      const int64_t s0 = tb.omega_offsets[static_cast<std::size_t>(o)];
+      ASSERT_EQ(rec[1], tb.omega_offsets[static_cast<std::size_t>(o) + 1] - s0);
+      for (int i = 0; i < rec[1]; ++i)
+        EXPECT_EQ(rec[3 + rec[0] + i], tb.omega[static_cast<std::size_t>(s0 + i)]);
+      EXPECT_EQ(
+          std::memcmp(pt.mats.data() + rec[2], v.M, sizeof(double) * v.rows.size * v.rows.size), 0);
+      // The next record continues the chain: o's most frequent successor not yet placed, or,
+      // when o has none, a new chain.
+      placed[static_cast<std::size_t>(o)] = 1;
+      int next = -1;
+      for (int i = 0; i < rec[1] && next < 0; ++i)
+        if (!placed[static_cast<std::size_t>(rec[3 + rec[0] + i])]) next = rec[3 + rec[0] + i];
+      if (next >= 0 && k + 1 < pt.order.size()) {
+        EXPECT_EQ(pt.order[k + 1], next) << k;
+      }
+    }
+  }
+}
+
 TEST(BoundedTick, NoPathAllocates) {
   EPC_REQUIRE_ALLOCATION_COUNTER();
   const Fixture& f = fixture();

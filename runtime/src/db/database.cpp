@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -76,6 +77,48 @@ std::pair<int, double> leading_share(const std::vector<double>& weights, double 
       return {std::max(1, static_cast<int>(k + 1)), acc / total};
   }
   return {std::max(1, static_cast<int>(weights.size())), 1.0};
+}
+
+// The query's layout of a table (PackedTable): records in chains along Omega.
+PackedTable pack_table(const ControllerTableData& tb) {
+  PackedTable p;
+  const int O = static_cast<int>(tb.oriented());
+  std::vector<char> placed(static_cast<std::size_t>(O), 0);
+  for (int o0 : tb.cold_order) {
+    int o = o0;
+    while (o >= 0 && !placed[static_cast<std::size_t>(o)]) {
+      placed[static_cast<std::size_t>(o)] = 1;
+      p.order.push_back(o);
+      int next = -1;
+      for (int64_t k = tb.omega_offsets[static_cast<std::size_t>(o)];
+           k < tb.omega_offsets[static_cast<std::size_t>(o) + 1] && next < 0; ++k) {
+        const int s = tb.omega[static_cast<std::size_t>(k)];
+        if (!placed[static_cast<std::size_t>(s)]) next = s;
+      }
+      o = next;
+    }
+  }
+  p.head.assign(static_cast<std::size_t>(O), 0);
+  for (int o : p.order) {
+    const bool sym = tb.symmetric();
+    const auto e = static_cast<std::size_t>(sym ? o / 2 : o);
+    const bool mirrored = sym && (o % 2) == 1;
+    const int64_t r0 = tb.active_offsets[e], r1 = tb.active_offsets[e + 1];
+    const int64_t s0 = tb.omega_offsets[static_cast<std::size_t>(o)];
+    const int64_t s1 = tb.omega_offsets[static_cast<std::size_t>(o) + 1];
+    p.head[static_cast<std::size_t>(o)] = static_cast<int32_t>(p.ints.size());
+    p.ints.push_back(static_cast<int32_t>(r1 - r0));
+    p.ints.push_back(static_cast<int32_t>(s1 - s0));
+    p.ints.push_back(static_cast<int32_t>(p.mats.size()));
+    for (int64_t i = r0; i < r1; ++i) {
+      const int r = tb.active_rows[static_cast<std::size_t>(i)];
+      p.ints.push_back(mirrored ? tb.mirror[static_cast<std::size_t>(r)] : r);
+    }
+    for (int64_t k = s0; k < s1; ++k) p.ints.push_back(tb.omega[static_cast<std::size_t>(k)]);
+    p.mats.insert(p.mats.end(), tb.matrices.begin() + tb.matrix_offsets[e],
+                  tb.matrices.begin() + tb.matrix_offsets[e + 1]);
+  }
+  return p;
 }
 
 }  // namespace
@@ -373,6 +416,7 @@ std::string Database::build(const DatabaseOptions& options) {
   budget_.clear();
   derived_budget_.clear();
   set_index_.clear();
+  packed_.clear();
   for (const ControllerTableData& tb : data_.tables) {
     derived_budget_.push_back(derive_candidate_budgets(tb));
     CandidateBudget b = derived_budget_.back();
@@ -415,6 +459,10 @@ std::string Database::build(const DatabaseOptions& options) {
       if (!twice) ix.slots[k] = o;
     }
     set_index_.push_back(std::move(ix));
+    packed_.push_back(pack_table(tb));
+    if (packed_.back().ints.size() > static_cast<std::size_t>(INT32_MAX) ||
+        packed_.back().mats.size() > static_cast<std::size_t>(INT32_MAX))
+      return table_error(budget_.size() - 1, "matrices", "too large for the query's layout");
   }
 
   eform_.clear();

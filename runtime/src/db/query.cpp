@@ -140,12 +140,6 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
   theta_f_.resize(static_cast<Index>(f.theta_index.size()));
   g_f_.resize(static_cast<Index>(f.bound_index.size()));
   plan_ = Vec::Zero(L.N * L.nu);
-  int max_rows = 0, max_vars = 0;
-  for (const auto& tb : db.data().tables) {
-    max_rows = std::max(max_rows, tb.table_rows);
-    max_vars = std::max(max_vars, tb.table_vars);
-  }
-  mirrored_rows_.resize(static_cast<std::size_t>(std::max(1, max_vars)));
   u_block_.resize(std::max(1, L.nu));
   previous_.assign(db.blocks().blocks.size(), -1);
   used_.assign(db.blocks().blocks.size(), -1);
@@ -168,39 +162,24 @@ void QueryWorkspace::reset() {
 }
 
 int QueryWorkspace::oriented_rows(int b, int o, int* out) const {
-  const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
-  const ControllerTableData& tb = db_->table(t);
-  const bool symmetric = tb.symmetric();
-  const auto e = static_cast<std::size_t>(symmetric ? o >> 1 : o);
-  const int n = static_cast<int>(tb.active_offsets[e + 1] - tb.active_offsets[e]);
-  const int* stored = tb.active_rows.data() + tb.active_offsets[e];
-  if (symmetric && (o & 1))
-    for (int i = 0; i < n; ++i) out[i] = tb.mirror[static_cast<std::size_t>(stored[i])];
-  else
-    for (int i = 0; i < n; ++i) out[i] = stored[i];
-  return n;
+  const PackedTable& pt = db_->packed(db_->blocks().blocks[static_cast<std::size_t>(b)].table);
+  const int32_t* rec = pt.ints.data() + pt.head[static_cast<std::size_t>(o)];
+  for (int i = 0; i < rec[0]; ++i) out[i] = rec[3 + i];
+  return rec[0];
 }
 
 LawCheck QueryWorkspace::check_candidate(int b, int o, const QueryOptions& options) {
   const int t = db_->blocks().blocks[static_cast<std::size_t>(b)].table;
-  const ControllerTableData& tb = db_->table(t);
+  const PackedTable& pt = db_->packed(t);
   const ParametricQp& qp = db_->block_qp(b);
   LawWorkspace& ws = law_ws_[static_cast<std::size_t>(b)];
-  // Database::controller(t, o), inlined on the hot path: entry, orientation, rows, M.
-  const bool symmetric = tb.symmetric();
-  const auto e = static_cast<std::size_t>(symmetric ? o >> 1 : o);
-  const int* stored = tb.active_rows.data() + tb.active_offsets[e];
-  IndexSpan rows{stored, static_cast<int>(tb.active_offsets[e + 1] - tb.active_offsets[e])};
-  if (symmetric && (o & 1)) {
-    const int* mirror = tb.mirror.data();
-    int* out = mirrored_rows_.data();
-    for (int i = 0; i < rows.size; ++i) out[i] = mirror[stored[i]];
-    rows = IndexSpan{out, rows.size};
-  }
+  // The controller's record (Database::packed): its rows, oriented already, and M_a.
+  const int32_t* rec = pt.ints.data() + pt.head[static_cast<std::size_t>(o)];
+  const IndexSpan rows{rec + 3, rec[0]};
   switch (options.form) {
     case LawForm::kCompact: {
       // The lazy form: only U_unc and the bounds were prepared for this block (query()).
-      const double* M = tb.matrices.data() + tb.matrix_offsets[e];
+      const double* M = pt.mats.data() + rec[2];
       return compact_check_lazy(qp, rows, M, options.tolerances, ws);
     }
     case LawForm::kEForm:
@@ -439,9 +418,11 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     if (!infeasible) {
       if (options.order == QueryOrder::kMarkov) {
         if (prev >= 0) {
-          for (int64_t i = tb.omega_offsets[static_cast<std::size_t>(prev)];
-               i < tb.omega_offsets[static_cast<std::size_t>(prev) + 1] && more(); ++i)
-            try_candidate(tb.omega[static_cast<std::size_t>(i)]);
+          // Omega(prev) from prev's record: after its rows.
+          const PackedTable& pt = db.packed(t);
+          const int32_t* rec = pt.ints.data() + pt.head[static_cast<std::size_t>(prev)];
+          const int32_t* succ = rec + 3 + rec[0];
+          for (int i = 0; i < rec[1] && more(); ++i) try_candidate(succ[i]);
         }
         for (std::size_t i = 0; i < tb.cold_order.size() && more(); ++i)
           try_candidate(tb.cold_order[i]);

@@ -75,6 +75,21 @@ CandidateBudget derive_candidate_budgets(const ControllerTableData& tb,
 /// that the artifact written from it carries the budgets it is queried with. Allocates.
 void record_candidate_budgets(DatabaseData& data);
 
+/// The controllers of one table laid out for the query (docs/runtime.md, "Layout"): one record
+/// per oriented controller, records placed in chains along the Markov ordering (from the most
+/// visited controller not yet placed, each followed by its most frequent unplaced successor), so
+/// that the likely next candidates of a tick lie next to each other and a check reads two short
+/// contiguous records instead of six arrays.
+///   ints[head[o] ..]: na, n_succ, m, then the active rows (mirrored already for o = 2e + 1),
+///                     then the successors Omega(o)
+///   mats[m ..]:       M_a (na x na, column-major; a copy of the entry's, bitwise)
+struct PackedTable {
+  std::vector<int32_t> head;  ///< per oriented controller: its record in `ints`
+  std::vector<int32_t> ints;
+  std::vector<double> mats;
+  std::vector<int32_t> order;  ///< oriented controllers in record order
+};
+
 class Database {
  public:
   /// Validates `data` (problem, block structure, every table array) and builds the caches.
@@ -122,6 +137,8 @@ class Database {
   const CandidateBudget& derived_budget(int t) const {
     return derived_budget_[static_cast<std::size_t>(t)];
   }
+  /// Table t's controllers as the query reads them.
+  const PackedTable& packed(int t) const { return packed_[static_cast<std::size_t>(t)]; }
   /// The oriented controller of table t whose active rows are exactly `sorted_rows` (ascending,
   /// table-local, as DualActiveSetQp::active_set() reports them), or -1. Does not allocate.
   int find_controller(int t, IndexSpan sorted_rows) const;
@@ -148,6 +165,7 @@ class Database {
     std::vector<int> slots;
   };
   std::vector<SetIndex> set_index_;
+  std::vector<PackedTable> packed_;
   Vec safe_input_, input_lower_, input_upper_;
 };
 

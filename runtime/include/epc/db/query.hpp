@@ -162,7 +162,6 @@ class QueryWorkspace {
   Vec theta_, g_, theta_f_, g_f_, plan_, u_block_;
   std::vector<int> previous_;  // Markov state: last controller that applied, per block
   std::vector<int> used_;      // controller of the last tick, -1 for a fallback
-  std::vector<int> mirrored_rows_;
   std::vector<std::vector<std::uint32_t>> stamp_;  // per table: generation a candidate was checked
   std::uint32_t generation_ = 0;
   bool has_last_ = false;
