@@ -321,8 +321,11 @@ TEST(BoundedTick, PackedLayoutHoldsTheTableInMarkovChains) {
       ASSERT_EQ(rec[1], tb.omega_offsets[static_cast<std::size_t>(o) + 1] - s0);
       for (int i = 0; i < rec[1]; ++i)
         EXPECT_EQ(rec[3 + rec[0] + i], tb.omega[static_cast<std::size_t>(s0 + i)]);
-      EXPECT_EQ(
-          std::memcmp(pt.mats.data() + rec[2], v.M, sizeof(double) * v.rows.size * v.rows.size), 0);
+      // An empty active set has no M_a (its pointer may be null, which memcmp must not see).
+      if (v.rows.size > 0)
+        EXPECT_EQ(std::memcmp(pt.mats.data() + rec[2], v.M,
+                              sizeof(double) * v.rows.size * v.rows.size),
+                  0);
       // The next record continues the chain: o's most frequent successor not yet placed, or,
       // when o has none, a new chain.
       placed[static_cast<std::size_t>(o)] = 1;
