@@ -16,6 +16,8 @@ option(EPC_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 # rebuilds of a single file.
 option(EPC_WITH_MPI "epc build under mpirun: the ranks of one job explore one build (OpenMPI)" ON)
 option(EPC_UNITY_BUILD "Compile the libraries and the CLI in unity batches" ON)
+# The Python module `epc` (pybind11; docs/python.md). Needs the compiler; not with sanitizers.
+option(EPC_BUILD_PYTHON "Build the Python module epc (pybind11)" OFF)
 set(EPC_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address,undefined or thread")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -41,6 +43,9 @@ include(GNUInstallDirs)
 add_subdirectory(runtime)
 if(EPC_BUILD_COMPILER)
   add_subdirectory(compiler)
+endif()
+if(EPC_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 if(EPC_BUILD_TESTS)
   enable_testing()

@@ -14,6 +14,7 @@ PACKAGES=(
   libyaml-cpp-dev libcli11-dev
   libopenmpi-dev openmpi-bin
   python3 python3-matplotlib python3-h5py python3-numpy
+  python3-dev pybind11-dev python3-pybind11 python3-pytest
   gcc-arm-none-eabi qemu-system-arm g++-aarch64-linux-gnu qemu-user
   chromium
 )
