@@ -52,6 +52,9 @@ bool parse_strategy(const std::string& s, QueryOptions& q) {
   } else if (s == "scan") {
     q.order = QueryOrder::kImportanceScan;
     q.form = LawForm::kCompact;
+  } else if (s == "last-use") {
+    q.order = QueryOrder::kLastUse;
+    q.form = LawForm::kCompact;
   } else if (s == "eform") {
     q.order = QueryOrder::kMarkov;
     q.form = LawForm::kEForm;
@@ -111,14 +114,16 @@ struct Run {
 int run_report(const ReportOptions& o) {
   QueryOptions query;
   if (!parse_strategy(o.strategy, query)) {
-    std::fprintf(stderr, "epc report: --strategy '%s': expected markov, scan, eform or uncached\n",
+    std::fprintf(stderr,
+                 "epc report: --strategy '%s': expected markov, scan, last-use, eform or "
+                 "uncached\n",
                  o.strategy.c_str());
     return 2;
   }
   QueryOptions query2 = query;
   if (!o.compare_strategy.empty() && !parse_strategy(o.compare_strategy, query2)) {
     std::fprintf(stderr,
-                 "epc report: --compare-strategy '%s': expected markov, scan, eform or "
+                 "epc report: --compare-strategy '%s': expected markov, scan, last-use, eform or "
                  "uncached\n",
                  o.compare_strategy.c_str());
     return 2;
@@ -350,7 +355,7 @@ void register_report(CLI::App& app) {
                   "Build config whose vehicle and simulator fly the replay (default: the "
                   "vehicle and plant stored in the artifact)")
       ->check(CLI::ExistingFile);
-  sub->add_option("--strategy", g_report.strategy, "markov, scan, eform or uncached")
+  sub->add_option("--strategy", g_report.strategy, "markov, scan, last-use, eform or uncached")
       ->capture_default_str();
   sub->add_option("--compare", g_report.compare, "A second artifact, side by side")
       ->check(CLI::ExistingFile);

@@ -215,8 +215,11 @@ ControllerSpec load_controller(const YamlReader& c, const std::string& dir,
       s.order = QueryOrder::kMarkov;
     else if (o == "importance")
       s.order = QueryOrder::kImportanceScan;
+    else if (o == "last_use")
+      s.order = QueryOrder::kLastUse;
     else
-      c.at("order").fail("'markov' (Alg. 4) or 'importance' (Alg. 1)");
+      c.at("order").fail(
+          "'markov' (Alg. 4), 'importance' (the stored visit order) or 'last_use' (Alg. 1)");
   }
   return s;
 }

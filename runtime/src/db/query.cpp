@@ -145,6 +145,14 @@ QueryWorkspace::QueryWorkspace(const Database& db) : db_(&db) {
   used_.assign(db.blocks().blocks.size(), -1);
   for (const auto& tb : db.data().tables)
     stamp_.emplace_back(static_cast<std::size_t>(tb.oriented()), 0u);
+  recency_.resize(db.data().tables.size());
+  for (std::size_t t = 0; t < recency_.size(); ++t) {
+    const std::size_t n = static_cast<std::size_t>(db.data().tables[t].oriented());
+    recency_[t].next.assign(n, -1);
+    recency_[t].prev.assign(n, -1);
+    recency_[t].last_use.assign(n, 0);
+  }
+  reset_importance();
   last_u0_ = db.safe_input();
   gu_nominal_ = MpcParameters::nominal(db.data().problem).gu;
   const ParameterLimits& l = db.data().limits;
@@ -159,6 +167,41 @@ void QueryWorkspace::reset() {
   std::fill(solved_last_.begin(), solved_last_.end(), 0);
   has_last_ = false;
   last_u0_ = db_->safe_input();
+}
+
+void QueryWorkspace::reset_importance() {
+  for (std::size_t t = 0; t < recency_.size(); ++t) {
+    RecencyList& l = recency_[t];
+    const std::vector<int>& ord = db_->importance_order(static_cast<int>(t));
+    const int n = static_cast<int>(ord.size());
+    for (int i = 0; i < n; ++i) {
+      const auto o = static_cast<std::size_t>(ord[static_cast<std::size_t>(i)]);
+      l.prev[o] = i > 0 ? ord[static_cast<std::size_t>(i - 1)] : -1;
+      l.next[o] = i + 1 < n ? ord[static_cast<std::size_t>(i + 1)] : -1;
+      l.last_use[o] = 0;
+    }
+    l.head = n > 0 ? ord.front() : -1;
+    l.tail = n > 0 ? ord.back() : -1;
+  }
+  tick_ = 0;
+}
+
+void QueryWorkspace::touch(int t, int o) {
+  RecencyList& l = recency_[static_cast<std::size_t>(t)];
+  const auto uo = static_cast<std::size_t>(o);
+  l.last_use[uo] = tick_;
+  if (l.head == o) return;
+  // Unlink o (it has a predecessor, since it is not the head), then link it in front.
+  const int p = l.prev[uo], n = l.next[uo];
+  l.next[static_cast<std::size_t>(p)] = n;
+  if (n >= 0)
+    l.prev[static_cast<std::size_t>(n)] = p;
+  else
+    l.tail = p;
+  l.prev[uo] = -1;
+  l.next[uo] = l.head;
+  l.prev[static_cast<std::size_t>(l.head)] = o;
+  l.head = o;
 }
 
 int QueryWorkspace::oriented_rows(int b, int o, int* out) const {
@@ -357,6 +400,7 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     if (gamma < -options.tolerances.primal) infeasible = true;
   }
 
+  ++tick_;  // the clock of the importance of Alg. 1: ticks that reach the blocks
   int budget = options.max_candidates > 0 ? options.max_candidates : -1;  // over all blocks
   bool any_fallback = false, any_last_resort = false;
   std::fill(fallback_done_.begin(), fallback_done_.end(), 0);
@@ -426,9 +470,14 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
         }
         for (std::size_t i = 0; i < tb.cold_order.size() && more(); ++i)
           try_candidate(tb.cold_order[i]);
-      } else {
+      } else if (options.order == QueryOrder::kImportanceScan) {
         const std::vector<int>& ord = db.importance_order(t);
         for (std::size_t i = 0; i < ord.size() && more(); ++i) try_candidate(ord[i]);
+      } else {
+        // Alg. 1: the table sorted by last use. The list changes only after the checks (touch).
+        const RecencyList& l = recency_[static_cast<std::size_t>(t)];
+        for (int o = l.head; o >= 0 && more(); o = l.next[static_cast<std::size_t>(o)])
+          try_candidate(o);
       }
     }
     if (found >= 0) solved_last_[static_cast<std::size_t>(b)] = 0;
@@ -453,6 +502,7 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
     if (found >= 0) {
       // `found` was the last candidate checked, so the workspace holds its multipliers.
       apply_hit(b, found, options, u0);
+      touch(t, found);  // Alg. 1 line 10: importance <- current time
       previous_[static_cast<std::size_t>(b)] = found;
       used_[static_cast<std::size_t>(b)] = found;
       ++result.blocks_hit;

@@ -1,5 +1,5 @@
 #pragma once
-// The per-tick query of report Alg. 4 (Markov-ordered) and Alg. 1 (importance scan):
+// The per-tick query of report Alg. 4 (Markov-ordered) and Alg. 1 (importance scans):
 // for every independent block, check stored controllers until one satisfies the KKT
 // conditions at the current parameters, apply it; a block that finds none solves its
 // own soft-constrained fallback QP (eq. 2.36-2.37). The command is always finite.
@@ -45,7 +45,14 @@ const char* to_string(QueryStatus s);
 
 enum class QueryOrder : int {
   kMarkov = 0,  ///< successors of the previous controller, then the cold-start order (Alg. 4)
-  kImportanceScan = 1,  ///< all controllers by decreasing importance (Alg. 1)
+  /// All controllers by decreasing stored importance (the artifact's `importance`, the visit
+  /// counts of the build): a static frequency-ordered scan.
+  kImportanceScan = 1,
+  /// All controllers by last use, most recent first: Alg. 1 as the report flies it (line 10:
+  /// importance <- current time on every hit, the table kept sorted by it). The order is the
+  /// workspace's (QueryWorkspace::recency_first), starts as the stored importance order and
+  /// follows every hit in O(1) (move to front).
+  kLastUse = 2,
 };
 
 enum class LawForm : int {
@@ -81,7 +88,7 @@ struct QueryOptions {
   int max_candidates = 0;
   /// Candidate checks per block and tick after a database answer of the block: -1 = the
   /// database's Markov-derived budget (Database::candidate_budget) for the Markov order and none
-  /// for the importance scan; 0 = no budget; k > 0 = k per block, for either order.
+  /// for the two scans; 0 = no budget; k > 0 = k per block, for any order.
   int candidate_budget = -1;
   /// The same for a block without a previous controller (after a reset; Markov order only):
   /// -1 = Database::cold_budget, 0 = none, k > 0 = k.
@@ -133,6 +140,30 @@ class QueryWorkspace {
   /// Full plan (N nu) of the last database hit with want_plan; unspecified otherwise.
   const Vec& plan() const { return plan_; }
 
+  // Importance of Alg. 1 (line 10): the time of a controller's last use. Every block answered
+  // by a stored controller (found by the checks or by the solve), under any order, sets that
+  // controller's importance to the current tick and moves it to the front of its table's list;
+  // blocks sharing a table share the list (in block order within a tick). The list starts as
+  // Database::importance_order and survives reset(); reset_importance() restores it. None of
+  // these allocates.
+  /// The most recently used oriented controller of table t, -1 for an empty table.
+  int recency_first(int t) const { return recency_[static_cast<std::size_t>(t)].head; }
+  /// The controller used after o (less recently), -1 after the last.
+  int recency_next(int t, int o) const {
+    return recency_[static_cast<std::size_t>(t)].next[static_cast<std::size_t>(o)];
+  }
+  /// The least important controller of table t (the one Alg. 1 lines 19-20 evict), -1 if empty.
+  int least_recent(int t) const { return recency_[static_cast<std::size_t>(t)].tail; }
+  /// Importance of oriented controller o of table t: the tick (1, 2, ...: queries that were
+  /// not rejected) of its last use, 0 if it was not used since construction.
+  std::uint64_t last_use(int t, int o) const {
+    return recency_[static_cast<std::size_t>(t)].last_use[static_cast<std::size_t>(o)];
+  }
+  /// Queries answered so far (the clock of last_use).
+  std::uint64_t ticks() const { return tick_; }
+  /// Restores every table's list to Database::importance_order and forgets the last uses.
+  void reset_importance();
+
  private:
   LawCheck check_candidate(int b, int o, const QueryOptions& options);
   void apply_hit(int b, int o, const QueryOptions& options, VecRef u0);
@@ -143,6 +174,17 @@ class QueryWorkspace {
   void last_resort(int b, VecRef u0);
   /// Writes the rows of oriented controller o of block b's table into `out`; returns the count.
   int oriented_rows(int b, int o, int* out) const;
+  /// Sets the importance of oriented controller o of table t to the current tick and moves it
+  /// to the front of the table's list (Alg. 1 line 10). O(1).
+  void touch(int t, int o);
+
+  // Per table: an intrusive doubly linked list over the oriented controllers, most recent
+  // first, so that keeping the table sorted by last use costs O(1) per hit instead of a sort.
+  struct RecencyList {
+    std::vector<int> next, prev;
+    std::vector<std::uint64_t> last_use;
+    int head = -1, tail = -1;
+  };
 
   const Database* db_;
   std::vector<LawWorkspace> law_ws_;       // per block
@@ -164,6 +206,8 @@ class QueryWorkspace {
   std::vector<int> used_;      // controller of the last tick, -1 for a fallback
   std::vector<std::vector<std::uint32_t>> stamp_;  // per table: generation a candidate was checked
   std::uint32_t generation_ = 0;
+  std::vector<RecencyList> recency_;  // per table
+  std::uint64_t tick_ = 0;
   bool has_last_ = false;
   Vec last_u0_;
   Vec gu_nominal_;  // mu: the artifact's stacked input bounds, the loosest a tick may use
