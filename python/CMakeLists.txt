@@ -17,6 +17,7 @@ if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python3_EXECUTABLE /usr/bin/python3)
 endif()
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+set(EPC_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "The interpreter of the module")
 # pybind11 takes the interpreter found above (its FindPython mode).
 find_package(pybind11 CONFIG REQUIRED)
 

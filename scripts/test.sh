@@ -15,7 +15,10 @@ san_flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-
   -DEPC_BUILD_BENCHMARKS=OFF)
 
 echo "== Release build and tests"
-configure build/release -DCMAKE_BUILD_TYPE=Release
+# The Python module (EPC_BUILD_PYTHON) and its pytest suite (CTest label `python`) are built and
+# run in this stage only: a sanitized extension would need the sanitizer runtime preloaded into
+# the interpreter, so the sanitizer trees below leave the option off.
+configure build/release -DCMAKE_BUILD_TYPE=Release -DEPC_BUILD_PYTHON=ON
 cmake --build build/release -j "$jobs"
 ctest --test-dir build/release --output-on-failure -j "$jobs"
 
