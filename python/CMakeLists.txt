@@ -46,7 +46,9 @@ endforeach()
 add_custom_target(epc_python_files ALL DEPENDS ${EPC_PYTHON_COPIED})
 add_dependencies(epc_python epc_python_files)
 
-set(EPC_PYTHON_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages CACHE STRING
+# Debian's interpreter reads /usr/lib/python3/dist-packages (prefix /usr) and
+# /usr/local/lib/python3.X/dist-packages (prefix /usr/local); elsewhere set PYTHONPATH.
+set(EPC_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
   "Where the Python package epc is installed, relative to the prefix")
 install(TARGETS epc_python LIBRARY DESTINATION ${EPC_PYTHON_INSTALL_DIR}/epc)
 install(FILES ${EPC_PYTHON_COPIED} DESTINATION ${EPC_PYTHON_INSTALL_DIR}/epc)
