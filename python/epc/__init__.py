@@ -8,6 +8,7 @@
     res = ws.query(db.nominal_parameters())    # one tick: res.u, res.status, ...
     batch = ws.query_batch(Theta)              # K ticks, dict of arrays
     flight = epc.simulate("datasets/configs/default.yaml", database=db)
+    rep = epc.report("outer.h5", "datasets/evaluation/heldout.yaml")  # epc report's replay
     epc.validate("outer.h5")                   # `epc validate --json` as a dict
 
 A parameter vector stacks the MPC parameters of one tick as [r, c, uref, gx, gu]
@@ -24,6 +25,7 @@ from ._core import (
     Table,
     Workspace,
     load,
+    report,
     simulate,
     validate,
 )
@@ -37,6 +39,7 @@ __all__ = [
     "Table",
     "Workspace",
     "load",
+    "report",
     "simulate",
     "validate",
     "stack_parameters",

@@ -206,6 +206,14 @@ def simulate(
     seed: int = 0,
     reference: str = "",
 ) -> Dict[str, Any]: ...
+def report(
+    artifact: PathLike,
+    eval: PathLike,
+    config: Optional[PathLike] = None,
+    strategy: str = "markov",
+    name: str = "",
+    threads: int = 1,
+) -> Dict[str, Any]: ...
 def validate(
     path: PathLike, config: Optional[PathLike] = None, samples: int = 200, seed: int = 0
 ) -> Dict[str, Any]: ...

@@ -22,6 +22,12 @@
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/flight.hpp"
+#include "epc/compiler/report/cascaded_plants.hpp"
+#include "epc/compiler/report/figures.hpp"
+#include "epc/compiler/report/markov_json.hpp"
+#include "epc/compiler/report/miss_summary.hpp"
+#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/compiler/validate/artifact.hpp"
 #include "epc/compiler/validate/inspect.hpp"
@@ -457,6 +463,124 @@ py::dict simulate(const std::string& config, py::object database, const std::str
   out["max_abs_velocity"] = vec3(r.max_abs_velocity);
   out["log"] = tick_log(logs.front());
   return out;
+}
+
+// ---- reports --------------------------------------------------------------------------
+
+py::object json_value(const std::string& text) {
+  return py::module_::import("json").attr("loads")(text);
+}
+
+/// The replay `epc report` flies (compiler/src/cli/report.cpp) and the parts of its run in
+/// report.json that the compiler library computes: summary, markov, misses and the figures of
+/// every trajectory, with every tick log.
+py::dict report(const std::string& artifact, const std::string& eval_file,
+                const std::string& config, const std::string& strategy, const std::string& name,
+                int threads) {
+  using namespace epc::compiler;
+  QueryOptions query;
+  bool eform = false;
+  if (strategy == "markov") {
+  } else if (strategy == "scan") {
+    query.order = QueryOrder::kImportanceScan;
+  } else if (strategy == "eform") {
+    query.form = LawForm::kEForm;
+    eform = true;
+  } else if (strategy == "uncached") {
+    query.form = LawForm::kUncached;
+  } else {
+    throw py::value_error("strategy: expected markov, scan, eform or uncached, got '" + strategy +
+                          "'");
+  }
+  if (threads < 1) throw py::value_error("threads: expected an integer >= 1");
+  FlightOptions flight;
+  flight.settle_time = 1.0;  // as epc report flies an evaluation set
+  const EvaluationConfig eval = load_evaluation_config(eval_file, flight);
+  const io::LoadResult loaded = io::read_artifact(artifact);
+  if (!loaded.ok) throw Error(loaded.error);
+  const ReportSelection pick = select_report_databases(loaded.databases, name);
+  if (!pick.error.empty()) throw Error(artifact + ": " + pick.error);
+  const DatabaseData& subject = loaded.databases[static_cast<std::size_t>(pick.subject)];
+  std::shared_ptr<const Database> inner;
+  if (pick.inner >= 0) {
+    const DatabaseData& in = loaded.databases[static_cast<std::size_t>(pick.inner)];
+    std::string error;
+    inner = Database::create(in, &error);
+    if (!inner) throw Error(artifact + ": inner database '" + in.name + "': " + error);
+  }
+  DatabaseOptions dopt;
+  dopt.eform_cache = eform;
+  std::string error;
+  std::unique_ptr<Database> db = Database::create(subject, &error, dopt);
+  if (!db) throw Error(artifact + ": " + error);
+  // The plant: the config's vehicle and simulator, or the artifact's vehicle through the plant
+  // the database was explored with.
+  VehicleConfig vehicle;
+  PlantConfig plant;
+  std::string plant_source;
+  if (!config.empty()) {
+    const BuildConfig cfg = load_build_config(config);
+    vehicle = cfg.project.vehicle;
+    plant = cfg.plant;
+    plant_source = "config " + config;
+  } else {
+    vehicle.name = subject.vehicle_name;
+    vehicle.params = subject.vehicle;
+    vehicle.actuators = default_actuators(subject.vehicle);
+    plant = recorded_plant(subject);
+    plant_source = "artifact (vehicle " + subject.vehicle_name + ")";
+  }
+  std::shared_ptr<PlantFactory> plants;
+  try {
+    if (inner)
+      plants = cascaded_plants(plant, vehicle, inner,
+                               inner_database_options(recorded_feedforward(subject)))
+                   .plants;
+    else
+      plants = make_plants(plant, vehicle, subject.model);
+  } catch (const std::invalid_argument& e) {
+    throw Error(plant_source + ": " + e.what());
+  }
+  ReplayOptions ro;
+  ro.flight = eval.flight;
+  ro.flight.feedforward = recorded_feedforward(subject);
+  ro.seed = eval.seed;
+  ro.query = query;
+  ro.threads = threads;
+  ro.explain_misses = true;
+  std::vector<TrajectoryLog> logs;
+  std::string summary, markov, misses;
+  std::vector<std::string> per;
+  {
+    py::gil_scoped_release release;
+    logs = replay(*db, interleave(eval.trajectories), *plants, ro);
+    summary = to_json(figures_of(logs, "total"), 0);
+    markov = markov_json(*db, logs, 0);
+    misses = misses_json(MissAnalysis(*db), logs, 0);
+    for (const TrajectoryLog& log : logs) per.push_back(to_json(figures_of(log), 0));
+  }
+  long controllers = 0;
+  for (const auto& t : subject.tables) controllers += static_cast<long>(t.entries());
+  py::dict o;
+  o["artifact"] = artifact;
+  o["evaluation"] = eval.file;
+  o["plant"] = plants->describe() + " from the " + plant_source;
+  o["strategy"] = strategy;
+  o["database"] = subject.name;
+  o["model"] = subject.model;
+  o["inner_database"] = inner ? py::object(py::str(inner->data().name)) : py::none();
+  o["controllers"] = controllers;
+  o["summary"] = json_value(summary);
+  o["markov"] = json_value(markov);
+  o["misses"] = json_value(misses);
+  py::list trajectories, tick_logs;
+  for (std::size_t i = 0; i < logs.size(); ++i) {
+    trajectories.append(json_value(per[i]));
+    tick_logs.append(tick_log(logs[i]));
+  }
+  o["trajectories"] = trajectories;
+  o["logs"] = tick_logs;
+  return o;
 }
 
 // ---- validation -----------------------------------------------------------------------
@@ -970,6 +1094,26 @@ PYBIND11_MODULE(_core, m) {
         "dict of arrays (t, status, candidates, controllers (ticks, blocks), position, reference,\n"
         "velocity, command (ticks, 3), ...). Raises EpcError for a bad config or CSV file with\n"
         "the message the CLI prints.");
+
+  m.def(
+      "report",
+      [](const py::object& artifact, const py::object& eval, const py::object& config,
+         const std::string& strategy, const std::string& name, int threads) {
+        return report(py::str(artifact).cast<std::string>(), py::str(eval).cast<std::string>(),
+                      config.is_none() ? std::string() : py::str(config).cast<std::string>(),
+                      strategy, name, threads);
+      },
+      py::arg("artifact"), py::arg("eval"), py::arg("config") = py::none(),
+      py::arg("strategy") = "markov", py::arg("name") = "", py::arg("threads") = 1,
+      "The replay of `epc report ARTIFACT --eval EVAL [--config CONFIG] [--strategy S] [--name\n"
+      "N] [--threads T]` without its files: the evaluation set (a YAML evaluation config) flown\n"
+      "under the artifact's database (a cascaded artifact's outer database over its inner one)\n"
+      "through the config's plant or the one the artifact records. Returns a dict with the\n"
+      "run's 'summary', 'markov', 'misses' and per-trajectory figures ('trajectories') as\n"
+      "report.json has them (schema/report_v1.md; the summary without 'controllers', a key of\n"
+      "its own here, and 'candidate_budget': see Table.candidate_budget), and 'logs', the tick\n"
+      "log of every\n"
+      "trajectory. Raises EpcError with the CLI's message for a file that cannot be used.");
 
   m.def(
       "validate",

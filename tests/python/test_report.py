@@ -1,0 +1,70 @@
+"""epc.report against `epc report --no-figures`: the same replay of the evaluation set gives
+the run's summary, Markov figures, miss explanations and per-trajectory figures of
+report.json (all but the wall-clock latencies), for several strategies and plants; errors carry
+the CLI's messages."""
+import json
+
+import pytest
+
+import epc
+from conftest import CONFIG, SOURCE, run_cli
+
+EVAL = SOURCE / "datasets" / "evaluation" / "ci_small.yaml"
+TIMED = {"query_latency_us"}
+
+
+def untimed(figures):
+    out = {k: v for k, v in figures.items() if k not in TIMED}
+    if "miss_cost" in out:
+        out["miss_cost"] = {k: v for k, v in out["miss_cost"].items() if k not in TIMED}
+    return out
+
+
+@pytest.mark.parametrize("options", [{}, {"strategy": "scan"}, {"config": CONFIG}])
+def test_report_equals_epc_report(artifact_path, tmp_path, options):
+    args = ["report", artifact_path, "--eval", EVAL, "-o", tmp_path / "rep", "--no-figures"]
+    for k, v in options.items():
+        args += ["--" + k, v]
+    run_cli(*args)
+    doc = json.loads((tmp_path / "rep" / "report.json").read_text())
+    run = doc["runs"][0]
+    r = epc.report(str(artifact_path), str(EVAL), **{k: str(v) for k, v in options.items()})
+    assert r["plant"] == doc["plant"]
+    assert r["database"] == run["database"] and r["model"] == run["model"]
+    summary = dict(run["summary"])
+    assert summary.pop("controllers") == r["controllers"]
+    summary.pop("candidate_budget")
+    assert untimed(r["summary"]) == untimed(summary)
+    assert r["markov"] == run["markov"]
+    assert r["misses"] == run["misses"]
+    assert len(r["trajectories"]) == len(run["trajectories"]) == len(r["logs"])
+    for mine, theirs, log in zip(r["trajectories"], run["trajectories"], r["logs"]):
+        theirs = {k: v for k, v in theirs.items() if k not in ("ticks_file", "controllers",
+                                                                  "inner_loop")}
+        assert untimed(mine) == untimed(theirs)
+        assert len(log["t"]) == mine["queries"]
+        assert (log["status"] == 0).sum() == mine["hits"]
+    assert r["summary"]["queries"] == sum(len(log["t"]) for log in r["logs"])
+
+
+def test_report_errors(artifact_path, tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 100)
+    r = run_cli("report", bad, "--eval", EVAL, "-o", tmp_path / "out", check=False)
+    assert r.returncode == 2
+    expected = r.stderr.strip().splitlines()[-1].removeprefix("epc report: ")
+    with pytest.raises(epc.EpcError) as e:
+        epc.report(str(bad), str(EVAL))
+    assert str(e.value) == expected
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("families: 3\n")
+    r = run_cli("report", artifact_path, "--eval", broken, "-o", tmp_path / "out2", check=False)
+    assert r.returncode == 2
+    expected = r.stderr.strip().splitlines()[-1].removeprefix("epc: ")
+    with pytest.raises(epc.EpcError) as e:
+        epc.report(str(artifact_path), str(broken))
+    assert str(e.value) == expected
+    with pytest.raises(ValueError, match="strategy: expected"):
+        epc.report(str(artifact_path), str(EVAL), strategy="fast")
+    with pytest.raises(epc.EpcError, match="nope"):
+        epc.report(str(artifact_path), str(EVAL), name="nope")
