@@ -9,7 +9,9 @@
 #include <map>
 #include <memory>
 #include <numeric>
+#include <random>
 #include <set>
+#include <tuple>
 #include <vector>
 
 #include "epc/compiler/closed_loop.hpp"
@@ -503,42 +505,53 @@ TEST(LearningController, QueriesDoNotAllocateWhileGrowingOrSwappingSnapshots) {
   const DatabaseData base = empty_database();
   ClosedLoopResult flight = training_flight(base.problem);
   append(flight, other_flight(base.problem));
-  LearningOptions opt;
-  opt.max_table_entries = 10;  // eviction and renumbering on the way
-  opt.miss_capacity = 64;
-  opt.transition_capacity = 1024;
-  std::string err;
-  auto lc = LearningController::create(base, opt, &err);
-  ASSERT_TRUE(lc) << err;
-  MpcParameters bad = flight.parameters[0];
-  bad.c(0) = std::numeric_limits<double>::quiet_NaN();
-  Vec u0(3);
-  const std::size_t chunk = flight.parameters.size() / 4;
-  std::uint64_t swaps = 0, queued = 0, dropped = 0;
-  for (int round = 0; round < 4; ++round) {
-    // The worker learns from the previous round and leaves a snapshot pending; then it is
-    // parked, because the counter sees every thread's allocations.
-    ASSERT_TRUE(lc->flush(kFlushTimeout));
-    lc->pause_worker();
-    const LearningStatistics before = lc->statistics();
-    test::AllocationCounter counter;
-    for (int rep = 0; rep < 2; ++rep)
-      for (std::size_t k = static_cast<std::size_t>(round) * chunk;
-           k < static_cast<std::size_t>(round + 1) * chunk; ++k)
-        lc->query(flight.parameters[k], QueryOptions{}, u0);
-    lc->query(bad, QueryOptions{}, u0);
-    EXPECT_EQ(counter.stop(), 0u) << "round " << round;
-    const LearningStatistics after = lc->statistics();
-    swaps += after.snapshots_adopted - before.snapshots_adopted;
-    queued += after.misses_queued - before.misses_queued;
-    dropped += after.misses_dropped + after.transitions_dropped - before.misses_dropped -
-               before.transitions_dropped;
-    lc->resume_worker();
+  // The Markov query with visit eviction, and Alg. 1 (last-use order and eviction, the soft
+  // intermediate control on a miss).
+  for (const bool alg1 : {false, true}) {
+    SCOPED_TRACE(alg1 ? "Alg. 1" : "Markov");
+    LearningOptions opt;
+    if (alg1) opt.eviction = LearningOptions::Eviction::kLeastRecentlyUsed;
+    QueryOptions q;
+    if (alg1) {
+      q.order = QueryOrder::kLastUse;
+      q.miss = MissPolicy::kSoftFallback;
+    }
+    opt.max_table_entries = 10;  // eviction and renumbering on the way
+    opt.miss_capacity = 64;
+    opt.transition_capacity = 1024;
+    std::string err;
+    auto lc = LearningController::create(base, opt, &err);
+    ASSERT_TRUE(lc) << err;
+    MpcParameters bad = flight.parameters[0];
+    bad.c(0) = std::numeric_limits<double>::quiet_NaN();
+    Vec u0(3);
+    const std::size_t chunk = flight.parameters.size() / 4;
+    std::uint64_t swaps = 0, queued = 0, dropped = 0;
+    for (int round = 0; round < 4; ++round) {
+      // The worker learns from the previous round and leaves a snapshot pending; then it is
+      // parked, because the counter sees every thread's allocations.
+      ASSERT_TRUE(lc->flush(kFlushTimeout));
+      lc->pause_worker();
+      const LearningStatistics before = lc->statistics();
+      test::AllocationCounter counter;
+      for (int rep = 0; rep < 2; ++rep)
+        for (std::size_t k = static_cast<std::size_t>(round) * chunk;
+             k < static_cast<std::size_t>(round + 1) * chunk; ++k)
+          lc->query(flight.parameters[k], q, u0);
+      lc->query(bad, q, u0);
+      EXPECT_EQ(counter.stop(), 0u) << "round " << round;
+      const LearningStatistics after = lc->statistics();
+      swaps += after.snapshots_adopted - before.snapshots_adopted;
+      queued += after.misses_queued - before.misses_queued;
+      dropped += after.misses_dropped + after.transitions_dropped - before.misses_dropped -
+                 before.transitions_dropped;
+      lc->resume_worker();
+    }
+    EXPECT_GE(swaps, 3u) << "the counted queries must include snapshot swaps";
+    EXPECT_GT(queued, 0u);
+    EXPECT_GT(dropped, 0u) << "and full rings";
+    EXPECT_GT(lc->statistics().controllers_evicted, 0u);
   }
-  EXPECT_GE(swaps, 3u) << "the counted queries must include snapshot swaps";
-  EXPECT_GT(queued, 0u);
-  EXPECT_GT(dropped, 0u) << "and full rings";
-  EXPECT_GT(lc->statistics().controllers_evicted, 0u);
 }
 
 TEST(LearningController, GrowsAnExistingDatabaseAndKeepsItsControllers) {
@@ -590,6 +603,213 @@ TEST(LearningController, StopIsIdempotentAndQueriesContinueAfterIt) {
     EXPECT_TRUE(u0.allFinite());
   }
   EXPECT_EQ(lc->statistics().queries, 400u);
+}
+
+// ---- Alg. 1's importance: last use, and eviction of the least important -----------------
+
+TEST(DatabaseBuilder, LastUseEvictionKeepsTheMostRecentlyUsedEntries) {
+  DatabaseBuilder builder(base_data());
+  const MpcProblem p = builder.finish().problem;
+  const ClosedLoopResult run = training_flight(p);
+  for (std::size_t k = 0; k < run.parameters.size(); ++k) {
+    const auto& a = run.active_sets[k];
+    builder.observe(run.parameters[k], IndexSpan{a.data(), static_cast<int>(a.size())});
+  }
+  builder.use_last_use_importance();
+  const DatabaseData prior = builder.finish();
+  // The stored entries rank below any use, in the order of their visits.
+  for (const ControllerTableData& tb : prior.tables)
+    for (std::size_t o = 0; o < tb.importance.size(); ++o) {
+      EXPECT_GE(tb.importance[o], 0.0);
+      EXPECT_LT(tb.importance[o], 1.0);
+      for (std::size_t q = 0; q < tb.importance.size(); ++q)
+        if (tb.visits[o] < tb.visits[q]) {
+          EXPECT_LT(tb.importance[o], tb.importance[q]);
+        }
+    }
+  EXPECT_FALSE(builder.set_last_use(0, 1 << 20, 5.0));
+  EXPECT_FALSE(builder.set_last_use(9, 0, 5.0));
+  EXPECT_FALSE(builder.set_last_use(0, 0, std::numeric_limits<double>::infinity()));
+
+  // Seeded random uses (each controller used at several random times, some never), then an
+  // eviction to K: the survivors are the K entries whose later orientation was used last.
+  std::mt19937_64 rng(2024);
+  const std::size_t K = 4;
+  std::vector<std::vector<double>> last(prior.tables.size());
+  int full = 0;  // tables the eviction must cut
+  for (std::size_t t = 0; t < prior.tables.size(); ++t) {
+    last[t] = prior.tables[t].importance;
+    const int O = static_cast<int>(prior.tables[t].oriented());
+    full += prior.tables[t].entries() > static_cast<int64_t>(K);
+    for (int use = 0; use < 3 * O; ++use) {
+      const int o = std::uniform_int_distribution<int>(0, O - 1)(rng);
+      const double time = std::uniform_int_distribution<int>(1, 1000)(rng);
+      ASSERT_TRUE(builder.set_last_use(static_cast<int>(t), o, time));
+      last[t][static_cast<std::size_t>(o)] = std::max(last[t][static_cast<std::size_t>(o)], time);
+    }
+  }
+  ASSERT_GT(full, 0) << "the flight must fill a table beyond K";
+  const DatabaseData used = builder.finish();
+  for (std::size_t t = 0; t < used.tables.size(); ++t)
+    EXPECT_EQ(used.tables[t].importance, last[t]) << "finish() reports the last uses";
+  builder.evict_to(K);
+  const DatabaseData after = builder.finish();
+  std::string err;
+  ASSERT_TRUE(Database::create(after, &err)) << err;
+  for (std::size_t t = 0; t < used.tables.size(); ++t) {
+    const ControllerTableData& b = used.tables[t];
+    const int per = b.symmetric() ? 2 : 1;
+    auto entry_time = [&](int64_t e) {
+      double v = -1.0;
+      for (int k = 0; k < per; ++k) v = std::max(v, last[t][static_cast<std::size_t>(per * e + k)]);
+      return v;
+    };
+    // Reference: remove the least recent one at a time (ties the lowest id), K times fewer.
+    std::vector<char> alive(static_cast<std::size_t>(b.entries()), 1);
+    for (int64_t left = b.entries(); left > static_cast<int64_t>(K); --left) {
+      int64_t victim = -1;
+      for (int64_t e = 0; e < b.entries(); ++e)
+        if (alive[static_cast<std::size_t>(e)] &&
+            (victim < 0 || entry_time(e) < entry_time(victim)))
+          victim = e;
+      alive[static_cast<std::size_t>(victim)] = 0;
+    }
+    std::vector<std::vector<int>> expected, got;
+    std::vector<double> expected_importance;
+    for (int64_t e = 0; e < b.entries(); ++e)
+      if (alive[static_cast<std::size_t>(e)]) {
+        expected.push_back(entry_rows(b, e));
+        for (int k = 0; k < per; ++k)
+          expected_importance.push_back(last[t][static_cast<std::size_t>(per * e + k)]);
+      }
+    for (int64_t e = 0; e < after.tables[t].entries(); ++e)
+      got.push_back(entry_rows(after.tables[t], e));
+    EXPECT_EQ(got, expected) << "table " << t;
+    EXPECT_EQ(after.tables[t].importance, expected_importance) << "table " << t;
+  }
+  // The Database's importance order (where the last-use scan starts) is the last-use order.
+  auto db = Database::create(after, &err);
+  ASSERT_TRUE(db) << err;
+  for (int t = 0; t < static_cast<int>(after.tables.size()); ++t) {
+    const auto& ord = db->importance_order(t);
+    for (std::size_t i = 1; i < ord.size(); ++i)
+      EXPECT_GE(
+          after.tables[static_cast<std::size_t>(t)]
+              .importance[static_cast<std::size_t>(ord[i - 1])],
+          after.tables[static_cast<std::size_t>(t)].importance[static_cast<std::size_t>(ord[i])]);
+  }
+}
+
+TEST(LearningController, LeastRecentlyUsedEvictionFollowsAReferenceOfAlg1) {
+  // The worker is flushed after every tick, so that each tick queries the snapshot that holds
+  // everything before it: the growth is then a deterministic sequence that a plain reference
+  // of Alg. 1 reproduces from the exact active sets alone. Per table a list of canonical
+  // (active rows, orientation) keys in id order with their last-use times; a tick is a hit
+  // when every block's key is stored (the unbudgeted last-use scan then finds it), and then
+  // sets their times (line 10); otherwise a miss (line 15): each block's key is added if new
+  // and gets the time (line 22), and a table beyond K loses its least recently used entries,
+  // ties the lowest id (lines 19-20).
+  const DatabaseData base = empty_database();
+  ClosedLoopResult flight = training_flight(base.problem);
+  append(flight, other_flight(base.problem));
+  const std::size_t n = 2400;  // the line, the circle's start, the y line
+  ASSERT_GE(flight.parameters.size(), n);
+  const std::size_t K = 5;
+  LearningOptions opt;
+  opt.max_table_entries = K;
+  opt.eviction = LearningOptions::Eviction::kLeastRecentlyUsed;
+  opt.publish_interval = milliseconds(0);
+  std::string err;
+  auto lc = LearningController::create(base, opt, &err);
+  ASSERT_TRUE(lc) << err;
+
+  // Each tick's key per block, through a builder of its own (canonical rows, orientation).
+  DatabaseBuilder keys(base);
+  using Key = std::pair<std::vector<int>, int>;
+  std::vector<std::vector<Key>> tick_keys;
+  const auto& blocks = keys.blocks().blocks;
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto& a = flight.active_sets[k];
+    std::vector<int> oriented;
+    keys.observe(flight.parameters[k], IndexSpan{a.data(), static_cast<int>(a.size())}, &oriented);
+    std::vector<Key> per_block;
+    for (std::size_t b = 0; b < blocks.size(); ++b) {
+      const ControllerTableData& tb = keys.data().tables[static_cast<std::size_t>(blocks[b].table)];
+      const int per = tb.symmetric() ? 2 : 1;
+      ASSERT_GE(oriented[b], 0);
+      per_block.push_back({entry_rows(tb, oriented[b] / per), oriented[b] % per});
+    }
+    tick_keys.push_back(std::move(per_block));
+  }
+  struct RefEntry {
+    std::vector<int> rows;
+    double time[2] = {0.0, 0.0};
+  };
+  std::vector<std::vector<RefEntry>> ref(base.tables.size());
+  auto find = [&](int t, const std::vector<int>& rows) {
+    auto& v = ref[static_cast<std::size_t>(t)];
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (v[i].rows == rows) return static_cast<int>(i);
+    return -1;
+  };
+
+  QueryOptions q;
+  q.order = QueryOrder::kLastUse;
+  q.miss = MissPolicy::kSoftFallback;  // Alg. 1 line 16: the intermediate control
+  Vec u0(3);
+  long hits = 0, misses = 0, evictions = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double now = static_cast<double>(k + 1);
+    bool hit = true;
+    for (std::size_t b = 0; b < blocks.size(); ++b)
+      hit = hit && find(blocks[b].table, tick_keys[k][b].first) >= 0;
+    const QueryResult r = lc->query(flight.parameters[k], q, u0);
+    ASSERT_EQ(r.status == QueryStatus::kDatabase, hit) << "tick " << k;
+    hits += hit;
+    misses += !hit;
+    for (std::size_t b = 0; b < blocks.size(); ++b) {
+      const int t = blocks[b].table;
+      int e = find(t, tick_keys[k][b].first);
+      if (e < 0) {
+        ref[static_cast<std::size_t>(t)].push_back(RefEntry{tick_keys[k][b].first, {0.0, 0.0}});
+        e = static_cast<int>(ref[static_cast<std::size_t>(t)].size()) - 1;
+      }
+      ref[static_cast<std::size_t>(t)][static_cast<std::size_t>(e)].time[tick_keys[k][b].second] =
+          now;
+    }
+    for (auto& v : ref)
+      while (v.size() > K) {
+        std::size_t victim = 0;
+        for (std::size_t i = 1; i < v.size(); ++i)
+          if (std::max(v[i].time[0], v[i].time[1]) < std::max(v[victim].time[0], v[victim].time[1]))
+            victim = i;
+        v.erase(v.begin() + static_cast<std::ptrdiff_t>(victim));
+        ++evictions;
+      }
+    ASSERT_TRUE(lc->flush(kFlushTimeout));
+  }
+  // The next tick adopts the last snapshot; compare it, entry by entry, with the reference.
+  lc->query(flight.parameters[n - 1], q, u0);
+  const Database& db = lc->database();
+  for (std::size_t t = 0; t < ref.size(); ++t) {
+    const ControllerTableData& tb = db.table(static_cast<int>(t));
+    const int per = tb.symmetric() ? 2 : 1;
+    ASSERT_EQ(tb.entries(), static_cast<int64_t>(ref[t].size())) << "table " << t;
+    for (std::size_t e = 0; e < ref[t].size(); ++e) {
+      EXPECT_EQ(entry_rows(tb, static_cast<int64_t>(e)), ref[t][e].rows) << "table " << t;
+      for (int k = 0; k < per; ++k)
+        EXPECT_EQ(tb.importance[static_cast<std::size_t>(per * static_cast<int>(e) + k)],
+                  ref[t][e].time[k])
+            << "table " << t << " entry " << e;
+    }
+  }
+  const LearningStatistics s = lc->statistics();
+  EXPECT_EQ(s.stale_records, 0u);
+  EXPECT_EQ(s.controllers_evicted, static_cast<std::uint64_t>(evictions));
+  EXPECT_GT(evictions, 10);
+  EXPECT_GT(hits, 1000);
+  EXPECT_GT(misses, 20);
+  EXPECT_LE(s.largest_table_published, K);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "epc/db/builder.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -139,6 +140,29 @@ std::vector<long> DatabaseBuilder::entries_per_table() const {
   return out;
 }
 
+void DatabaseBuilder::use_last_use_importance() {
+  if (last_use_) return;
+  last_use_ = true;
+  for (ControllerTableData& tb : data_.tables) {
+    int64_t most = 0;
+    for (int64_t v : tb.visits) most = std::max(most, v);
+    // Below 1, the earliest time of use, and in the order of the visits (Database's importance
+    // order and the workspace's last-use list start from it).
+    const double scale = 1.0 / (1.0 + static_cast<double>(most));
+    for (std::size_t o = 0; o < tb.importance.size(); ++o)
+      tb.importance[o] = static_cast<double>(tb.visits[o]) * scale;
+  }
+}
+
+bool DatabaseBuilder::set_last_use(int t, int o, double time) {
+  if (t < 0 || t >= static_cast<int>(data_.tables.size()) || !std::isfinite(time)) return false;
+  ControllerTableData& tb = data_.tables[static_cast<std::size_t>(t)];
+  if (o < 0 || o >= static_cast<int>(tb.oriented())) return false;
+  double& imp = tb.importance[static_cast<std::size_t>(o)];
+  imp = std::max(imp, time);
+  return true;
+}
+
 DatabaseData DatabaseBuilder::finish() const {
   DatabaseData out = data_;
   for (std::size_t t = 0; t < out.tables.size(); ++t) {
@@ -164,9 +188,10 @@ DatabaseData DatabaseBuilder::finish() const {
       for (const auto& e : s) tb.omega.push_back(e.second);
       tb.omega_offsets.push_back(static_cast<int64_t>(tb.omega.size()));
     }
-    for (int o = 0; o < O; ++o)
-      tb.importance[static_cast<std::size_t>(o)] =
-          static_cast<double>(tb.visits[static_cast<std::size_t>(o)]);
+    if (!last_use_)
+      for (int o = 0; o < O; ++o)
+        tb.importance[static_cast<std::size_t>(o)] =
+            static_cast<double>(tb.visits[static_cast<std::size_t>(o)]);
     tb.cold_order.resize(static_cast<std::size_t>(O));
     std::iota(tb.cold_order.begin(), tb.cold_order.end(), 0);
     std::stable_sort(tb.cold_order.begin(), tb.cold_order.end(), [&](int a, int b) {
@@ -222,13 +247,23 @@ std::size_t DatabaseBuilder::evict_to(std::size_t max_entries_per_table, bool ad
     // The most visited entry added since the previous call (ties: the newest) is admitted
     // whatever the others' visits; the rest go by fewest visits, ties the lowest id first.
     int64_t admitted = -1;
-    for (int64_t e = admit_newest ? mark : E; e < E; ++e)
+    for (int64_t e = admit_newest && !last_use_ ? mark : E; e < E; ++e)
       if (admitted < 0 || entry_visits(e) >= entry_visits(admitted)) admitted = e;
+    // Alg. 1 lines 19-20: an entry's importance is the later last use of its orientations.
+    auto entry_time = [&](int64_t e) {
+      double v = tb.importance[static_cast<std::size_t>(per * e)];
+      if (per == 2) v = std::max(v, tb.importance[static_cast<std::size_t>(per * e + 1)]);
+      return v;
+    };
     std::vector<int64_t> order(static_cast<std::size_t>(E));
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
       if ((a < kept) != (b < kept)) return b < kept;  // kept entries go last, never removed
       if ((a == admitted) != (b == admitted)) return b == admitted;
+      if (last_use_) {
+        const double ta = entry_time(a), tb_ = entry_time(b);
+        return ta != tb_ ? ta < tb_ : a < b;
+      }
       const int64_t va = entry_visits(a), vb = entry_visits(b);
       return va != vb ? va < vb : a < b;
     });

@@ -114,6 +114,9 @@ std::unique_ptr<LearningController> LearningController::create(DatabaseData init
   if (options.transition_capacity < 1) return fail("options.transition_capacity: expected >= 1");
   if (options.max_misses_per_snapshot < 1)
     return fail("options.max_misses_per_snapshot: expected >= 1");
+  if (options.eviction != LearningOptions::Eviction::kFewestVisits &&
+      options.eviction != LearningOptions::Eviction::kLeastRecentlyUsed)
+    return fail("options.eviction: expected kFewestVisits or kLeastRecentlyUsed");
   if (options.publish_interval.count() < 0 || options.idle_wait.count() < 0)
     return fail("options.publish_interval, options.idle_wait: expected >= 0");
 
@@ -125,6 +128,8 @@ std::unique_ptr<LearningController> LearningController::create(DatabaseData init
   std::unique_ptr<LearningController> lc(new LearningController(options, blocks, db->layout()));
   auto w = std::make_unique<Worker>(std::move(initial), options.qp,
                                     miss_prototype(blocks, db->layout()));
+  if (options.eviction == LearningOptions::Eviction::kLeastRecentlyUsed)
+    w->builder.use_last_use_importance();
   if (!w->solver.setup(w->builder.mpc().H(), w->builder.mpc().Gamma()))
     return fail("the condensed QP could not be set up (H not positive definite)");
   // The worker's ids must be the snapshot's: the builder keeps valid tables as they are.
@@ -174,6 +179,7 @@ QueryResult LearningController::query(const MpcParameters& p, const QueryOptions
   std::copy(used.begin(), used.end(), previous_.begin());
   const QueryResult r = s.ws->query(p, options, u0);
   bump(control_counters_.queries);
+  const std::uint64_t now_time = ++clock_;
   if (r.status == QueryStatus::kRejectedInput) return r;  // nothing to learn from
   const Database& db = *s.db;
   if (r.status == QueryStatus::kDatabase) {
@@ -184,6 +190,7 @@ QueryResult LearningController::query(const MpcParameters& p, const QueryOptions
         t.from = previous_[b];
         t.to = now[b];
         t.epoch = s.epoch;
+        t.time = now_time;
       });
       bump(ok ? control_counters_.transitions_queued : control_counters_.transitions_dropped);
     }
@@ -193,6 +200,7 @@ QueryResult LearningController::query(const MpcParameters& p, const QueryOptions
     db.layout().stack(p, m.theta, m.g);
     std::copy(previous_.begin(), previous_.end(), m.previous.begin());
     m.epoch = s.epoch;
+    m.time = now_time;
   });
   bump(ok ? control_counters_.misses_queued : control_counters_.misses_dropped);
   return r;
@@ -301,6 +309,7 @@ bool LearningController::fold_misses(Worker& w) {
       m.g = slot.g;
       m.previous = slot.previous;
       m.epoch = slot.epoch;
+      m.time = slot.time;
     });
     if (!popped) break;
     any = true;
@@ -328,6 +337,11 @@ bool LearningController::fold_misses(Worker& w) {
       w.structure_changed = true;
     }
     w.counts_changed = true;
+    // Alg. 1 line 22: the new (or found) controller's importance is the time of the miss.
+    if (w.builder.last_use_importance())
+      for (std::size_t b = 0; b < blocks.size(); ++b)
+        if (w.oriented[b] >= 0)
+          w.builder.set_last_use(blocks[b].table, w.oriented[b], static_cast<double>(m.time));
     bool stale = false;
     for (std::size_t b = 0; b < blocks.size(); ++b) {
       const int from = w.translate(m.epoch, blocks[b].table, m.previous[b]);
@@ -354,6 +368,8 @@ bool LearningController::fold_transitions(Worker& w) {
       continue;
     }
     w.builder.add_visits(t.table, to);
+    if (w.builder.last_use_importance())  // Alg. 1 line 10
+      w.builder.set_last_use(t.table, to, static_cast<double>(t.time));
     if (from >= 0) w.builder.add_transition(t.table, from, to);
     w.counts_changed = true;
   }

@@ -46,9 +46,24 @@ class DatabaseBuilder {
   /// Distinct oriented controllers seen per table (for saturation statistics).
   std::vector<long> entries_per_table() const;
 
-  /// The database content: importance = visits, Omega from Phi, cold order by visits
-  /// (ties by id). Allocates.
+  /// The database content: importance = visits (or, with use_last_use_importance, the last-use
+  /// times), Omega from Phi, cold order by visits (ties by id). Allocates.
   DatabaseData finish() const;
+
+  /// Switches importance to report Alg. 1's (line 10: the time of the last use; lines 19-20:
+  /// evict the least important). From then on finish() reports the times set_last_use()
+  /// recorded and evict_to() removes the entries used longest ago (an entry's time is the later
+  /// of its two orientations'; ties the lowest id first) with no admission exemption: a new
+  /// entry carries the time of the miss that created it (line 22), the most recent there is.
+  /// Entries already stored get an importance below any time of use (>= 1) that keeps their
+  /// visit order: visits / (1 + most visits of the table). Does not change Phi or the visits.
+  /// Allocates nothing.
+  void use_last_use_importance();
+  bool last_use_importance() const { return last_use_; }
+  /// With use_last_use_importance: oriented controller o of table t was used at `time` (>= 1;
+  /// an earlier time than the one recorded changes nothing). Returns false, and records
+  /// nothing, when t or o is out of range or time is not finite. Does not allocate.
+  bool set_last_use(int t, int o, double time);
 
   /// Counts `count` (> 0) visits of oriented controller o of table t: ticks whose controller
   /// was found by a database query rather than passed through observe(). Returns false, and
@@ -61,7 +76,8 @@ class DatabaseBuilder {
 
   /// Bounds every table to at most `max_entries_per_table` entries (stored active sets; an
   /// entry of a symmetric table is two oriented controllers) by removing the least important:
-  /// fewest visits (summed over both orientations), ties the oldest (lowest id) first.
+  /// fewest visits (summed over both orientations), ties the oldest (lowest id) first; with
+  /// use_last_use_importance, the least recently used (above) instead, and no exemption.
   /// One entry is exempt: the most visited of those added since the previous evict_to() (or
   /// construction; ties the newest) is removed last, so that a full table still admits new
   /// experience (Alg. 1 lines 19-22: the least important element makes room for the new one)
@@ -109,6 +125,7 @@ class DatabaseBuilder {
   std::vector<int> previous_;                                // per block
   std::vector<int> row_to_local_;                            // global row -> local row
   std::vector<int> row_to_block_;                            // global row -> block (-1 constant)
+  bool last_use_ = false;            // importance = last-use time (Alg. 1), not visits
   std::vector<int64_t> evict_mark_;  // per table: entries below it predate the last evict_to()
   std::vector<std::vector<int>> eviction_map_;  // per table: old oriented id -> new, or -1
 };

@@ -114,6 +114,18 @@ struct LearningOptions {
   std::size_t transition_capacity = 16384;
   /// Most entries (stored active sets) per table in any published snapshot; 0 = unbounded.
   std::size_t max_table_entries = 0;
+  /// Which entries go when a table is over max_table_entries.
+  enum class Eviction : int {
+    /// Fewest visits, with one new entry admitted (DatabaseBuilder::evict_to).
+    kFewestVisits = 0,
+    /// Report Alg. 1: importance is the time of the last use (line 10), the least important
+    /// goes (lines 19-20). The time is the control thread's count of queries: every record
+    /// carries it, the worker keeps the latest per controller
+    /// (DatabaseBuilder::use_last_use_importance), and every published Database's importance
+    /// (its importance order, where a snapshot's QueryOrder::kLastUse list starts) is it.
+    kLeastRecentlyUsed = 1,
+  };
+  Eviction eviction = Eviction::kFewestVisits;
   /// Most misses folded in before a snapshot is published (bounds how stale it gets).
   int max_misses_per_snapshot = 64;
   /// When only visits and transitions changed (the ordering follows them), publish at most
@@ -225,6 +237,7 @@ class LearningController {
     Vec g;      ///< bound_size
     std::vector<int> previous;
     std::uint64_t epoch = 0;
+    std::uint64_t time = 0;  ///< the control thread's query count at this tick (>= 1)
   };
   /// One block of one database tick: a visit of `to` and, if from >= 0, a transition.
   struct TransitionRecord {
@@ -232,6 +245,7 @@ class LearningController {
     int from = -1;
     int to = -1;
     std::uint64_t epoch = 0;
+    std::uint64_t time = 0;  ///< as MissRecord::time
   };
   // Single-writer counters; the writer increments with a relaxed load and store.
   struct alignas(64) ControlCounters {
@@ -259,6 +273,7 @@ class LearningController {
   // Control thread only.
   Snapshot* current_ = nullptr;
   std::vector<int> previous_;  // per block: controller of the tick before this one
+  std::uint64_t clock_ = 0;    // queries so far: the time of Alg. 1's importance
 
   // Shared, lock-free.
   SpscRing<MissRecord> misses_;
