@@ -13,11 +13,15 @@ namespace epc::compiler {
 
 void outer_loop_parameters(const MpcProblem& p, const Vec& x, const Trajectory& traj, double t,
                            MpcParameters& out) {
+  // N + 1 samples: step k's input reference is the acceleration at t + k dt, its state
+  // reference the position and velocity one step later, so each sample serves two steps.
+  ReferenceSample now = traj.sample(t);
   for (int k = 0; k < p.N; ++k) {
-    const ReferenceSample ref = traj.sample(t + (k + 1) * p.dt);
-    out.r.segment<3>(6 * k) = ref.p - x.head<3>();
-    out.r.segment<3>(6 * k + 3) = ref.v - x.tail<3>();
-    out.uref.segment<3>(3 * k) = traj.sample(t + k * p.dt).a;
+    const ReferenceSample next = traj.sample(t + (k + 1) * p.dt);
+    out.r.segment<3>(6 * k) = next.p - x.head<3>();
+    out.r.segment<3>(6 * k + 3) = next.v - x.tail<3>();
+    out.uref.segment<3>(3 * k) = now.a;
+    now = next;
   }
   out.c.noalias() = p.A * x;
   out.c -= x;

@@ -278,24 +278,31 @@ ReferenceSample CsvTrajectory::sample(double t) const {
   const bool hold = !(t >= 0 && t <= duration_);  // NaN holds the start
   const double x = fit_->t0 + (t > duration_ ? duration_ : (t >= 0 ? t : 0.0));
   ReferenceSample r;
-  Vec out(3);
-  // Derivative `order` of a group from the highest given channel at or below it.
-  auto eval = [&](const std::optional<SmoothingSpline>* splines, int order) {
-    int base = order;
-    while (!splines[base]) --base;
-    splines[base]->evaluate(x, order - base, out);
-  };
-  Vec3* pos[5] = {&r.p, &r.v, &r.a, &r.j, &r.s};
-  for (int d = 0; d <= (hold ? 0 : 4); ++d) {
-    eval(fit_->position, d);
-    *pos[d] = out.head<3>();
-  }
-  if (fit_->yaw[0]) {
-    double* yaw[3] = {&r.yaw, &r.yaw_rate, &r.yaw_acc};
-    for (int d = 0; d <= (hold ? 0 : 2); ++d) {
-      eval(fit_->yaw, d);
-      *yaw[d] = out(0);
+  // Each group's derivatives come from the highest given channel at or below them; the orders
+  // one spline serves are evaluated in one pass (SmoothingSpline::evaluate_orders). No heap.
+  double out[(SmoothingSpline::kMaxOrder + 1) * 3];
+  auto eval = [&](const std::optional<SmoothingSpline>* splines, int last, double* dst,
+                  int width) {
+    for (int d = last; d >= 0;) {
+      int base = d;
+      while (!splines[base]) --base;
+      splines[base]->evaluate_orders(x, 0, d - base, out);
+      for (int k = base; k <= d; ++k)
+        for (int ch = 0; ch < width; ++ch) dst[k * width + ch] = out[(k - base) * width + ch];
+      d = base - 1;
     }
+  };
+  double pos[5 * 3];
+  const int last_p = hold ? 0 : 4;
+  eval(fit_->position, last_p, pos, 3);
+  Vec3* dst[5] = {&r.p, &r.v, &r.a, &r.j, &r.s};
+  for (int d = 0; d <= last_p; ++d) *dst[d] = Vec3(pos[3 * d], pos[3 * d + 1], pos[3 * d + 2]);
+  if (fit_->yaw[0]) {
+    double yaw[3];
+    const int last_y = hold ? 0 : 2;
+    eval(fit_->yaw, last_y, yaw, 1);
+    double* ydst[3] = {&r.yaw, &r.yaw_rate, &r.yaw_acc};
+    for (int d = 0; d <= last_y; ++d) *ydst[d] = yaw[d];
   }
   return r;
 }

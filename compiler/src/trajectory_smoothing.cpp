@@ -29,6 +29,7 @@ SmoothingSpline::SmoothingSpline(const std::vector<double>& t, const Mat& y, dou
   const double span = t1_ - t0_;
   segments_ = std::max(1, static_cast<int>(std::ceil(span * 8 * cutoff_hz)));
   h_ = span / segments_;
+  for (int j = 1; j <= kP; ++j) inv_span_[j] = 1.0 / (j * h_);
   const int nb = segments_ + kP;
 
   // Normal equations (B'B + lambda D4'D4) c = B'y. The matrix is symmetric with bandwidth
@@ -96,22 +97,41 @@ SmoothingSpline::SmoothingSpline(const std::vector<double>& t, const Mat& y, dou
 }
 
 void SmoothingSpline::evaluate(double t, int order, Vec& out) const {
+  out.resize(channels());
+  evaluate_orders(t, order, order, out.data());
+}
+
+void SmoothingSpline::evaluate_orders(double t, int first, int last, double* out) const {
   const double x = std::clamp(t, t0_, t1_);
-  const int m = interval(x), q = kP - order, nc = channels();
-  const Mat& c = coefficients_[order];
-  out.resize(nc);
-  // de Boor's algorithm on the q + 1 coefficients that act on interval m.
-  double d[kP + 1];
-  for (int ch = 0; ch < nc; ++ch) {
-    for (int j = 0; j <= q; ++j) d[j] = c(j + m - q, ch);
-    for (int r = 1; r <= q; ++r) {
-      for (int j = q; j >= r; --j) {
-        const double lo = knot(j + m - q), hi = knot(j + 1 + m - r);
-        const double alpha = (x - lo) / (hi - lo);
-        d[j] = (1 - alpha) * d[j - 1] + alpha * d[j];
-      }
+  const int m = interval(x), nc = channels();
+  // Cox-de Boor (The NURBS Book, A2.2), keeping every level: N[q][i] is the degree-q basis
+  // function N_{m-q+i,q}(x), i = 0..q. On uniform knots the denominator of level j is j h.
+  double N[kP + 1][kP + 1];
+  double left[kP + 1], right[kP + 1];
+  N[0][0] = 1;
+  for (int j = 1; j <= kP; ++j) {
+    left[j] = x - knot(m + 1 - j);
+    right[j] = knot(m + j) - x;
+    double saved = 0;
+    for (int r = 0; r < j; ++r) {
+      const double temp = N[j - 1][r] * inv_span_[j];
+      N[j][r] = saved + right[r + 1] * temp;
+      saved = left[j - r] * temp;
     }
-    out(ch) = d[q];
+    N[j][j] = saved;
+  }
+  // Derivative d is the degree-(kP - d) spline of coefficients_[d] (rows m - q .. m act on
+  // interval m): a dot product with that level of the triangle.
+  for (int d = first; d <= last; ++d) {
+    const int q = kP - d;
+    const Mat& c = coefficients_[static_cast<std::size_t>(d)];
+    const double* basis = N[q];
+    for (int ch = 0; ch < nc; ++ch) {
+      const double* col = c.data() + c.rows() * ch + (m - q);
+      double v = 0;
+      for (int i = 0; i <= q; ++i) v += basis[i] * col[i];
+      out[(d - first) * nc + ch] = v;
+    }
   }
 }
 

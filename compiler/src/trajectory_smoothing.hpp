@@ -33,14 +33,28 @@ class SmoothingSpline {
   /// Derivative `order` (0..kMaxOrder) of every channel at t, clamped to [t.front(),
   /// t.back()]. No allocation when `out` has the right size.
   void evaluate(double t, int order, Vec& out) const;
+  /// Derivatives first..last (0 <= first <= last <= kMaxOrder) of every channel at t, clamped
+  /// as evaluate(): out[(d - first) * channels() + ch]. One pass of the basis recursion serves
+  /// every order (the degree-(7 - d) basis that derivative d needs is a level of the degree-7
+  /// triangle), so a reference sample costs one recursion and a dot product per order and
+  /// channel. Allocates nothing; evaluate() gives the same numbers.
+  void evaluate_orders(double t, int first, int last, double* out) const;
   int channels() const { return static_cast<int>(coefficients_[0].cols()); }
   double knot_spacing() const { return h_; }
+  /// Knot j of the uniform sequence (knot(kDegree) is the first sample's time).
+  double knot(int j) const { return t0_ + (j - kDegree) * h_; }
+  /// Index m with knot(m) <= x < knot(m + 1), x clamped into the domain.
+  int interval(double x) const;
+  /// B-spline coefficients of derivative `order`, one column per channel (rows m - (7 - order)
+  /// .. m act on interval m).
+  const Mat& coefficients(int order) const {
+    return coefficients_[static_cast<std::size_t>(order)];
+  }
 
  private:
-  double knot(int j) const { return t0_ + (j - kDegree) * h_; }
-  int interval(double x) const;
 
   double t0_ = 0, t1_ = 0, h_ = 1;
+  double inv_span_[kDegree + 1] = {};  ///< 1 / (j h): every knot span of j intervals
   int segments_ = 1;
   /// coefficients_[d]: B-spline coefficients of the d-th derivative (degree 7 - d), rows
   /// d .. basis-1 used (the derivative of a B-spline drops the first coefficient).

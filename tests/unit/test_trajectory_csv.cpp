@@ -5,13 +5,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <random>
 #include <string>
 
+#include "../../compiler/src/trajectory_smoothing.hpp"
 #include "../../compiler/src/trajectory_yaml.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/compiler/trajectory_family.hpp"
@@ -142,6 +145,50 @@ TEST(CsvTrajectory, DerivativesAreExactDerivativesOfTheSmoothedPosition) {
     EXPECT_LT(((p.j - m.j) / (2 * e) - c.s).norm(), 1e-5 * (1 + c.s.norm())) << t;
     EXPECT_NEAR((p.yaw - m.yaw) / (2 * e), c.yaw_rate, 1e-6 * (1 + std::abs(c.yaw_rate)));
     EXPECT_NEAR((p.yaw_rate - m.yaw_rate) / (2 * e), c.yaw_acc, 1e-6 * (1 + std::abs(c.yaw_acc)));
+  }
+}
+
+// The one-pass evaluation against de Boor's algorithm (The NURBS Book, A3.1) run on each
+// derivative's own coefficients, at random times (inside, at and beyond the ends) of a noisy
+// three-channel fit: every order 0..4 agrees to rounding, and a sub-range of orders gives the
+// same numbers as the whole range.
+TEST(SmoothingSpline, OnePassEvaluationEqualsDeBoorAtEveryOrder) {
+  std::mt19937_64 rng(4242);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::vector<double> t;
+  for (int i = 0; i < 400; ++i) t.push_back(0.3 + 0.02 * i);
+  Mat y(400, 3);
+  for (int i = 0; i < 400; ++i)
+    for (int ch = 0; ch < 3; ++ch)
+      y(i, ch) = std::sin((ch + 1) * t[static_cast<std::size_t>(i)]) + noise(rng);
+  const SmoothingSpline spline(t, y, 2.0);
+  constexpr int P = SmoothingSpline::kDegree;
+  std::uniform_real_distribution<double> when(0.0, 8.8);
+  double all[5 * 3], sub[2 * 3];
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double x0 = trial == 0 ? t.front() : trial == 1 ? t.back() : when(rng);
+    spline.evaluate_orders(x0, 0, SmoothingSpline::kMaxOrder, all);
+    const double x = std::clamp(x0, t.front(), t.back());
+    const int m = spline.interval(x);
+    for (int d = 0; d <= SmoothingSpline::kMaxOrder; ++d) {
+      const int q = P - d;
+      const Mat& c = spline.coefficients(d);
+      double scale = 0;
+      for (int i = 0; i < c.rows(); ++i) scale = std::max(scale, c.row(i).cwiseAbs().maxCoeff());
+      for (int ch = 0; ch < 3; ++ch) {
+        double db[P + 1];
+        for (int j = 0; j <= q; ++j) db[j] = c(j + m - q, ch);
+        for (int r = 1; r <= q; ++r)
+          for (int j = q; j >= r; --j) {
+            const double lo = spline.knot(j + m - q), hi = spline.knot(j + 1 + m - r);
+            const double alpha = (x - lo) / (hi - lo);
+            db[j] = (1 - alpha) * db[j - 1] + alpha * db[j];
+          }
+        EXPECT_NEAR(all[d * 3 + ch], db[q], 1e-12 * scale) << "t " << x0 << " order " << d;
+      }
+    }
+    spline.evaluate_orders(x0, 2, 3, sub);
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(sub[k], all[6 + k]);
   }
 }
 
