@@ -1,13 +1,15 @@
-// The export's measurements on any outer-loop artifact (docs/RESULTS.md, "Embedded targets"):
-// the tests' recorded ticks flown on its problem, the C++ runtime's answers in double, the float
-// export on the host and on the Cortex-M4F board model, and what each costs. Not a test: an
-// opt-in target (cmake --build build/release --target export_bars).
+// The export's measurements on any artifact (docs/RESULTS.md, "Embedded targets"): for an
+// outer-loop database the tests' recorded ticks flown on its problem, for any other (full-state,
+// attitude) the tests' 6 000 ticks walking away from its witnesses; the C++ runtime's answers in
+// double, the float export on the host and on the Cortex-M4F board model, and what each costs.
+// Not a test: an opt-in target (cmake --build build/release --target export_bars).
 //
 //   export_bars ARTIFACT WORKDIR [DATABASE [MODE]]
 //
 // MODE contains "stress": 3000 independent random ticks far from any flight instead of the
 // recorded ones; "budget": the database's Markov-derived candidate budgets (candidate_budget =
-// cold_budget = -1), "budgetK": K checks per block (e.g. stress+budget16).
+// cold_budget = -1), "budgetK": K checks per block (e.g. stress+budget16); "guard": the guarded
+// float export too (docs/export.md, "Guarded checks").
 #include <cctype>
 #include <cstdio>
 #include <cstdlib>
@@ -33,7 +35,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::size_t index = 0;
-  if (argc > 3)
+  if (argc > 3 && argv[3][0] != '\0')  // "" or none: the first database
     while (index < loaded.databases.size() && loaded.databases[index].name != argv[3]) ++index;
   if (index == loaded.databases.size()) {
     std::fprintf(stderr, "export_bars: no such database\n");
@@ -41,13 +43,18 @@ int main(int argc, char** argv) {
   }
   std::string error;
   const std::unique_ptr<Database> db = Database::create(std::move(loaded.databases[index]), &error);
-  if (!db || db->data().model != "outer_loop") {
-    std::fprintf(stderr, "export_bars: %s\n",
-                 db ? "an outer-loop database is needed" : error.c_str());
+  if (!db) {
+    std::fprintf(stderr, "export_bars: %s\n", error.c_str());
     return 2;
   }
+  const bool outer = db->data().model == "outer_loop";
   const std::string mode = argc > 4 ? argv[4] : "";
   const bool stress = mode.find("stress") != std::string::npos;
+  if (stress && !outer) {
+    std::fprintf(stderr, "export_bars: stress ticks need an outer-loop database\n");
+    return 2;
+  }
+  const bool guard = mode.find("guard") != std::string::npos;
   QueryOptions options = export_query_options();
   const std::size_t b = mode.find("budget");
   if (b != std::string::npos) {
@@ -57,20 +64,21 @@ int main(int argc, char** argv) {
         k.empty() || !std::isdigit(static_cast<unsigned char>(k[0])) ? -1 : std::atoi(k.c_str());
     set_budgets(options, per_block, per_block, 0);
   }
-  const std::vector<Tick> ticks = stress ? stress_ticks(db->data().problem, 3000, 7)
-                                         : recorded_ticks(db->data().problem, 24, 900, 2026);
+  const std::vector<Tick> ticks = stress  ? stress_ticks(db->data().problem, 3000, 7)
+                                  : outer ? recorded_ticks(db->data().problem, 24, 900, 2026)
+                                          : witness_ticks(*db, 6000, 20, 0.01, 11);
   const std::vector<Answer> runtime = runtime_answers(*db, ticks, options);
   const int nu = db->layout().nu, blocks = static_cast<int>(db->blocks().blocks.size());
   const double range = (db->input_upper() - db->input_lower()).maxCoeff();
 
   // The export of each precision on the host.
-  for (const auto precision :
-       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
-    const bool single = precision == compiler::ExportPrecision::kFloat;
-    const std::string d = dir + (single ? "/float" : "/double");
+  for (int variant = 0; variant < (guard ? 3 : 2); ++variant) {
+    const bool single = variant > 0, guarded = variant == 2;
+    const std::string d = dir + (guarded ? "/float_guard" : single ? "/float" : "/double");
     compiler::ExportOptions o;
     o.name = "epcx";
-    o.precision = precision;
+    o.precision = single ? compiler::ExportPrecision::kFloat : compiler::ExportPrecision::kDouble;
+    o.guard = guarded;
     compiler::CExport e;
     std::filesystem::create_directories(d);
     if (!compiler::generate_c_export(*db, o, &e, &error) ||
@@ -80,25 +88,38 @@ int main(int argc, char** argv) {
     }
     std::printf(
         "%s export: %ld oriented controllers, static data %llu bytes (tables %llu, Markov "
-        "%llu, blocks %llu, fallback %llu), workspace about %llu bytes\n",
-        single ? "float" : "double", e.summary.oriented_controllers,
-        static_cast<unsigned long long>(e.summary.data_bytes),
+        "%llu, blocks %llu, fallback %llu, guard %llu), workspace about %llu bytes\n",
+        guarded  ? "guarded float"
+        : single ? "float"
+                 : "double",
+        e.summary.oriented_controllers, static_cast<unsigned long long>(e.summary.data_bytes),
         static_cast<unsigned long long>(e.summary.table_bytes),
         static_cast<unsigned long long>(e.summary.markov_bytes),
         static_cast<unsigned long long>(e.summary.block_bytes),
         static_cast<unsigned long long>(e.summary.fallback_bytes),
+        static_cast<unsigned long long>(e.summary.guard_bytes),
         static_cast<unsigned long long>(e.summary.workspace_bytes));
     const std::string c = compile_host_harness(d);
     std::vector<Answer> host;
+    long rechecks = 0;
     const std::string rr =
-        c.empty() ? replay_host(d, ticks, single ? 4 : 8, nu, blocks, &host, options) : c;
+        c.empty() ? replay_host(d, ticks, single ? 4 : 8, nu, blocks, &host, options, &rechecks)
+                  : c;
     if (!rr.empty()) {
       std::fprintf(stderr, "export_bars: %s\n", rr.c_str());
       return 1;
     }
     const Comparison cmp = compare(runtime, host);
-    print(single ? "host float export vs double runtime" : "host double export vs double runtime",
+    print(guarded  ? "host guarded float export vs double runtime"
+          : single ? "host float export vs double runtime"
+                   : "host double export vs double runtime",
           cmp);
+    long checks = 0;
+    for (const Answer& a : host) checks += a.candidates;
+    std::printf("  decisions equal on %.3f %% of the ticks; %ld checks, %ld decided in double\n",
+                100.0 * static_cast<double>(cmp.ticks - cmp.decision_differs) /
+                    static_cast<double>(std::max(1L, cmp.ticks)),
+                checks, rechecks);
     std::printf("  max |du| / command range %.3g (same decision %.3g)\n", cmp.max_abs_error / range,
                 cmp.max_abs_error_same / range);
     if (!single) continue;

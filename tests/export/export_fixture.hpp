@@ -290,7 +290,7 @@ inline bool write_ticks(const std::string& path, const std::vector<Tick>& ticks,
 /// 20000-instruction loop and of an empty measurement.
 inline bool read_results(const std::string& path, int real_size, int nu, int blocks,
                          std::vector<Answer>* out, std::uint32_t calibration[2] = nullptr,
-                         std::uint32_t* stack_bytes = nullptr) {
+                         std::uint32_t* stack_bytes = nullptr, long* rechecks = nullptr) {
   std::ifstream f(path, std::ios::binary);
   std::uint32_t h[8];
   if (!f.read(reinterpret_cast<char*>(h), sizeof h)) return false;
@@ -328,10 +328,11 @@ inline bool read_results(const std::string& path, int real_size, int nu, int blo
     a.used.assign(ints.begin() + 6, ints.end());
     out->push_back(std::move(a));
   }
-  std::uint32_t trailer[2];
+  std::uint32_t trailer[3];
   if (!f.read(reinterpret_cast<char*>(trailer), sizeof trailer) || trailer[0] != 0x53435045u)
     return false;
   if (stack_bytes) *stack_bytes = trailer[1];
+  if (rechecks) *rechecks = static_cast<long>(trailer[2]);
   return true;
 }
 
@@ -451,15 +452,17 @@ inline int run(const std::string& command) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
 }
 
-/// Generates the export of `db` named epcx into `dir` (created). Empty or why not.
+/// Generates the export of `db` named epcx into `dir` (created), with guarded checks when
+/// `guard` (float only). Empty or why not.
 inline std::string export_to(const Database& db, compiler::ExportPrecision precision,
-                             const std::string& dir) {
+                             const std::string& dir, bool guard = false) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   compiler::ExportOptions o;
   o.name = "epcx";
   o.precision = precision;
   o.provenance = "tests/export";
+  o.guard = guard;
   compiler::CExport e;
   std::string error;
   if (!compiler::generate_c_export(db, o, &e, &error)) return error;
@@ -497,11 +500,12 @@ inline std::string compile_host_harness(const std::string& dir) {
 /// Empty, or what failed.
 inline std::string replay_host(const std::string& dir, const std::vector<Tick>& ticks,
                                int real_size, int nu, int blocks, std::vector<Answer>* out,
-                               const QueryOptions& options = export_query_options()) {
+                               const QueryOptions& options = export_query_options(),
+                               long* rechecks = nullptr) {
   if (!write_ticks(dir + "/ticks.bin", ticks, real_size, options)) return "cannot write the ticks";
   if (run(dir + "/harness " + dir + "/ticks.bin " + dir + "/results.bin") != 0)
     return "the harness failed";
-  if (!read_results(dir + "/results.bin", real_size, nu, blocks, out))
+  if (!read_results(dir + "/results.bin", real_size, nu, blocks, out, nullptr, nullptr, rechecks))
     return "cannot read the results";
   return {};
 }

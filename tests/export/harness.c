@@ -13,8 +13,8 @@
  * counter ticks of a 20000-instruction loop and of an empty measurement), then per tick u0 (nu
  * reals), 6 + blocks int32 (status, candidates_checked, blocks_hit, fallback_iterations,
  * clamped_bounds, rejected_field, the controller of each block or -1) and the uint32 counter ticks
- * of the query, and a trailer of 2 uint32 (magic "EPCS", the deepest stack use in bytes; 0 on the
- * host). */
+ * of the query, and a trailer of 3 uint32 (magic "EPCS", the deepest stack use in bytes (0 on the
+ * host), the checks a guarded export decided in double over the run). */
 #include <stdint.h>
 
 #include "epcx.h"
@@ -65,7 +65,7 @@ static epcx_real values[PARAMS];
 static int32_t run(const char* ticks_path, const char* results_path) {
   uint32_t header[8];
   uint32_t out_header[8];
-  uint32_t t, ticks;
+  uint32_t t, ticks, rechecks = 0u;
   int32_t rc = 0;
   epcx_options options = epcx_default_options();
   IO_HANDLE in = IO_OPEN(ticks_path, 0);
@@ -124,6 +124,7 @@ static int32_t run(const char* ticks_path, const char* results_path) {
     before = cycle_counter();
     r = epcx_query(&ws, &p, &options, u0);
     after = cycle_counter();
+    rechecks += (uint32_t)r.rechecks;
     count = (before - after) & 0xFFFFFFu; /* SysTick counts down, 24 bits */
     ints[0] = r.status;
     ints[1] = r.candidates_checked;
@@ -137,8 +138,8 @@ static int32_t run(const char* ticks_path, const char* results_path) {
       rc = 1;
   }
   {
-    /* Trailer: the deepest stack use of the run (target only; 0 on the host). */
-    const uint32_t trailer[2] = {0x53435045u, stack_high_water()};
+    /* Trailer: the deepest stack use of the run (target only; 0 on the host), the rechecks. */
+    const uint32_t trailer[3] = {0x53435045u, stack_high_water(), rechecks};
     if (rc == 0 && !IO_WRITE(out, trailer, sizeof trailer)) rc = 1;
   }
   IO_CLOSE(in);

@@ -122,18 +122,29 @@ TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
   const std::vector<Answer> runtime = runtime_answers(*db, ticks, export_query_options());
   const int nu = db->layout().nu, blocks = static_cast<int>(db->blocks().blocks.size());
   const double range = (db->input_upper() - db->input_lower()).maxCoeff();
-  for (const auto precision :
-       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
-    const bool single = precision == compiler::ExportPrecision::kFloat;
-    const std::string d = dir + (single ? "/float" : "/double");
-    ASSERT_EQ(export_to(*db, precision, d), "");
+  struct Variant {
+    compiler::ExportPrecision precision;
+    bool guard;
+    const char* name;
+  };
+  for (const Variant& v : {Variant{compiler::ExportPrecision::kDouble, false, "double"},
+                           Variant{compiler::ExportPrecision::kFloat, false, "float"},
+                           Variant{compiler::ExportPrecision::kFloat, true, "float_guard"}}) {
+    const bool single = v.precision == compiler::ExportPrecision::kFloat;
+    const std::string d = dir + "/" + v.name;
+    ASSERT_EQ(export_to(*db, v.precision, d, v.guard), "");
     ASSERT_EQ(compile_host_harness(d), "");
     std::vector<Answer> c;
-    ASSERT_EQ(replay_host(d, ticks, single ? 4 : 8, nu, blocks, &c), "");
+    long rechecks = 0;
+    ASSERT_EQ(
+        replay_host(d, ticks, single ? 4 : 8, nu, blocks, &c, export_query_options(), &rechecks),
+        "");
     const Comparison cmp = compare(runtime, c);
-    print(single ? "full-state float export vs runtime" : "full-state double export vs runtime",
-          cmp);
-    std::printf("  max |du| / command range %.3g\n", cmp.max_abs_error_same / range);
+    print(("full-state " + std::string(v.name) + " export vs runtime").c_str(), cmp);
+    long checks = 0;
+    for (const Answer& a : c) checks += a.candidates;
+    std::printf("  max |du| / command range %.3g; %ld checks, %ld decided in double\n",
+                cmp.max_abs_error_same / range, checks, rechecks);
     EXPECT_GT(cmp.database_ticks, cmp.ticks / 10);
     EXPECT_GT(cmp.fallback_ticks, cmp.ticks / 10);
     if (!single) {
@@ -142,11 +153,19 @@ TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
       EXPECT_EQ(cmp.controllers_differ, 0);
       EXPECT_EQ(cmp.counters_differ, 0);
       EXPECT_LE(cmp.max_abs_error, 1e-12);
-    } else {
-      // Single precision is not enough for the 12-state model at the outer loop's bars
+    } else if (!v.guard) {
+      // Plain single precision is not enough for the 12-state model at the outer loop's bars
       // (docs/export.md, "Precision"): about 1 % of these ticks, all next to a region's
       // boundary, fail a check in float that passes in double.
+      EXPECT_EQ(rechecks, 0);
       EXPECT_LE(static_cast<double>(cmp.decision_differs), 0.02 * static_cast<double>(cmp.ticks));
+      EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
+    } else {
+      // Guarded checks (docs/export.md, "Guarded checks"): the double runtime's decisions on at
+      // least 99.9 % of the ticks, a few of the checks decided in double.
+      print_differences(runtime, c, cmp);
+      EXPECT_LE(static_cast<double>(cmp.decision_differs), 1e-3 * static_cast<double>(cmp.ticks));
+      EXPECT_GT(rechecks, 0);
       EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
     }
   }
@@ -181,11 +200,14 @@ namespace {
 TEST(ExportHost, CompilesCleanlyAndImportsOnlyMath) {
   const Replay& r = replay();
   ASSERT_TRUE(r.db);
-  for (const auto precision :
-       {compiler::ExportPrecision::kDouble, compiler::ExportPrecision::kFloat}) {
-    const bool single = precision == compiler::ExportPrecision::kFloat;
-    const std::string dir = work(single ? "clean_float" : "clean_double");
-    ASSERT_EQ(export_to(*r.db, precision, dir), "");
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool single = variant > 0, guarded = variant == 2;
+    const auto precision =
+        single ? compiler::ExportPrecision::kFloat : compiler::ExportPrecision::kDouble;
+    const std::string dir = work(guarded  ? "clean_float_guard"
+                                 : single ? "clean_float"
+                                          : "clean_double");
+    ASSERT_EQ(export_to(*r.db, precision, dir, guarded), "");
     const std::string strict = std::string(strict_c_flags()) +
                                " -O2 -fno-pic -Wconversion -Wshadow -Wstrict-prototypes "
                                "-Wmissing-prototypes -Wcast-qual -Wundef" +
@@ -275,6 +297,14 @@ TEST(ExportCli, WritesTheFilesAndRefusesBadInput) {
   EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --name 9lives" + log), 2);
   EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --name int" + log), 2);
   EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --precision half" + log), 2);
+  EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/e --guard" + log), 2);
+  EXPECT_NE(file_text(dir + "/out.txt").find("--guard needs --precision float"), std::string::npos);
+  ASSERT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir +
+                "/g --name epcx --precision float --guard" + log),
+            0)
+      << file_text(dir + "/out.txt");
+  EXPECT_NE(file_text(dir + "/out.txt").find("guarded checks"), std::string::npos);
+  EXPECT_NE(file_text(dir + "/g/epcx.h").find("#define EPCX_GUARD 1"), std::string::npos);
   EXPECT_EQ(run(epc + " export " + dir + "/missing.h5 -o " + dir + "/e" + log), 2);
   EXPECT_EQ(run(epc + " export " + dir + "/one.h5 -o " + dir + "/one.h5" + log), 2);
   EXPECT_FALSE(std::filesystem::exists(dir + "/e"));

@@ -36,16 +36,26 @@ bool have_tool(const std::string& tool) {
   return false;
 }
 
-TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
+// The float export, plain and with guarded checks (whose double checks run in libgcc's software
+// double on the target).
+void cortex_m4_equals_the_host(bool guard) {
   if (!have_tool("arm-none-eabi-gcc") || !have_tool("qemu-system-arm")) return;
   const Replay& r = replay();
   ASSERT_TRUE(r.db);
-  const std::string dir = work("m4");
-  ASSERT_EQ(export_to(*r.db, compiler::ExportPrecision::kFloat, dir), "");
+  const std::string dir = work(guard ? "m4_guard" : "m4");
+  ASSERT_EQ(export_to(*r.db, compiler::ExportPrecision::kFloat, dir, guard), "");
   // The host's float answers first.
   ASSERT_EQ(compile_host_harness(dir), "");
   std::vector<Answer> host;
-  ASSERT_EQ(replay_host(dir, r.ticks, 4, r.nu(), r.blocks(), &host), "");
+  long rechecks = 0;
+  ASSERT_EQ(
+      replay_host(dir, r.ticks, 4, r.nu(), r.blocks(), &host, export_query_options(), &rechecks),
+      "");
+  if (guard) {
+    EXPECT_GT(rechecks, 0);
+  } else {
+    EXPECT_EQ(rechecks, 0);
+  }
   // Cross-compiled, linked without a C library, run on the board model over the ticks that
   // replay_host wrote into dir/ticks.bin.
   const CortexM4Run m4run = run_cortex_m4(dir, r.nu(), r.blocks(), 240);
@@ -68,7 +78,10 @@ TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
   EXPECT_EQ(differ, 0);
   // Against the C++ runtime in double: the float bars of the host test.
   const Comparison cmp = compare(r.runtime, m4);
-  print("cortex-m4f vs double runtime", cmp);
+  print(guard ? "guarded cortex-m4f vs double runtime" : "cortex-m4f vs double runtime", cmp);
+  if (guard) {
+    EXPECT_EQ(cmp.decision_differs, 0);
+  }
   const double range = (r.db->input_upper() - r.db->input_lower()).maxCoeff();
   EXPECT_LE(static_cast<double>(cmp.decision_differs), 1e-3 * static_cast<double>(cmp.ticks));
   EXPECT_LE(cmp.max_abs_error_same, 1e-5 * range);
@@ -89,8 +102,16 @@ TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
   EXPECT_LT(in.max, 5e6);
   std::printf(
       "%s; max relative error against the double runtime %.3g (of the command range "
-      "%.3g)\n",
-      describe(m4run, in).c_str(), max_rel, cmp.max_abs_error_same / range);
+      "%.3g); %ld checks decided in double\n",
+      describe(m4run, in).c_str(), max_rel, cmp.max_abs_error_same / range, rechecks);
+}
+
+TEST(ExportTarget, CortexM4FUnderQemuEqualsTheHost) {
+  cortex_m4_equals_the_host(false);
+}
+
+TEST(ExportTarget, CortexM4FGuardedUnderQemuEqualsTheHost) {
+  cortex_m4_equals_the_host(true);
 }
 
 // The runtime core's sources the query path needs (the rest is built only when linking shows

@@ -1,4 +1,5 @@
-// `epc export DB.h5 -o DIR [--name NAME] [--precision double|float] [--database NAME] [--cpp]`:
+// `epc export DB.h5 -o DIR [--name NAME] [--precision double|float] [--guard] [--database NAME]
+// [--cpp]`:
 // one database of an artifact as dependency-free C99 (DIR/NAME.h, NAME.c, NAME_data.c) for a
 // flight controller, and with --cpp as C++ source for the runtime (docs/export.md). Exit 0, 2 when
 // the artifact or an option is unusable, 1 when a file cannot be written.
@@ -21,6 +22,7 @@ struct ExportCliOptions {
   std::string precision = "double";
   std::string database;
   bool cpp = false;
+  bool guard = false;
 };
 ExportCliOptions g_export;
 
@@ -29,6 +31,10 @@ int run_export(const ExportCliOptions& o) {
   const std::string bad_name = compiler::check_export_name(o.name);
   if (!bad_name.empty()) {
     std::fprintf(stderr, "%s: --name '%s': %s\n", cmd, o.name.c_str(), bad_name.c_str());
+    return 2;
+  }
+  if (o.guard && o.precision != "float") {
+    std::fprintf(stderr, "%s: --guard needs --precision float\n", cmd);
     return 2;
   }
   io::LoadResult loaded = io::read_artifact(o.file);
@@ -73,6 +79,7 @@ int run_export(const ExportCliOptions& o) {
   eo.name = o.name;
   eo.precision = o.precision == "float" ? compiler::ExportPrecision::kFloat
                                         : compiler::ExportPrecision::kDouble;
+  eo.guard = o.guard;
   eo.provenance = std::filesystem::path(o.file).filename().string() + ", database '" + db_name +
                   "', schema " + loaded.schema_version + ", written by " + loaded.generator;
   compiler::CExport e;
@@ -86,9 +93,9 @@ int run_export(const ExportCliOptions& o) {
     return 1;
   }
   const compiler::ExportSummary& s = e.summary;
-  std::printf("epc export: database '%s' of %s -> %s/{%s.h,%s.c,%s_data.c} (%s)\n", db_name.c_str(),
-              o.file.c_str(), o.out_dir.c_str(), o.name.c_str(), o.name.c_str(), o.name.c_str(),
-              o.precision.c_str());
+  std::printf("epc export: database '%s' of %s -> %s/{%s.h,%s.c,%s_data.c} (%s%s)\n",
+              db_name.c_str(), o.file.c_str(), o.out_dir.c_str(), o.name.c_str(), o.name.c_str(),
+              o.name.c_str(), o.precision.c_str(), o.guard ? ", guarded checks" : "");
   std::printf("  %d blocks, %d tables, %ld stored controllers (%ld oriented), %d fallback blocks\n",
               s.blocks, s.tables, s.entries, s.oriented_controllers, s.fallback_blocks);
   std::printf(
@@ -97,6 +104,9 @@ int run_export(const ExportCliOptions& o) {
       static_cast<unsigned long long>(s.markov_bytes),
       static_cast<unsigned long long>(s.block_bytes),
       static_cast<unsigned long long>(s.fallback_bytes));
+  if (o.guard)
+    std::printf("  and %llu bytes of residuals for the guarded checks' double evaluation\n",
+                static_cast<unsigned long long>(s.guard_bytes));
   if (o.cpp)
     std::printf("  and %s/%s_database.cpp for the C++ runtime\n", o.out_dir.c_str(),
                 o.name.c_str());
@@ -124,6 +134,10 @@ void register_export(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--database", g_export.database,
                   "Database of the artifact to export (needed when it holds several)");
+  sub->add_flag("--guard", g_export.guard,
+                "Float only: guarded checks, a check within its rounding band of a decision is "
+                "taken in double (the double runtime's hit/miss decisions; twice the flash of "
+                "the laws and tables)");
   sub->add_flag("--cpp", g_export.cpp,
                 "Also write NAME_database.cpp: the database as C++ source for the epc runtime on "
                 "targets without HDF5");

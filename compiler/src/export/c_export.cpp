@@ -189,7 +189,7 @@ FallbackSetup fallback_setup(const Mat& H, const Mat& Gamma, const std::vector<i
 
 // ---- the data file: named static const arrays, identical ones merged -----------------------
 
-enum class Part { kTables, kMarkov, kBlocks, kFallback, kGlobal };
+enum class Part { kTables, kMarkov, kBlocks, kFallback, kGlobal, kGuard };
 
 class DataWriter {
  public:
@@ -211,6 +211,21 @@ class DataWriter {
   std::string reals(const std::string& name, const Mat& m, Part part) {
     return reals(name, std::vector<double>(m.data(), m.data() + m.size()), part);
   }
+  /// A guarded float export's residuals: lo_i = float(v_i - double(float(v_i))), so that
+  /// double(hi_i) + double(lo_i) is v_i to about 2^-48 relative. "0" when there is no guard.
+  std::string residuals(const std::string& name, const std::vector<double>& v) {
+    if (!guard || v.empty()) return "0";
+    std::vector<double> lo(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const double hi = static_cast<double>(static_cast<float>(v[i]));
+      lo[i] = std::isfinite(hi) ? v[i] - hi : 0.0;
+    }
+    return reals(name, lo, Part::kGuard);
+  }
+  std::string residuals(const std::string& name, const Mat& m) {
+    return residuals(name, std::vector<double>(m.data(), m.data() + m.size()));
+  }
+  bool guard = false;
   std::string reals(const std::string& name, const Vec& v, Part part) {
     return reals(name, std::vector<double>(v.data(), v.data() + v.size()), part);
   }
@@ -294,11 +309,14 @@ std::string define(const std::string& U, const std::string& name, long value) {
 
 }  // namespace c_export_detail
 
-ExportTolerances export_tolerances(ExportPrecision precision) {
+ExportTolerances export_tolerances(ExportPrecision precision, bool guard) {
   ExportTolerances t;
   if (precision == ExportPrecision::kFloat) {
-    t.primal = 1e-5;
-    t.dual = 1e-5;
+    // Guarded: the checks decide at the runtime's tolerances (their rounding is bounded and a
+    // decision inside the bound is taken in double); otherwise scaled to float rounding.
+    t.primal = guard ? 1e-9 : 1e-5;
+    t.dual = guard ? 1e-9 : 1e-5;
+    t.rounding_tol = 1e-5;
     t.qp_feasibility = 1e-5;
     t.qp_dependency = 1e-4;
     t.qp_stationarity = 1e-3;
@@ -335,7 +353,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   if (!why.empty()) return fail("export name '" + options.name + "': " + why);
   const std::string P = options.name, U = upper(options.name);
   const bool single = options.precision == ExportPrecision::kFloat;
-  const ExportTolerances tol = export_tolerances(options.precision);
+  if (options.guard && !single) return fail("guarded checks are for a float export");
+  const bool guard = options.guard;
+  const ExportTolerances tol = export_tolerances(options.precision, guard);
   const ParameterLayout& L = db.layout();
   const BlockStructure& bs = db.blocks();
   const FallbackProblem& fp = db.fallback();
@@ -394,6 +414,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   if (max_m > 32767 || fb_max_m > 32767) return fail("a block has more than 32767 constraint rows");
 
   DataWriter w(P, single);
+  w.guard = guard;
   const auto [idx_t, idx_s] = signed_type(-1, max_index);
   const auto [off_t, off_s] = unsigned_type(max_offset);
   const auto [ctrl_t, ctrl_s] = unsigned_type(max_oriented - 1);
@@ -416,13 +437,14 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     const std::string ar = w.idx(s + "active_rows", tb.active_rows, Part::kTables);
     const std::string mo = w.off(s + "matrix_offsets", tb.matrix_offsets, Part::kTables);
     const std::string mm = w.reals(s + "matrices", tb.matrices, Part::kTables);
+    const std::string ml = w.residuals(s + "matrices_lo", tb.matrices);
     const std::string oo = w.off(s + "omega_offsets", tb.omega_offsets, Part::kMarkov);
     const std::string om = w.ctrl(s + "omega", tb.omega, Part::kMarkov);
     const std::string co = w.ctrl(s + "cold_order", tb.cold_order, Part::kMarkov);
     tables << "  {" << tb.entries() << ", " << tb.oriented() << ", " << (tb.symmetric() ? 1 : 0)
            << ", " << db.candidate_budget(t) << ", " << db.cold_budget(t) << ", " << mirror << ", "
-           << ao << ", " << ar << ", " << mo << ", " << mm << ", " << oo << ", " << om << ", " << co
-           << "},\n";
+           << ao << ", " << ar << ", " << mo << ", " << mm << ", " << ml << ", " << oo << ", " << om
+           << ", " << co << "},\n";
   }
   tables << "};\n";
 
@@ -444,11 +466,35 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
         }
       gam_ptr.push_back(static_cast<long>(gam_col.size()));
     }
-    blocks << "  {" << qp.n() << ", " << qp.m() << ", "
-           << static_cast<int>(qp.theta_columns().size()) << ", " << qp.nu_first() << ", "
-           << bs.blocks[static_cast<std::size_t>(b)].table << ", "
-           << static_cast<int>(sw.row.size()) << ",\n   "
-           << w.idx(s + "vars", qp.vars(), Part::kBlocks) << ", "
+    // The guard's band (docs/export.md, "Guarded checks"): every quantity v of a check is a
+    // sum of products with stored data, and its float value is within k_v u m_v of the exact
+    // value on the rounded parameters, m_v its evaluation with absolute values and k_v the
+    // roundings along its longest path (one per term and one per stored factor, plus the
+    // k of its inputs).
+    const int table = bs.blocks[static_cast<std::size_t>(b)].table;
+    int max_na = 0, max_gt = 0, max_gam = 0;
+    {
+      const ControllerTableData& tb = data.tables[static_cast<std::size_t>(table)];
+      for (std::size_t e = 0; e + 1 < tb.active_offsets.size(); ++e)
+        max_na =
+            std::max(max_na, static_cast<int>(tb.active_offsets[e + 1] - tb.active_offsets[e]));
+      for (std::size_t i = 0; i + 1 < bt.ptr.size(); ++i)
+        max_gt = std::max(max_gt, static_cast<int>(bt.ptr[i + 1] - bt.ptr[i]));
+      for (std::size_t i = 0; i + 1 < gam_ptr.size(); ++i)
+        max_gam = std::max(max_gam, static_cast<int>(gam_ptr[i + 1] - gam_ptr[i]));
+    }
+    const int nc = static_cast<int>(qp.theta_columns().size());
+    const int k_unc = nc + 1, k_gam = max_gt + 2;
+    const int k_s = std::max(k_unc, k_gam) + max_gam + 2;
+    const int k_lambda = k_s + max_na + 1;
+    const int k_plan = k_lambda + max_na + 2;
+    const int k_sweep = k_plan + qp.n() + 1;
+    const int k_check = std::max(k_lambda + 1, std::max(k_sweep, k_gam) + 2);
+    // 1.25: the second-order terms (k u < 1e-3 here) and the float rounding of m itself.
+    const double band = guard ? 1.25 * k_check * std::ldexp(1.0, -24) : 0.0;
+    blocks << "  {" << qp.n() << ", " << qp.m() << ", " << nc << ", " << qp.nu_first() << ", "
+           << table << ", " << static_cast<int>(sw.row.size()) << ", " << real_literal(band, single)
+           << ",\n   " << w.idx(s + "vars", qp.vars(), Part::kBlocks) << ", "
            << w.idx(s + "theta_cols", qp.theta_columns(), Part::kBlocks) << ", "
            << w.reals(s + "K", qp.K(), Part::kBlocks) << ",\n   "
            << w.idx(s + "g_index", qp.rows(), Part::kBlocks) << ", "
@@ -464,7 +510,11 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
            << w.idx(s + "sw_base", sw.base, Part::kBlocks) << ", "
            << w.off(s + "sw_ptr", sw.ptr, Part::kBlocks) << ", "
            << w.idx(s + "sw_col", sw.col, Part::kBlocks) << ", "
-           << w.reals(s + "sw_val", sw.val, Part::kBlocks) << "},\n";
+           << w.reals(s + "sw_val", sw.val, Part::kBlocks) << ",\n   "
+           << w.residuals(s + "K_lo", qp.K()) << ", " << w.residuals(s + "gt_val_lo", bt.val)
+           << ", " << w.residuals(s + "gam_val_lo", gam_val) << ", "
+           << w.residuals(s + "W_lo", qp.W()) << ", " << w.residuals(s + "sw_val_lo", sw.val)
+           << "},\n";
   }
   blocks << "};\n";
 
@@ -537,8 +587,8 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   const std::string g_A = w.reals("model_A", prob.A, Part::kGlobal);
   const std::string g_sx = w.reals("state_row_x", state_rows, Part::kGlobal);
   const std::string g_gx = w.reals("gx_nominal", prob.stacked_gx(), Part::kGlobal);
-  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (5 * 4 + 8 * ps), Part::kTables);
-  w.raw(blocks.str(), static_cast<std::uint64_t>(nblocks) * (6 * 4 + 15 * ps), Part::kBlocks);
+  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (5 * 4 + 9 * ps), Part::kTables);
+  w.raw(blocks.str(), static_cast<std::uint64_t>(nblocks) * (6 * 4 + rs + 20 * ps), Part::kBlocks);
   w.raw(fallbacks.str(), static_cast<std::uint64_t>(nfb) * (6 * 4 + rs + 14 * ps), Part::kFallback);
   std::ostringstream dbs;
   dbs << "const " << P << "_database " << P << "_db = {blocks_, tables_, "
@@ -598,6 +648,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   tol_define("QP_DEPENDENCY_TOL", tol.qp_dependency);
   tol_define("QP_STATIONARITY_TOL", tol.qp_stationarity);
   tol_define("EPS", tol.eps);
+  tol_define("ROUNDING_TOL", tol.rounding_tol);
+  h << "/* 1: guarded checks (float evaluation, a double check within the rounding band). */\n"
+    << define(U, "GUARD", guard ? 1 : 0);
   h << "\n/* How a tick was answered (the runtime's QueryStatus). */\n"
     << "#define " << U << "_STATUS_DATABASE 0    /* every block: a stored controller, the exact "
     << "MPC command */\n"
@@ -635,6 +688,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  int32_t fallback_iterations; /* add/drop steps of the fallback QPs */\n"
     << "  int32_t clamped_bounds;      /* gu entries looser than nominal, replaced by it */\n"
     << "  int32_t rejected_field;      /* " << U << "_FIELD_* */\n"
+    << "  int32_t rechecks;            /* guarded checks decided in double (" << U << "_GUARD) */\n"
     << "} " << P << "_result;\n\n";
   // Workspace.
   const long NA = fb_max_na, FM = fb_max_m;
@@ -673,8 +727,15 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  int32_t has_last;\n"
     << "  int16_t rows[" << max_n << "];\n"
     << "  uint8_t active_mask[" << max_m << "], checked[" << (max_oriented + 7) / 8
-    << "], fallback_done[" << at_least_1(nfb) << "];\n"
-    << "} " << P << "_workspace;\n\n";
+    << "], fallback_done[" << at_least_1(nfb) << "];\n";
+  if (guard)
+    h << "  /* The guard: magnitudes of the float check, the double check of one block. */\n"
+      << "  " << P << "_real m_u_unc[" << max_n << "], m_gam[" << max_m << "], m_s[" << max_n
+      << "], m_lambda[" << max_n << "], m_u[" << max_n << "], m_y[" << max_sweep + 1 << "];\n"
+      << "  double d_u_unc[" << max_n << "], d_gam[" << max_m << "], d_s[" << max_n
+      << "], d_lambda[" << max_n << "], d_u[" << max_n << "], d_y[" << max_sweep + 1 << "];\n"
+      << "  int32_t d_ready; /* the double U_unc and bounds of the current block are set */\n";
+  h << "} " << P << "_workspace;\n\n";
   const std::uint64_t fb_state =
       rs * static_cast<std::uint64_t>(2 * NA * NA + 9 * NA + 2 * FM + 1) +
       2 * static_cast<std::uint64_t>(2 * NA + 1 + FM) + 2 * static_cast<std::uint64_t>(FM) + 20;
@@ -686,7 +747,8 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
       fb_state * static_cast<std::uint64_t>(at_least_1(nfb)) +
       4 * static_cast<std::uint64_t>(2 * at_least_1(nblocks) + 1) +
       2 * static_cast<std::uint64_t>(max_n) +
-      static_cast<std::uint64_t>(max_m + (max_oriented + 7) / 8 + at_least_1(nfb));
+      static_cast<std::uint64_t>(max_m + (max_oriented + 7) / 8 + at_least_1(nfb)) +
+      (guard ? static_cast<std::uint64_t>(rs + 8) * (5 * max_n + max_m + max_sweep + 1) + 4 : 0);
   h << "/* Sets up a workspace (once, before the first tick). No allocation. */\n"
     << "void " << P << "_workspace_init(" << P << "_workspace* ws);\n"
     << "/* Zero references, c and uref; the nominal bounds gx, gu. */\n"
@@ -719,12 +781,14 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  const " << P << "_idx* active_rows;     /* rows of each entry, local to the block */\n"
     << "  const " << P << "_off* matrix_offsets;  /* entries + 1 */\n"
     << "  const " << P << "_real* matrices;       /* M_a = (Gamma_a H^-1 Gamma_a')^-1, na x na */\n"
+    << "  const " << P << "_real* matrices_lo;    /* the guard's residuals of M_a, or 0 */\n"
     << "  const " << P << "_off* omega_offsets;   /* oriented + 1 */\n"
     << "  const " << P << "_ctrl* omega;          /* Markov successors, most frequent first */\n"
     << "  const " << P << "_ctrl* cold_order;     /* oriented, most visited first */\n"
     << "} " << P << "_table;\n\n"
     << "typedef struct {\n"
     << "  int32_t n, m, nc, nu_first, table, nsweep;\n"
+    << "  " << P << "_real band;         /* the guard's rounding band per unit magnitude */\n"
     << "  const " << P << "_idx* vars;       /* n: decision variables (first nu_first: u_0) */\n"
     << "  const " << P << "_idx* theta_cols; /* nc: entries of theta the block reads */\n"
     << "  const " << P << "_real* K;         /* n x nc: U_unc = K theta_b */\n"
@@ -742,6 +806,8 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  const " << P << "_off* sw_ptr;\n"
     << "  const " << P << "_idx* sw_col;\n"
     << "  const " << P << "_real* sw_val;\n"
+    << "  /* The guard's residuals of K, gt_val, gam_val, W, sw_val (0 without the guard). */\n"
+    << "  const " << P << "_real *K_lo, *gt_val_lo, *gam_val_lo, *W_lo, *sw_val_lo;\n"
     << "} " << P << "_block;\n\n"
     << "typedef struct {\n"
     << "  int32_t n, m, ns, na, nc, nu_first; /* na = n + ns: U and the slacks */\n"
@@ -807,6 +873,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   s.markov_bytes = w.bytes(Part::kMarkov);
   s.block_bytes = w.bytes(Part::kBlocks);
   s.fallback_bytes = w.bytes(Part::kFallback);
+  s.guard_bytes = w.bytes(Part::kGuard);
   s.data_bytes = w.total();
   s.workspace_bytes = ws_bytes;
   s.fallback_max_iterations = data.fallback.max_iterations;

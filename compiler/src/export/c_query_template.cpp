@@ -86,6 +86,9 @@ void @P@_workspace_init(@P@_workspace* ws) {
   int32_t i, j;
   for (i = 0; i < @U@_CHECKED_BYTES; ++i) ws->checked[i] = 0u;
   for (i = 0; i < @U@_MAX_M; ++i) ws->active_mask[i] = 0u;
+#if @U@_GUARD
+  ws->d_ready = 0;
+#endif
   for (i = 0; i < @U@_NFALLBACK; ++i) {
     @P@_fallback_state* s = &ws->fb[i];
     s->q_count = 0;
@@ -508,6 +511,7 @@ static void prepare_block(const @P@_block* bk, const real_t* theta, const real_t
   }
 }
 
+#if !@U@_GUARD
 /* The compact check of oriented controller o on block bk (architecture notes, "The query"):
  * lambda_a = M_a s_a >= -dual_tol, then U = U_unc - W_a lambda_a and Gamma_i U - gamma_i <=
  * primal_tol on every inactive row (the sweep: mirrored rows share one product, chained rows
@@ -558,6 +562,214 @@ static int32_t check_candidate(@P@_workspace* ws, const @P@_block* bk, const @P@
   }
   for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 0u;
   return ok;
+}
+#endif
+
+#if @U@_GUARD
+/* ---- the guarded check (docs/export.md, "Guarded checks") --------------------------------
+ * The float check of check_candidate, with the magnitude m of every quantity: its evaluation
+ * with the absolute values of the data and of the magnitudes of its inputs (the parameters are
+ * their own magnitudes). The float value of a quantity lies within bk->band x m of its exact
+ * value on these parameters and the stored double data (the band counts the roundings of the
+ * longest path, stored factors included); a comparison decides only when its margin is beyond
+ * that, and a controller with an undecided comparison and none failed is checked in double. */
+
+/* The magnitudes of U_unc and of the bounds (after prepare_block). */
+static void prepare_magnitudes(@P@_workspace* ws, const @P@_block* bk) {
+  int32_t i, j, k;
+  for (i = 0; i < bk->n; ++i) ws->m_u_unc[i] = R_(0);
+  for (j = 0; j < bk->nc; ++j) {
+    const real_t t = @FABS@(ws->theta[bk->theta_cols[j]]);
+    const real_t* col = bk->K + j * bk->n;
+    for (i = 0; i < bk->n; ++i) ws->m_u_unc[i] += t * @FABS@(col[i]);
+  }
+  for (i = 0; i < bk->m; ++i) {
+    real_t acc = @FABS@(ws->g[bk->g_index[i]]);
+    for (k = (int32_t)bk->gt_ptr[i]; k < (int32_t)bk->gt_ptr[i + 1]; ++k)
+      acc += @FABS@(ws->theta[bk->gt_theta[k]]) * @FABS@(bk->gt_val[k]);
+    ws->m_gam[i] = acc;
+  }
+  ws->d_ready = 0;
+}
+
+/* 1: the controller applies, 0: it does not, 2: undecided in float (no comparison failed
+ * beyond its band, one is within it). Leaves the plan in ws->u when 1. */
+static int32_t check_guarded(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb,
+                             int32_t o, real_t primal_tol, real_t dual_tol) {
+  const int32_t e = tb->symmetric ? o / 2 : o;
+  const int32_t mirrored = tb->symmetric && (o % 2) == 1;
+  const int32_t start = (int32_t)tb->active_offsets[e];
+  const int32_t na = (int32_t)tb->active_offsets[e + 1] - start;
+  const real_t* M = tb->matrices + tb->matrix_offsets[e];
+  const real_t band = bk->band;
+  const int32_t n = bk->n;
+  int32_t i, j, k, w, ok = 1, undecided = 0;
+  for (i = 0; i < na; ++i) {
+    int32_t r = tb->active_rows[start + i];
+    real_t acc, mag;
+    if (mirrored) r = tb->mirror[r];
+    ws->rows[i] = (int16_t)r;
+    acc = -ws->gam[r];
+    mag = ws->m_gam[r];
+    for (k = (int32_t)bk->gam_ptr[r]; k < (int32_t)bk->gam_ptr[r + 1]; ++k) {
+      acc += bk->gam_val[k] * ws->u_unc[bk->gam_col[k]];
+      mag += @FABS@(bk->gam_val[k]) * ws->m_u_unc[bk->gam_col[k]];
+    }
+    ws->s_a[i] = acc;
+    ws->m_s[i] = mag;
+  }
+  for (i = 0; i < na; ++i) {
+    ws->lambda[i] = R_(0);
+    ws->m_lambda[i] = R_(0);
+  }
+  for (j = 0; j < na; ++j) {
+    const real_t t = ws->s_a[j], mt = ws->m_s[j];
+    const real_t* col = M + j * na;
+    for (i = 0; i < na; ++i) {
+      ws->lambda[i] += t * col[i];
+      ws->m_lambda[i] += mt * @FABS@(col[i]);
+    }
+  }
+  /* lambda_i >= -dual_tol */
+  for (i = 0; i < na; ++i) {
+    const real_t v = ws->lambda[i] + dual_tol, err = band * ws->m_lambda[i];
+    if (!(v - err >= R_(0))) {
+      if (v + err < R_(0)) return 0;
+      undecided = 1;
+    }
+  }
+  for (i = 0; i < n; ++i) {
+    real_t acc = ws->u_unc[i], mag = ws->m_u_unc[i];
+    for (j = 0; j < na; ++j) {
+      const real_t wv = bk->W[ws->rows[j] * n + i];
+      acc -= ws->lambda[j] * wv;
+      mag += ws->m_lambda[j] * @FABS@(wv);
+    }
+    ws->u[i] = acc;
+    ws->m_u[i] = mag;
+  }
+  for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 1u;
+  ws->y[0] = R_(0);
+  ws->m_y[0] = R_(0);
+  /* Gamma_i U - gamma_i <= primal_tol on the inactive rows (and the mirrored rows) */
+  for (w = 0; w < bk->nsweep && ok; ++w) {
+    const int32_t row = bk->sw_row[w], mir = bk->sw_mirror[w];
+    const int32_t on1 = !ws->active_mask[row], on2 = mir >= 0 && !ws->active_mask[mir];
+    real_t acc = ws->y[bk->sw_base[w] + 1], mag = ws->m_y[bk->sw_base[w] + 1];
+    for (k = (int32_t)bk->sw_ptr[w]; k < (int32_t)bk->sw_ptr[w + 1]; ++k) {
+      acc += bk->sw_val[k] * ws->u[bk->sw_col[k]];
+      mag += @FABS@(bk->sw_val[k]) * ws->m_u[bk->sw_col[k]];
+    }
+    ws->y[w + 1] = acc;
+    ws->m_y[w + 1] = mag;
+    if (on1) {
+      const real_t v = (acc - ws->gam[row]) - primal_tol;
+      const real_t err = band * (mag + ws->m_gam[row]);
+      if (!(v + err <= R_(0))) {
+        if (v - err > R_(0)) ok = 0;
+        else undecided = 1;
+      }
+    }
+    if (on2 && ok) {
+      const real_t v = (-acc - ws->gam[mir]) - primal_tol;
+      const real_t err = band * (mag + ws->m_gam[mir]);
+      if (!(v + err <= R_(0))) {
+        if (v - err > R_(0)) ok = 0;
+        else undecided = 1;
+      }
+    }
+  }
+  for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 0u;
+  return ok ? (undecided ? 2 : 1) : 0;
+}
+
+/* A stored value in double: the float and its residual. */
+#define HL_(hi, lo, i) ((double)(hi)[i] + (double)(lo)[i])
+
+/* U_unc and the bounds of block bk in double, in prepare_block's order of operations. */
+static void prepare_double(@P@_workspace* ws, const @P@_block* bk) {
+  int32_t i, j, k;
+  for (i = 0; i < bk->n; ++i) ws->d_u_unc[i] = 0.0;
+  for (j = 0; j < bk->nc; ++j) {
+    const double t = (double)ws->theta[bk->theta_cols[j]];
+    for (i = 0; i < bk->n; ++i) ws->d_u_unc[i] += t * HL_(bk->K, bk->K_lo, j * bk->n + i);
+  }
+  for (i = 0; i < bk->m; ++i) {
+    double acc = (double)ws->g[bk->g_index[i]];
+    for (k = (int32_t)bk->gt_ptr[i]; k < (int32_t)bk->gt_ptr[i + 1]; ++k)
+      acc += (double)ws->theta[bk->gt_theta[k]] * HL_(bk->gt_val, bk->gt_val_lo, k);
+    ws->d_gam[i] = acc;
+  }
+  ws->d_ready = 1;
+}
+
+/* check_candidate in double on the double data (hi + lo): the runtime's compact check of these
+ * parameters. Leaves the plan, rounded to float, in ws->u. */
+static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb,
+                            int32_t o, real_t primal_tol, real_t dual_tol) {
+  const int32_t e = tb->symmetric ? o / 2 : o;
+  const int32_t mirrored = tb->symmetric && (o % 2) == 1;
+  const int32_t start = (int32_t)tb->active_offsets[e];
+  const int32_t na = (int32_t)tb->active_offsets[e + 1] - start;
+  const int32_t moff = (int32_t)tb->matrix_offsets[e];
+  const double ptol = (double)primal_tol, dtol = (double)dual_tol;
+  const int32_t n = bk->n;
+  int32_t i, j, k, w, ok = 1;
+  if (!ws->d_ready) prepare_double(ws, bk);
+  for (i = 0; i < na; ++i) {
+    int32_t r = tb->active_rows[start + i];
+    double acc;
+    if (mirrored) r = tb->mirror[r];
+    ws->rows[i] = (int16_t)r;
+    acc = -ws->d_gam[r];
+    for (k = (int32_t)bk->gam_ptr[r]; k < (int32_t)bk->gam_ptr[r + 1]; ++k)
+      acc += HL_(bk->gam_val, bk->gam_val_lo, k) * ws->d_u_unc[bk->gam_col[k]];
+    ws->d_s[i] = acc;
+  }
+  for (i = 0; i < na; ++i) ws->d_lambda[i] = 0.0;
+  for (j = 0; j < na; ++j) {
+    const double t = ws->d_s[j];
+    for (i = 0; i < na; ++i)
+      ws->d_lambda[i] += t * HL_(tb->matrices, tb->matrices_lo, moff + j * na + i);
+  }
+  for (i = 0; i < na; ++i)
+    if (!(ws->d_lambda[i] >= -dtol)) return 0;
+  for (i = 0; i < n; ++i) {
+    double acc = ws->d_u_unc[i];
+    for (j = 0; j < na; ++j) acc -= ws->d_lambda[j] * HL_(bk->W, bk->W_lo, ws->rows[j] * n + i);
+    ws->d_u[i] = acc;
+  }
+  for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 1u;
+  ws->d_y[0] = 0.0;
+  for (w = 0; w < bk->nsweep && ok; ++w) {
+    const int32_t row = bk->sw_row[w], mir = bk->sw_mirror[w];
+    const double b1 = ws->active_mask[row] ? (double)INFINITY : ws->d_gam[row];
+    const double b2 = (mir >= 0 && !ws->active_mask[mir]) ? ws->d_gam[mir] : (double)INFINITY;
+    double acc = ws->d_y[bk->sw_base[w] + 1];
+    for (k = (int32_t)bk->sw_ptr[w]; k < (int32_t)bk->sw_ptr[w + 1]; ++k)
+      acc += HL_(bk->sw_val, bk->sw_val_lo, k) * ws->d_u[bk->sw_col[k]];
+    ws->d_y[w + 1] = acc;
+    ok = (acc - b1 <= ptol) && (-acc - b2 <= ptol);
+  }
+  for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 0u;
+  if (ok)
+    for (i = 0; i < n; ++i) ws->u[i] = (real_t)ws->d_u[i];
+  return ok;
+}
+#endif
+
+/* One candidate check: the compact check, guarded in a guarded export. */
+static int32_t check(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb, int32_t o,
+                     real_t primal_tol, real_t dual_tol, @P@_result* result) {
+#if @U@_GUARD
+  const int32_t v = check_guarded(ws, bk, tb, o, primal_tol, dual_tol);
+  if (v != 2) return v;
+  ++result->rechecks;
+  return check_double(ws, bk, tb, o, primal_tol, dual_tol);
+#else
+  (void)result;
+  return check_candidate(ws, bk, tb, o, primal_tol, dual_tol);
+#endif
 }
 
 static int32_t solve_fallback_block(@P@_workspace* ws, int32_t fb, real_t* u0,
@@ -645,6 +857,7 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
   result.fallback_iterations = 0;
   result.clamped_bounds = 0;
   result.rejected_field = @U@_FIELD_NONE;
+  result.rechecks = 0;
 
   /* 1. Every entry finite and within its field's magnitude limit (non-finite entries are
    * reported before entries beyond a limit, fields in the order r, c, uref, gx, gu). */
@@ -679,7 +892,7 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     int32_t j;
     for (j = 0; j < @U@_NX; ++j) gamma += db->constant_row_c[i * @U@_NX + j] * p->c[j];
     gamma = ws->g[db->constant_row_g[i]] + gamma;
-    if (gamma < -primal_tol) infeasible = 1;
+    if (gamma < -max_(primal_tol, @U@_ROUNDING_TOL)) infeasible = 1;
   }
 
   budget = options->max_candidates > 0 ? options->max_candidates : -1;
@@ -689,6 +902,9 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     const @P@_table* tb = &db->tables[bk->table];
     int32_t found = -1, ok = 1;
     prepare_block(bk, ws->theta, ws->g, ws->u_unc, ws->gam);
+#if @U@_GUARD
+    prepare_magnitudes(ws, bk);
+#endif
     if (!infeasible) {
       /* 3. The successors of the block's last controller, most frequent first, then the
        * cold-start order; each candidate once per tick (the bit marks it), at most the block's
@@ -711,7 +927,7 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
         if (budget > 0) --budget;
         if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
-        if (check_candidate(ws, bk, tb, o, primal_tol, dual_tol)) found = o;
+        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result)) found = o;
       }
       k1 = k; /* the successors marked: only they are cleared below */
       for (k = 0; k < tb->oriented && found < 0 && budget != 0 && block_budget != 0; ++k) {
@@ -720,7 +936,7 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
         if (budget > 0) --budget;
         if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
-        if (check_candidate(ws, bk, tb, o, primal_tol, dual_tol)) found = o;
+        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result)) found = o;
       }
       for (k = k0; k < k1; ++k) ws->checked[tb->omega[k] >> 3] = 0u;
     }
@@ -769,7 +985,7 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     }
     if (u < lo || u > hi) {
       const real_t bound = u < lo ? lo : hi;
-      if (@FABS@(u - bound) > primal_tol * max_(R_(1), @FABS@(bound)))
+      if (@FABS@(u - bound) > max_(primal_tol, @U@_ROUNDING_TOL) * max_(R_(1), @FABS@(bound)))
         result.status = @U@_STATUS_LAST_RESORT;
       u = clip_(u, lo, hi);
     }

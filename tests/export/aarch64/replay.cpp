@@ -95,7 +95,7 @@ int main(int argc, char** argv) {
     std::fwrite(ints.data(), sizeof(std::int32_t), ints.size(), out);
     std::fwrite(&count, sizeof count, 1, out);
   }
-  const std::uint32_t trailer[2] = {0x53435045u, 0u};
+  const std::uint32_t trailer[3] = {0x53435045u, 0u, 0u};  // magic, stack use, rechecks
   std::fwrite(trailer, sizeof trailer, 1, out);
   std::fclose(in);
   return std::fclose(out) == 0 ? 0 : 1;

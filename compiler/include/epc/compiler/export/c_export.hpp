@@ -30,16 +30,27 @@ struct ExportTolerances {
   double qp_dependency = 1e-12;        ///< fallback QP: a row is dependent below this sine
   double qp_stationarity = 1e-7;       ///< fallback QP's verification of its own answer
   double eps = 2.220446049250313e-16;  ///< machine epsilon of the precision
+  /// The final box check and the constant rows: an answer outside the box by more than
+  /// max(primal, rounding_tol) x max(1, |bound|) is a last resort (0 in double: the runtime's).
+  double rounding_tol = 0.0;
 };
 /// The runtime's tolerances (KktTolerances, QpSettings) for double; for float the scaled
-/// ones of docs/export.md ("Precision").
-ExportTolerances export_tolerances(ExportPrecision precision);
+/// ones of docs/export.md ("Precision"). A guarded float export (ExportOptions::guard) decides
+/// its checks at the runtime's primal and dual tolerances and keeps the scaled ones for the
+/// fallback QP and the final box check (rounding_tol).
+ExportTolerances export_tolerances(ExportPrecision precision, bool guard = false);
 
 struct ExportOptions {
   /// Prefix of every file and external symbol: a C identifier of 1..32 characters of
   /// [a-z0-9_] starting with a letter (NAME.h, NAME_query, NAME_workspace, ...).
   std::string name = "epc_db";
   ExportPrecision precision = ExportPrecision::kDouble;
+  /// Float only: guarded checks (docs/export.md, "Guarded checks"). Every check is evaluated in
+  /// float with a running bound on its rounding error; a controller whose decisive margin lies
+  /// within that bound of the threshold is checked again in double from a second float array of
+  /// the residuals of its data (hi + lo), so that the float export takes the double runtime's
+  /// hit/miss decisions. Doubles the flash of the laws and tables.
+  bool guard = false;
   /// Free text for the generated files' header comment (e.g. the artifact and database).
   std::string provenance;
 };
@@ -62,6 +73,7 @@ struct ExportSummary {
   std::uint64_t markov_bytes = 0;    ///< Omega and the cold order
   std::uint64_t block_bytes = 0;     ///< per-block laws (K, W, Gamma, bounds, sweep)
   std::uint64_t fallback_bytes = 0;  ///< fallback QP data (L, L^-1 Gamma', H, Gamma, maps)
+  std::uint64_t guard_bytes = 0;     ///< the residual (lo) arrays of a guarded export
   std::uint64_t data_bytes = 0;      ///< all of the above and the small global arrays
   /// Sum of the workspace's fields (sizeof(NAME_workspace) adds at most alignment padding).
   std::uint64_t workspace_bytes = 0;
