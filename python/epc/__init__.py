@@ -6,6 +6,8 @@
     db.info()                                  # what `epc inspect --json` shows
     ws = db.workspace()                        # epc::QueryWorkspace, one per thread
     res = ws.query(db.nominal_parameters())    # one tick: res.u, res.status, ...
+    ref = epc.Reference.csv("datasets/trajectories/synthetic_flight_100hz.csv")
+    x = epc.ParameterFormer(db).form(state, ref, t)  # the tick's parameters, as flown
     batch = ws.query_batch(Theta)              # K ticks, dict of arrays
     flight = epc.simulate("datasets/configs/default.yaml", database=db)
     rep = epc.report("outer.h5", "datasets/evaluation/heldout.yaml")  # epc report's replay
@@ -20,8 +22,10 @@ from ._core import (
     Artifact,
     Database,
     EpcError,
+    ParameterFormer,
     QueryResult,
     QueryStatus,
+    Reference,
     Table,
     Workspace,
     load,
@@ -34,8 +38,10 @@ __all__ = [
     "Artifact",
     "Database",
     "EpcError",
+    "ParameterFormer",
     "QueryResult",
     "QueryStatus",
+    "Reference",
     "Table",
     "Workspace",
     "load",

@@ -5,7 +5,9 @@ import numpy.typing as npt
 from ._core import Artifact as Artifact
 from ._core import Database as Database
 from ._core import EpcError as EpcError
+from ._core import ParameterFormer as ParameterFormer
 from ._core import QueryResult as QueryResult
+from ._core import Reference as Reference
 from ._core import QueryStatus as QueryStatus
 from ._core import Table as Table
 from ._core import Workspace as Workspace

@@ -22,6 +22,7 @@
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/flight.hpp"
+#include "epc/compiler/explore/tick_parameters.hpp"
 #include "epc/compiler/report/cascaded_plants.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/compiler/report/markov_json.hpp"
@@ -331,6 +332,83 @@ const double* parameters_of(const py::array_t<double, py::array::c_style | py::a
   return x.data();
 }
 
+// ---- references and parameter formers ------------------------------------------------
+
+/// epc.Reference: a reference trajectory of the compiler library (immutable, shared).
+struct Reference {
+  std::shared_ptr<compiler::Trajectory> traj;
+  std::string name;
+};
+
+py::dict samples_of(const Reference& ref,
+                    const py::array_t<double, py::array::c_style | py::array::forcecast>& t) {
+  if (t.ndim() > 1) throw py::value_error("t: expected a number or a 1-D array of times [s]");
+  const py::ssize_t n = t.size();
+  py::array_t<double> p({n, py::ssize_t{3}}), v({n, py::ssize_t{3}}), a({n, py::ssize_t{3}}),
+      j({n, py::ssize_t{3}}), sn({n, py::ssize_t{3}}), yaw(n), yaw_rate(n), yaw_acc(n);
+  const double* tp = t.data();
+  for (py::ssize_t k = 0; k < n; ++k) {
+    const compiler::ReferenceSample s = ref.traj->sample(tp[k]);
+    for (int i = 0; i < 3; ++i) {
+      p.mutable_at(k, i) = s.p(i);
+      v.mutable_at(k, i) = s.v(i);
+      a.mutable_at(k, i) = s.a(i);
+      j.mutable_at(k, i) = s.j(i);
+      sn.mutable_at(k, i) = s.s(i);
+    }
+    yaw.mutable_at(k) = s.yaw;
+    yaw_rate.mutable_at(k) = s.yaw_rate;
+    yaw_acc.mutable_at(k) = s.yaw_acc;
+  }
+  py::dict o;
+  o["position"] = p;
+  o["velocity"] = v;
+  o["acceleration"] = a;
+  o["jerk"] = j;
+  o["snap"] = sn;
+  o["yaw"] = yaw;
+  o["yaw_rate"] = yaw_rate;
+  o["yaw_acc"] = yaw_acc;
+  return o;
+}
+
+/// epc.ParameterFormer: the parameters of a tick from the state estimate and a reference,
+/// through the one former exploration, replay and the experiments use (TickParameters) with
+/// the feedforward the database was built with.
+class ParameterFormer {
+ public:
+  explicit ParameterFormer(std::shared_ptr<Database> db)
+      : db_(std::move(db)),
+        former_(db_->data(), compiler::recorded_feedforward(db_->data())),
+        p_(MpcParameters::nominal(db_->data().problem)),
+        x_(former_.state_size()),
+        slices_(*db_) {}
+  int state_size() const { return former_.state_size(); }
+  py::array_t<double> form(const py::array_t<double, py::array::c_style | py::array::forcecast>& x,
+                           const Reference& ref, double t) {
+    if (x.ndim() != 1 || x.shape(0) != state_size())
+      throw py::value_error("x: expected the state estimate, " + std::to_string(state_size()) +
+                            " values");
+    if (!std::isfinite(t)) throw py::value_error("t: expected a finite time [s]");
+    std::memcpy(x_.data(), x.data(), sizeof(double) * static_cast<std::size_t>(state_size()));
+    former_.form(x_, *ref.traj, t, p_);
+    py::array_t<double> out(slices_.total);
+    double* w = out.mutable_data();
+    for (const Vec* v : {&p_.r, &p_.c, &p_.uref, &p_.gx, &p_.gu}) {
+      std::memcpy(w, v->data(), sizeof(double) * static_cast<std::size_t>(v->size()));
+      w += v->size();
+    }
+    return out;
+  }
+
+ private:
+  std::shared_ptr<Database> db_;
+  compiler::TickParameters former_;
+  MpcParameters p_;
+  Vec x_;
+  Slices slices_;
+};
+
 // ---- flights --------------------------------------------------------------------------
 
 py::dict tick_log(const compiler::TrajectoryLog& log) {
@@ -367,7 +445,7 @@ py::dict tick_log(const compiler::TrajectoryLog& log) {
 py::dict simulate(const std::string& config, py::object database, const std::string& trajectory,
                   double radius, double speed, double length, double segment_time,
                   double duration, const std::string& plant, std::uint64_t seed,
-                  const std::string& reference) {
+                  const py::object& reference) {
   using namespace epc::compiler;
   BuildConfig cfg = load_build_config(config);
   if (!plant.empty()) {
@@ -378,9 +456,13 @@ py::dict simulate(const std::string& config, py::object database, const std::str
   const auto plants = make_plants(cfg);
   std::shared_ptr<Trajectory> traj;
   std::string described = trajectory;
-  if (!reference.empty()) {
-    traj = std::make_shared<CsvTrajectory>(CsvTrajectory::load(reference));
-    described = reference;
+  if (py::isinstance<Reference>(reference)) {
+    const Reference& r = reference.cast<const Reference&>();
+    traj = r.traj;
+    described = r.name;
+  } else if (!reference.is_none() && !py::str(reference).cast<std::string>().empty()) {
+    described = py::str(reference).cast<std::string>();
+    traj = std::make_shared<CsvTrajectory>(CsvTrajectory::load(described));
   } else if (trajectory == "circle") {
     traj = std::make_shared<CircleTrajectory>(radius, speed, 1.0, duration);
   } else if (trajectory == "line") {
@@ -1069,6 +1151,60 @@ PYBIND11_MODULE(_core, m) {
                " databases>";
       });
 
+  py::class_<Reference>(m, "Reference",
+                        "A reference trajectory of the compiler library (docs/trajectories.md).")
+      .def_static(
+          "csv",
+          [](const py::object& path, double cutoff_hz) {
+            compiler::CsvOptions o;
+            o.cutoff_hz = cutoff_hz;
+            const std::string p = py::str(path).cast<std::string>();
+            return Reference{std::make_shared<compiler::CsvTrajectory>(compiler::CsvTrajectory::load(p, o)), p};
+          },
+          py::arg("path"), py::arg("cutoff_hz") = 0.0,
+          "A CSV log (t, px, py, pz, optional derivatives and yaw), smoothed by the minimum-snap\n"
+          "spline (cutoff_hz 0: min(1.5 Hz, rate / 10)). Raises EpcError naming file, line and\n"
+          "column for a file that cannot be used.")
+      .def_static(
+          "circle",
+          [](double radius, double speed, double height, double duration) {
+            if (!(radius > 0) || !(speed > 0) || !(duration > 0) || !std::isfinite(height))
+              throw py::value_error("circle: expected radius, speed and duration > 0");
+            return Reference{std::make_shared<compiler::CircleTrajectory>(radius, speed, height, duration),
+                             "circle"};
+          },
+          py::arg("radius") = 2.0, py::arg("speed") = 2.5, py::arg("height") = 1.0,
+          py::arg("duration") = 20.0, "The circle epc simulate flies (radius [m], speed [m/s]).")
+      .def_static(
+          "line",
+          [](double length, double segment_time, double duration) {
+            if (!(length > 0) || !(segment_time > 0) || !(duration > 0))
+              throw py::value_error("line: expected length, segment_time and duration > 0");
+            return Reference{std::make_shared<compiler::BackAndForthLine>(
+                                 Vec3(0, 0, 1), Vec3(length, 0, 0), segment_time, duration),
+                             "line"};
+          },
+          py::arg("length") = 4.0, py::arg("segment_time") = 1.2, py::arg("duration") = 20.0,
+          "The back-and-forth line epc simulate flies (along x at 1 m height).")
+      .def_property_readonly("duration", [](const Reference& r) { return r.traj->duration(); },
+                             "[s]")
+      .def_readonly("name", &Reference::name)
+      .def("sample", &samples_of, py::arg("t"),
+           "The reference at the times t [s] (a 1-D array, or a number: one row): a dict of\n"
+           "position, velocity, acceleration, jerk, snap (n, 3) and yaw, yaw_rate, yaw_acc (n,).");
+
+  py::class_<ParameterFormer>(m, "ParameterFormer",
+                              "The parameters of one tick from the state estimate and a reference "
+                              "(epc::compiler::TickParameters), with the database's feedforward.")
+      .def(py::init<std::shared_ptr<Database>>(), py::arg("database"),
+           "Raises ValueError for a model other than outer_loop or full_state.")
+      .def_property_readonly("state_size", &ParameterFormer::state_size,
+                             "6 (outer loop: position, velocity) or 12 (full state).")
+      .def("form", &ParameterFormer::form, py::arg("x"), py::arg("reference"), py::arg("t"),
+           "The parameter vector [r, c, uref, gx, gu] of the tick at time t [s] for the state\n"
+           "estimate x (state_size,) along `reference`, as exploration and replay form it.\n"
+           "Workspace.query takes it. Allocates the returned array.");
+
   m.def(
       "load",
       [](const py::object& path, bool eform_cache) {
@@ -1084,10 +1220,10 @@ PYBIND11_MODULE(_core, m) {
   m.def("simulate", &simulate, py::arg("config"), py::arg("database") = py::none(),
         py::arg("trajectory") = "circle", py::arg("radius") = 2.0, py::arg("speed") = 2.5,
         py::arg("length") = 4.0, py::arg("segment_time") = 1.2, py::arg("duration") = 20.0,
-        py::arg("plant") = "", py::arg("seed") = 0, py::arg("reference") = "",
+        py::arg("plant") = "", py::arg("seed") = 0, py::arg("reference") = py::none(),
         "One closed-loop flight, as `epc simulate CONFIG` flies it: a circle (radius [m], speed\n"
         "[m/s]) or a back-and-forth line (length [m], segment_time [s]) for `duration` [s], or\n"
-        "the CSV reference at `reference` for its own duration, through the config's plant (or\n"
+        "`reference` (a CSV path or a Reference) for its own duration, through the config's plant (or\n"
         "`plant`: rigid_body | double_integrator), under the exact MPC (database=None) or a\n"
         "database (an artifact path, whose first database flies, or a Database). Returns the\n"
         "figures epc simulate prints as a dict; a database flight adds 'log', the tick log as a\n"
