@@ -317,6 +317,108 @@ void run(benchmark::State& state, const TickCase& c, Kind kind, bool evict, Quer
   state.counters["ticks"] = static_cast<double>(s.all.size());
 }
 
+// The parameter former, the query, the floor and the warm QP on the same tick, one after the
+// other in the same loop (with "evict", each from cold caches): they see the same machine at the
+// same moment, so their ratios hold on a shared, noisy one. The tick is former + query (+ its
+// solve or fallback on a miss), the QP's tick former + h, gamma + solve. Counters: each one's
+// median and p99, and the ratios of docs/RESULTS.md, "The bounded tick".
+void run_side_by_side(benchmark::State& state, const TickCase& c, bool evict) {
+  const Database& db = *c.db;
+  const DatabaseData& data = db.data();
+  const CondensedMpc& mpc = db.mpc();
+  QueryWorkspace ws(db);
+  TickParameters former(data, recorded_feedforward(data));
+  MpcParameters th = MpcParameters::nominal(data.problem);
+  Vec x(c.state_size), u(data.problem.nu);
+  DualActiveSetQp solver(mpc.n(), mpc.m());
+  solver.setup(mpc.H(), mpc.Gamma());
+  std::vector<int> warm(static_cast<std::size_t>(mpc.n()), 0);
+  int warm_n = 0;
+  Vec h(mpc.n()), gamma(mpc.m());
+  const Index ntheta = mpc.h_r().cols() + mpc.h_c().cols() + mpc.h_u().cols();
+  Mat Hth(mpc.n(), ntheta);
+  Hth << mpc.h_r(), mpc.h_c(), mpc.h_u();
+  const Mat K = -(mpc.H().llt().solve(Hth));
+  Vec theta(ntheta), U(mpc.n());
+  Evictor evictor(evict ? evict_bytes() : 64);
+  Samples query, floor, qp, params, tick, qp_tick;
+  query.reserve(c.ticks());
+  params.reserve(c.ticks());
+  tick.reserve(c.ticks());
+  qp_tick.reserve(c.ticks());
+  floor.reserve(c.ticks());
+  qp.reserve(c.ticks());
+  std::size_t i = 0;
+  auto us = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::micro>(b - a).count();
+  };
+  for (auto _ : state) {
+    if (c.first[i]) {
+      ws.reset();
+      warm_n = 0;
+    }
+    for (int k = 0; k < c.state_size; ++k)
+      x(k) = c.x[i * static_cast<std::size_t>(c.state_size) + static_cast<std::size_t>(k)];
+    if (evict) evictor.run();
+    auto t0 = Clock::now();
+    former.form(x, *c.flights[static_cast<std::size_t>(c.flight[i])], c.time[i], th);
+    auto t1 = Clock::now();
+    const double form_us = us(t0, t1);
+    params.add(form_us, nullptr);
+    theta << th.r, th.c, th.uref;
+    t0 = Clock::now();
+    const QueryResult r = ws.query(th, QueryOptions{}, u);
+    t1 = Clock::now();
+    benchmark::DoNotOptimize(u.data());
+    query.add(us(t0, t1), &r);
+    tick.add(form_us + us(t0, t1), nullptr);
+    if (evict) evictor.run();
+    t0 = Clock::now();
+    U.noalias() = K * theta;
+    t1 = Clock::now();
+    benchmark::DoNotOptimize(U.data());
+    floor.add(us(t0, t1), nullptr);
+    if (evict) evictor.run();
+    t0 = Clock::now();
+    mpc.linear_term(th, h);
+    mpc.bounds(th, gamma);
+    solver.solve(h, gamma, IndexSpan{warm.data(), warm_n});
+    t1 = Clock::now();
+    benchmark::DoNotOptimize(solver.solution().data());
+    qp.add(us(t0, t1), nullptr);
+    qp_tick.add(form_us + us(t0, t1), nullptr);
+    const IndexSpan a = solver.active_set();
+    warm_n = solver.status() == QpStatus::kOptimal ? a.size : 0;
+    std::copy(a.begin(), a.begin() + warm_n, warm.begin());
+    if (++i >= c.ticks()) i = 0;
+  }
+  const double qm = q_or_zero(query.all, 0.5), qh = q_or_zero(query.hit, 0.5);
+  const double q99 = q_or_zero(query.all, 0.99);
+  const double fm = q_or_zero(floor.all, 0.5), pm = q_or_zero(qp.all, 0.5);
+  const double p99 = q_or_zero(qp.all, 0.99);
+  state.counters["query_median_us"] = qm;
+  state.counters["query_hit_median_us"] = qh;
+  state.counters["query_p99_us"] = q99;
+  state.counters["query_max_us"] = q_or_zero(query.all, 1.0);
+  state.counters["floor_median_us"] = fm;
+  state.counters["qp_median_us"] = pm;
+  state.counters["qp_p99_us"] = p99;
+  state.counters["hit_over_floor"] = qh / fm;
+  state.counters["p99_over_median"] = q99 / qm;
+  state.counters["p99_over_qp_p99"] = q99 / p99;
+  state.counters["miss_share"] =
+      static_cast<double>(query.misses) / static_cast<double>(std::max<long>(1, query.queries));
+  const double tm = q_or_zero(tick.all, 0.5), t99 = q_or_zero(tick.all, 0.99);
+  state.counters["params_median_us"] = q_or_zero(params.all, 0.5);
+  state.counters["tick_median_us"] = tm;
+  state.counters["tick_p99_us"] = t99;
+  state.counters["tick_max_us"] = q_or_zero(tick.all, 1.0);
+  state.counters["qp_tick_p99_us"] = q_or_zero(qp_tick.all, 0.99);
+  state.counters["tick_p99_over_median"] = t99 / tm;
+  state.counters["tick_p99_over_qp_tick_p99"] = t99 / q_or_zero(qp_tick.all, 0.99);
+  state.counters["cand_p99"] = q_or_zero(query.candidates, 0.99);
+}
+
 struct Variant {
   const char* name;
   QueryOptions options;
@@ -364,10 +466,14 @@ void register_case(const TickCase& c) {
         ->Iterations(iters)
         ->Unit(benchmark::kMicrosecond);
   };
-  (void)n;
   const std::vector<Variant> vs = variants();
   for (const char* mode : {"tight", "evict"}) {
     const bool evict = mode[0] == 'e';
+    benchmark::RegisterBenchmark(
+        ("BM_TickSideBySide/" + L + "/" + mode).c_str(),
+        [&c, evict](benchmark::State& st) { run_side_by_side(st, c, evict); })
+        ->Iterations(n)
+        ->Unit(benchmark::kMicrosecond);
     add("BM_Tick/" + L + "/" + mode + "/bounded", Kind::kTick, evict, vs[0].options, 1);
     add("BM_Tick/" + L + "/" + mode + "/before", Kind::kTick, evict, vs[1].options, 1);
     for (const Variant& v : vs)
