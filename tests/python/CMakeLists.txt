@@ -6,6 +6,14 @@
 add_executable(query_truth query_truth.cpp)
 target_link_libraries(query_truth PRIVATE epc::runtime epc_io epc_warnings)
 
+# The small database every file tests, built once by the CLI (a CTest fixture).
+set(EPC_PYTHON_ARTIFACT ${CMAKE_CURRENT_BINARY_DIR}/ci_small.h5)
+add_test(NAME Python.BuildDatabase
+  COMMAND $<TARGET_FILE:epc> build ${PROJECT_SOURCE_DIR}/datasets/configs/ci_small.yaml
+    -o ${EPC_PYTHON_ARTIFACT} --threads 1 -q)
+set_tests_properties(Python.BuildDatabase PROPERTIES LABELS python TIMEOUT 300
+  FIXTURES_SETUP epc_python_database ENVIRONMENT SOURCE_DATE_EPOCH=1700000000)
+
 file(GLOB EPC_PYTHON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
 foreach(file ${EPC_PYTHON_TESTS})
   get_filename_component(stem ${file} NAME_WE)
@@ -19,5 +27,6 @@ foreach(file ${EPC_PYTHON_TESTS})
       --basetemp=${CMAKE_CURRENT_BINARY_DIR}/work_${stem} ${file}
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300
-    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;EPC_CLI=$<TARGET_FILE:epc>;EPC_QUERY_TRUTH=$<TARGET_FILE:query_truth>;EPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};EPC_BUILD_DIR=${CMAKE_BINARY_DIR};MPLBACKEND=Agg")
+    FIXTURES_REQUIRED epc_python_database
+    ENVIRONMENT "EPC_TEST_ARTIFACT=${EPC_PYTHON_ARTIFACT};PYTHONPATH=${CMAKE_BINARY_DIR}/python;EPC_CLI=$<TARGET_FILE:epc>;EPC_QUERY_TRUTH=$<TARGET_FILE:query_truth>;EPC_SOURCE_DIR=${PROJECT_SOURCE_DIR};EPC_BUILD_DIR=${CMAKE_BINARY_DIR};MPLBACKEND=Agg")
 endforeach()

@@ -24,7 +24,12 @@ def run_cli(*args, check=True):
 
 @pytest.fixture(scope="session")
 def artifact_path(tmp_path_factory):
-    """The small test database, built by `epc build` (fixed timestamp)."""
+    """The small test database, built by `epc build` (fixed timestamp): the one the CTest
+    fixture Python.BuildDatabase wrote (EPC_TEST_ARTIFACT), or a new one."""
+    shared = os.environ.get("EPC_TEST_ARTIFACT")
+    if shared:
+        assert pathlib.Path(shared).is_file(), f"{shared}: not built (Python.BuildDatabase)"
+        return pathlib.Path(shared)
     out = tmp_path_factory.mktemp("db") / "db.h5"
     env = dict(os.environ, SOURCE_DATE_EPOCH="1700000000")
     r = subprocess.run([CLI, "build", str(CONFIG), "-o", str(out), "--threads", "1", "-q"],
