@@ -9,6 +9,7 @@
 #include <new>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "epc/compiler/config_error.hpp"
 #include "epc/io/output_file.hpp"
@@ -249,6 +250,9 @@ CsvTrajectory CsvTrajectory::read(std::istream& in, const std::string& name,
       }
       auto& slot = group == 0 ? traj.fit_->position[order] : traj.fit_->yaw[order];
       slot.emplace(t, y, traj.cutoff_hz_);
+      // sample() evaluates every spline on the position's basis.
+      if (!traj.fit_->position[0] || !slot->same_knots(*traj.fit_->position[0]))
+        throw std::logic_error(name + ": the smoothing splines of one file must share knots");
     }
   }
   // The derivatives the smoothing gives must be a multirotor's too: positions that are in
@@ -280,13 +284,17 @@ ReferenceSample CsvTrajectory::sample(double t) const {
   ReferenceSample r;
   // Each group's derivatives come from the highest given channel at or below them; the orders
   // one spline serves are evaluated in one pass (SmoothingSpline::evaluate_orders). No heap.
+  // Every spline of a file is fitted to the same times with the same cutoff: one basis
+  // serves them all (SmoothingSpline::same_knots, checked when the file was read).
   double out[(SmoothingSpline::kMaxOrder + 1) * 3];
+  SmoothingSpline::Basis basis;
+  fit_->position[0]->basis(x, basis);
   auto eval = [&](const std::optional<SmoothingSpline>* splines, int last, double* dst,
                   int width) {
     for (int d = last; d >= 0;) {
       int base = d;
       while (!splines[base]) --base;
-      splines[base]->evaluate_orders(x, 0, d - base, out);
+      splines[base]->evaluate_orders(basis, 0, d - base, out);
       for (int k = base; k <= d; ++k)
         for (int ch = 0; ch < width; ++ch) dst[k * width + ch] = out[(k - base) * width + ch];
       d = base - 1;

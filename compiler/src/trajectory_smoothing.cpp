@@ -102,11 +102,18 @@ void SmoothingSpline::evaluate(double t, int order, Vec& out) const {
 }
 
 void SmoothingSpline::evaluate_orders(double t, int first, int last, double* out) const {
+  Basis b;
+  basis(t, b);
+  evaluate_orders(b, first, last, out);
+}
+
+void SmoothingSpline::basis(double t, Basis& out) const {
   const double x = std::clamp(t, t0_, t1_);
-  const int m = interval(x), nc = channels();
-  // Cox-de Boor (The NURBS Book, A2.2), keeping every level: N[q][i] is the degree-q basis
-  // function N_{m-q+i,q}(x), i = 0..q. On uniform knots the denominator of level j is j h.
-  double N[kP + 1][kP + 1];
+  const int m = interval(x);
+  out.m = m;
+  // Cox-de Boor (The NURBS Book, A2.2), keeping every level. On uniform knots the
+  // denominator of level j is j h.
+  double (*N)[kP + 1] = out.N;
   double left[kP + 1], right[kP + 1];
   N[0][0] = 1;
   for (int j = 1; j <= kP; ++j) {
@@ -120,12 +127,16 @@ void SmoothingSpline::evaluate_orders(double t, int first, int last, double* out
     }
     N[j][j] = saved;
   }
+}
+
+void SmoothingSpline::evaluate_orders(const Basis& b, int first, int last, double* out) const {
+  const int m = b.m, nc = channels();
   // Derivative d is the degree-(kP - d) spline of coefficients_[d] (rows m - q .. m act on
   // interval m): a dot product with that level of the triangle.
   for (int d = first; d <= last; ++d) {
     const int q = kP - d;
     const Mat& c = coefficients_[static_cast<std::size_t>(d)];
-    const double* basis = N[q];
+    const double* basis = b.N[q];
     for (int ch = 0; ch < nc; ++ch) {
       const double* col = c.data() + c.rows() * ch + (m - q);
       double v = 0;

@@ -39,6 +39,20 @@ class SmoothingSpline {
   /// triangle), so a reference sample costs one recursion and a dot product per order and
   /// channel. Allocates nothing; evaluate() gives the same numbers.
   void evaluate_orders(double t, int first, int last, double* out) const;
+
+  /// The basis at one time: the interval and every level of the recursion. Splines fitted to
+  /// the same times with the same cutoff share their knots (same_knots), so one basis serves
+  /// them all.
+  struct Basis {
+    int m = 0;
+    double N[kDegree + 1][kDegree + 1];  ///< N[q][i] = N_{m-q+i,q}(t)
+  };
+  void basis(double t, Basis& out) const;
+  /// evaluate_orders() on a basis computed by a spline with the same knots.
+  void evaluate_orders(const Basis& b, int first, int last, double* out) const;
+  bool same_knots(const SmoothingSpline& o) const {
+    return t0_ == o.t0_ && t1_ == o.t1_ && h_ == o.h_ && segments_ == o.segments_;
+  }
   int channels() const { return static_cast<int>(coefficients_[0].cols()); }
   double knot_spacing() const { return h_; }
   /// Knot j of the uniform sequence (knot(kDegree) is the first sample's time).
