@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -202,7 +203,8 @@ py::dict artifact_info(const Artifact& a) {
   o["generator"] = a.generator;
   o["created_utc"] = a.created_utc;
   py::list dbs;
-  for (const auto& db : a.databases) dbs.append(inspection_dict(compiler::inspect_database(db->data())));
+  for (const auto& db : a.databases)
+    dbs.append(inspection_dict(compiler::inspect_database(db->data())));
   o["databases"] = dbs;
   return o;
 }
@@ -242,7 +244,8 @@ QueryOptions query_options(const Database& db, const std::string& order, const s
   else
     throw py::value_error("form: expected 'compact', 'eform' or 'uncached', got '" + form + "'");
   if (q.form == LawForm::kEForm && !db.has_eform_cache())
-    throw py::value_error("form 'eform' needs the cached E matrices: epc.load(path, eform_cache=True)");
+    throw py::value_error(
+        "form 'eform' needs the cached E matrices: epc.load(path, eform_cache=True)");
   if (miss == "solve")
     q.miss = MissPolicy::kSolve;
   else if (miss == "soft")
@@ -324,11 +327,11 @@ class Workspace {
 const double* parameters_of(const py::array_t<double, py::array::c_style | py::array::forcecast>& x,
                             int size) {
   if (x.ndim() != 1 || x.shape(0) != size)
-    throw py::value_error("parameters: expected a 1-D array of " + std::to_string(size) +
-                          " values [r, c, uref, gx, gu], got shape " +
-                          py::str(py::tuple(py::cast(std::vector<py::ssize_t>(
-                                      x.shape(), x.shape() + x.ndim()))))
-                              .cast<std::string>());
+    throw py::value_error(
+        "parameters: expected a 1-D array of " + std::to_string(size) +
+        " values [r, c, uref, gx, gu], got shape " +
+        py::str(py::tuple(py::cast(std::vector<py::ssize_t>(x.shape(), x.shape() + x.ndim()))))
+            .cast<std::string>());
   return x.data();
 }
 
@@ -443,9 +446,8 @@ py::dict tick_log(const compiler::TrajectoryLog& log) {
 /// line or a CSV reference, under the exact MPC or a database; the figures it prints, and for
 /// a database flight the tick log.
 py::dict simulate(const std::string& config, py::object database, const std::string& trajectory,
-                  double radius, double speed, double length, double segment_time,
-                  double duration, const std::string& plant, std::uint64_t seed,
-                  const py::object& reference) {
+                  double radius, double speed, double length, double segment_time, double duration,
+                  const std::string& plant, std::uint64_t seed, const py::object& reference) {
   using namespace epc::compiler;
   BuildConfig cfg = load_build_config(config);
   if (!plant.empty()) {
@@ -752,6 +754,51 @@ py::dict validate(const std::string& path, const std::string& config, int sample
   return o;
 }
 
+/// The per-table arrays exposed as read-only views: name, docstring, getter.
+struct TableView {
+  const char* name;
+  const char* doc;
+  std::function<py::array(py::object)> get;
+};
+
+template <class T>
+std::function<py::array(py::object)> field_view(const std::vector<T> ControllerTableData::*field) {
+  return [field](py::object self) { return view(self.cast<const Table&>().data().*field, self); };
+}
+
+std::vector<TableView> table_views() {
+  using D = ControllerTableData;
+  return {
+      {"mirror", "(table_rows,) int32: the mirror row of each row; empty if not symmetric.",
+       field_view(&D::mirror)},
+      {"active_offsets", "(entries + 1,) int64: entry e's rows are active_rows[off[e]:off[e+1]].",
+       field_view(&D::active_offsets)},
+      {"active_rows", "int32: the active rows of every entry, table-local, law order.",
+       field_view(&D::active_rows)},
+      {"matrix_offsets", "(entries + 1,) int64: entry e's M_a starts at matrices[off[e]].",
+       field_view(&D::matrix_offsets)},
+      {"matrices", "float64: M_a of every entry, na x na column-major, concatenated.",
+       field_view(&D::matrices)},
+      {"witness_block", "(entries,) int32: the block instance each entry was created on.",
+       field_view(&D::witness_block)},
+      {"witness_mirrored", "(entries,) int8: the orientation it was seen in.",
+       field_view(&D::witness_mirrored)},
+      {"visits", "(oriented,) int64: visits per oriented controller.", field_view(&D::visits)},
+      {"importance", "(oriented,) float64: importance per oriented controller.",
+       field_view(&D::importance)},
+      {"phi_from", "int32: transitions Phi, from (sorted by (from, to)).",
+       field_view(&D::phi_from)},
+      {"phi_to", "int32: transitions Phi, to.", field_view(&D::phi_to)},
+      {"phi_count", "int64: transitions Phi, counts (> 0).", field_view(&D::phi_count)},
+      {"omega_offsets", "(oriented + 1,) int64: Markov ordering offsets.",
+       field_view(&D::omega_offsets)},
+      {"omega", "int32: successors of o, omega[off[o]:off[o+1]], most frequent first.",
+       field_view(&D::omega)},
+      {"cold_order", "(oriented,) int32: every oriented controller, most visited first.",
+       field_view(&D::cold_order)},
+  };
+}
+
 }  // namespace
 }  // namespace epc::python
 
@@ -764,7 +811,8 @@ PYBIND11_MODULE(_core, m) {
       "simulate() flies a reference through the compiler library; validate() is epc validate.";
 
   // Files, configs and artifacts that cannot be used raise epc.EpcError (a RuntimeError).
-  static PyObject* error_type = py::register_exception<Error>(m, "EpcError", PyExc_RuntimeError).ptr();
+  static PyObject* error_type =
+      py::register_exception<Error>(m, "EpcError", PyExc_RuntimeError).ptr();
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -775,8 +823,9 @@ PYBIND11_MODULE(_core, m) {
     }
   });
 
-  py::enum_<QueryStatus>(m, "QueryStatus",
-                         "What answered a tick (epc::QueryStatus, runtime/include/epc/db/query.hpp).")
+  py::enum_<QueryStatus>(
+      m, "QueryStatus",
+      "What answered a tick (epc::QueryStatus, runtime/include/epc/db/query.hpp).")
       .value("DATABASE", QueryStatus::kDatabase, "every block answered by a stored controller")
       .value("FALLBACK", QueryStatus::kFallback, "at least one block answered by a solve")
       .value("LAST_RESORT", QueryStatus::kLastResort, "a block used the clipped unconstrained law")
@@ -784,8 +833,8 @@ PYBIND11_MODULE(_core, m) {
              "parameters of the wrong size, non-finite or beyond the limits");
 
   py::class_<TickResult>(m, "QueryResult", "What one tick of Workspace.query returned.")
-      .def_property_readonly("u", [](const TickResult& r) { return r.u; },
-                             "First-step command u0 (nu,), float64.")
+      .def_property_readonly(
+          "u", [](const TickResult& r) { return r.u; }, "First-step command u0 (nu,), float64.")
       .def_property_readonly("status", [](const TickResult& r) { return r.r.status; })
       .def_property_readonly("candidates_checked",
                              [](const TickResult& r) { return r.r.candidates_checked; })
@@ -800,7 +849,8 @@ PYBIND11_MODULE(_core, m) {
                              [](const TickResult& r) { return r.r.solve_iterations; })
       .def_property_readonly("fallback_iterations",
                              [](const TickResult& r) { return r.r.fallback_iterations; })
-      .def_property_readonly("clamped_bounds", [](const TickResult& r) { return r.r.clamped_bounds; })
+      .def_property_readonly("clamped_bounds",
+                             [](const TickResult& r) { return r.r.clamped_bounds; })
       .def_property_readonly(
           "rejected_field",
           [](const TickResult& r) -> py::object {
@@ -815,39 +865,24 @@ PYBIND11_MODULE(_core, m) {
                std::to_string(r.r.candidates_checked) + " candidates>";
       });
 
-  py::class_<Table>(m, "Table",
-                    "One table of controllers (a class of identical blocks). Array properties are "
-                    "read-only numpy views of the loaded database, no copy.")
-      .def_property_readonly("index", [](const Table& t) { return t.t; })
+  py::class_<Table> table(
+      m, "Table",
+      "One table of controllers (a class of identical blocks). Array properties are read-only "
+      "numpy views of the loaded database, no copy.");
+  table.def_property_readonly("index", [](const Table& t) { return t.t; })
       .def_property_readonly("table_rows", [](const Table& t) { return t.data().table_rows; })
       .def_property_readonly("table_vars", [](const Table& t) { return t.data().table_vars; })
       .def_property_readonly("symmetric", [](const Table& t) { return t.data().symmetric(); })
       .def_property_readonly("entries", [](const Table& t) { return t.data().entries(); })
-      .def_property_readonly("oriented", [](const Table& t) { return t.data().oriented(); },
-                             "Oriented controllers: 2 entries for a sign-symmetric table.")
+      .def_property_readonly(
+          "oriented", [](const Table& t) { return t.data().oriented(); },
+          "Oriented controllers: 2 entries for a sign-symmetric table.")
       .def_property_readonly("candidate_budget",
                              [](const Table& t) { return t.db->candidate_budget(t.t); })
-      .def_property_readonly("cold_budget", [](const Table& t) { return t.db->cold_budget(t.t); })
-#define EPC_VIEW(field, doc)                                                                  \
-  .def_property_readonly(                                                                     \
-      #field, [](py::object self) { return view(self.cast<const Table&>().data().field, self); }, \
-      doc)
-      EPC_VIEW(mirror, "(table_rows,) int32: the mirror row of each row; empty if not symmetric.")
-      EPC_VIEW(active_offsets, "(entries + 1,) int64: entry e's rows are active_rows[off[e]:off[e+1]].")
-      EPC_VIEW(active_rows, "int32: the active rows of every entry, table-local, law order.")
-      EPC_VIEW(matrix_offsets, "(entries + 1,) int64: entry e's M_a starts at matrices[off[e]].")
-      EPC_VIEW(matrices, "float64: M_a of every entry, na x na column-major, concatenated.")
-      EPC_VIEW(witness_block, "(entries,) int32: the block instance each entry was created on.")
-      EPC_VIEW(witness_mirrored, "(entries,) int8: the orientation it was seen in.")
-      EPC_VIEW(visits, "(oriented,) int64: visits per oriented controller.")
-      EPC_VIEW(importance, "(oriented,) float64: importance per oriented controller.")
-      EPC_VIEW(phi_from, "int32: transitions Phi, from (sorted by (from, to)).")
-      EPC_VIEW(phi_to, "int32: transitions Phi, to.")
-      EPC_VIEW(phi_count, "int64: transitions Phi, counts (> 0).")
-      EPC_VIEW(omega_offsets, "(oriented + 1,) int64: Markov ordering offsets.")
-      EPC_VIEW(omega, "int32: successors of o, omega[off[o]:off[o+1]], most frequent first.")
-      EPC_VIEW(cold_order, "(oriented,) int32: every oriented controller, most visited first.")
-#undef EPC_VIEW
+      .def_property_readonly("cold_budget", [](const Table& t) { return t.db->cold_budget(t.t); });
+  for (const auto& [name, doc, get] : table_views())
+    table.def_property_readonly(name, get, doc);
+  table
       .def_property_readonly(
           "witness_theta",
           [](py::object self) {
@@ -881,8 +916,8 @@ PYBIND11_MODULE(_core, m) {
             const ControllerView c = t.db->controller(t.t, static_cast<int>(o));
             py::array_t<int32_t> rows(c.rows.size);
             for (int i = 0; i < c.rows.size; ++i)
-              rows.mutable_at(i) = c.mirrored ? t.data().mirror[static_cast<std::size_t>(c.rows[i])]
-                                              : c.rows[i];
+              rows.mutable_at(i) =
+                  c.mirrored ? t.data().mirror[static_cast<std::size_t>(c.rows[i])] : c.rows[i];
             return rows;
           },
           py::arg("o"),
@@ -938,10 +973,13 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("N", [](const Database& d) { return d.layout().N; })
       .def_property_readonly("mx", [](const Database& d) { return d.layout().mx; })
       .def_property_readonly("mu", [](const Database& d) { return d.layout().mu; })
-      .def_property_readonly("theta_size", [](const Database& d) { return d.layout().theta_size(); })
-      .def_property_readonly("bound_size", [](const Database& d) { return d.layout().bound_size(); })
-      .def_property_readonly("parameter_size", [](const Database& d) { return Slices(d).total; },
-                             "Length of a stacked parameter vector [r, c, uref, gx, gu].")
+      .def_property_readonly("theta_size",
+                             [](const Database& d) { return d.layout().theta_size(); })
+      .def_property_readonly("bound_size",
+                             [](const Database& d) { return d.layout().bound_size(); })
+      .def_property_readonly(
+          "parameter_size", [](const Database& d) { return Slices(d).total; },
+          "Length of a stacked parameter vector [r, c, uref, gx, gu].")
       .def_property_readonly(
           "parameter_slices",
           [](const Database& d) {
@@ -957,8 +995,9 @@ PYBIND11_MODULE(_core, m) {
             return o;
           },
           "Where r (N nx), c (nx), uref (N nu), gx (mx) and gu (mu) lie in a parameter vector.")
-      .def_property_readonly("blocks", [](const Database& d) { return d.blocks().blocks.size(); },
-                             "Independent blocks of the condensed QP.")
+      .def_property_readonly(
+          "blocks", [](const Database& d) { return d.blocks().blocks.size(); },
+          "Independent blocks of the condensed QP.")
       .def_property_readonly(
           "tables",
           [](const std::shared_ptr<Database>& d) {
@@ -970,8 +1009,9 @@ PYBIND11_MODULE(_core, m) {
           "The tables, in the order the decomposition numbers them.")
       .def_property_readonly("controllers", &Database::controllers,
                              "Oriented controllers over all tables.")
-      .def_property_readonly("problem_hash",
-                             [](const Database& d) { return compiler::inspect_database(d.data()).hash; })
+      .def_property_readonly(
+          "problem_hash",
+          [](const Database& d) { return compiler::inspect_database(d.data()).hash; })
       .def_property_readonly(
           "statistics",
           [](const Database& d) {
@@ -981,16 +1021,20 @@ PYBIND11_MODULE(_core, m) {
           },
           "The build statistics recorded in the artifact.")
       .def_property_readonly(
-          "safe_input", [](py::object self) { return view(self.cast<const Database&>().safe_input(), self); })
+          "safe_input",
+          [](py::object self) { return view(self.cast<const Database&>().safe_input(), self); })
       .def_property_readonly(
-          "input_lower", [](py::object self) { return view(self.cast<const Database&>().input_lower(), self); })
+          "input_lower",
+          [](py::object self) { return view(self.cast<const Database&>().input_lower(), self); })
       .def_property_readonly(
-          "input_upper", [](py::object self) { return view(self.cast<const Database&>().input_upper(), self); })
+          "input_upper",
+          [](py::object self) { return view(self.cast<const Database&>().input_upper(), self); })
       .def_property_readonly(
           "H", [](py::object self) { return view(self.cast<const Database&>().mpc().H(), self); },
           "Condensed Hessian (N nu, N nu), read-only view.")
       .def_property_readonly(
-          "Gamma", [](py::object self) { return view(self.cast<const Database&>().mpc().Gamma(), self); },
+          "Gamma",
+          [](py::object self) { return view(self.cast<const Database&>().mpc().Gamma(), self); },
           "Condensed constraint matrix (m, N nu), read-only view.")
       .def(
           "nominal_parameters",
@@ -1005,9 +1049,11 @@ PYBIND11_MODULE(_core, m) {
             }
             return x;
           },
-          "Zero reference, c and uref with the nominal bounds: a parameter vector (parameter_size,).")
+          "Zero reference, c and uref with the nominal bounds: a parameter vector "
+          "(parameter_size,).")
       .def(
-          "info", [](const Database& d) { return inspection_dict(compiler::inspect_database(d.data())); },
+          "info",
+          [](const Database& d) { return inspection_dict(compiler::inspect_database(d.data())); },
           "What `epc inspect --json` shows of this database (one entry of its 'databases').")
       .def(
           "workspace",
@@ -1038,7 +1084,9 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("parameter_size", &Workspace::parameter_size)
       .def_property_readonly(
           "controllers",
-          [](const Workspace& w) { return copy_of(std::vector<int32_t>(w.controllers().begin(), w.controllers().end())); },
+          [](const Workspace& w) {
+            return copy_of(std::vector<int32_t>(w.controllers().begin(), w.controllers().end()));
+          },
           "Oriented controller each block used on the last tick (-1: solve or fallback).")
       .def("reset", &Workspace::reset, "Forget the previous controllers and warm starts.")
       .def(
@@ -1053,9 +1101,8 @@ PYBIND11_MODULE(_core, m) {
               if (!py::isinstance<py::array_t<double>>(out))
                 throw py::value_error("out: expected a float64 numpy array");
               r.u = py::reinterpret_borrow<py::array_t<double>>(out);
-              if (r.u.ndim() != 1 ||
-                  r.u.shape(0) != w.nu() || !(r.u.flags() & py::array::c_style) ||
-                  !r.u.writeable())
+              if (r.u.ndim() != 1 || r.u.shape(0) != w.nu() ||
+                  !(r.u.flags() & py::array::c_style) || !r.u.writeable())
                 throw py::value_error("out: expected a writable contiguous float64 array of " +
                                       std::to_string(w.nu()) + " values");
             }
@@ -1121,10 +1168,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("generator", &Artifact::generator)
       .def_readonly("created_utc", &Artifact::created_utc)
       .def_property_readonly(
-          "databases",
-          [](const Artifact& a) {
-            return a.databases;
-          },
+          "databases", [](const Artifact& a) { return a.databases; },
           "The databases, in file order.")
       .def("__len__", [](const Artifact& a) { return a.databases.size(); })
       .def(
@@ -1135,8 +1179,9 @@ PYBIND11_MODULE(_core, m) {
               const long n = static_cast<long>(a.databases.size());
               if (i < 0) i += n;
               if (i < 0 || i >= n)
-                throw py::index_error(a.file + ": database index " + py::str(key).cast<std::string>() +
-                                      " out of range (" + std::to_string(n) + " databases)");
+                throw py::index_error(a.file + ": database index " +
+                                      py::str(key).cast<std::string>() + " out of range (" +
+                                      std::to_string(n) + " databases)");
               return a.databases[static_cast<std::size_t>(i)];
             }
             const std::string name = key.cast<std::string>();
@@ -1159,7 +1204,8 @@ PYBIND11_MODULE(_core, m) {
             compiler::CsvOptions o;
             o.cutoff_hz = cutoff_hz;
             const std::string p = py::str(path).cast<std::string>();
-            return Reference{std::make_shared<compiler::CsvTrajectory>(compiler::CsvTrajectory::load(p, o)), p};
+            return Reference{
+                std::make_shared<compiler::CsvTrajectory>(compiler::CsvTrajectory::load(p, o)), p};
           },
           py::arg("path"), py::arg("cutoff_hz") = 0.0,
           "A CSV log (t, px, py, pz, optional derivatives and yaw), smoothed by the minimum-snap\n"
@@ -1170,8 +1216,9 @@ PYBIND11_MODULE(_core, m) {
           [](double radius, double speed, double height, double duration) {
             if (!(radius > 0) || !(speed > 0) || !(duration > 0) || !std::isfinite(height))
               throw py::value_error("circle: expected radius, speed and duration > 0");
-            return Reference{std::make_shared<compiler::CircleTrajectory>(radius, speed, height, duration),
-                             "circle"};
+            return Reference{
+                std::make_shared<compiler::CircleTrajectory>(radius, speed, height, duration),
+                "circle"};
           },
           py::arg("radius") = 2.0, py::arg("speed") = 2.5, py::arg("height") = 1.0,
           py::arg("duration") = 20.0, "The circle epc simulate flies (radius [m], speed [m/s]).")
@@ -1186,8 +1233,8 @@ PYBIND11_MODULE(_core, m) {
           },
           py::arg("length") = 4.0, py::arg("segment_time") = 1.2, py::arg("duration") = 20.0,
           "The back-and-forth line epc simulate flies (along x at 1 m height).")
-      .def_property_readonly("duration", [](const Reference& r) { return r.traj->duration(); },
-                             "[s]")
+      .def_property_readonly(
+          "duration", [](const Reference& r) { return r.traj->duration(); }, "[s]")
       .def_readonly("name", &Reference::name)
       .def("sample", &samples_of, py::arg("t"),
            "The reference at the times t [s] (a 1-D array, or a number: one row): a dict of\n"
@@ -1223,7 +1270,8 @@ PYBIND11_MODULE(_core, m) {
         py::arg("plant") = "", py::arg("seed") = 0, py::arg("reference") = py::none(),
         "One closed-loop flight, as `epc simulate CONFIG` flies it: a circle (radius [m], speed\n"
         "[m/s]) or a back-and-forth line (length [m], segment_time [s]) for `duration` [s], or\n"
-        "`reference` (a CSV path or a Reference) for its own duration, through the config's plant (or\n"
+        "`reference` (a CSV path or a Reference) for its own duration, through the config's plant "
+        "(or\n"
         "`plant`: rigid_body | double_integrator), under the exact MPC (database=None) or a\n"
         "database (an artifact path, whose first database flies, or a Database). Returns the\n"
         "figures epc simulate prints as a dict; a database flight adds 'log', the tick log as a\n"
