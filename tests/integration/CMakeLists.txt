@@ -81,6 +81,15 @@ if(TARGET epc)
   set_tests_properties(Integration.RobustLearning PROPERTIES LABELS integration TIMEOUT 600)
 endif()
 
+# Growth in flight (Alg. 1) through epc simulate --grow: coverage of the second half, the grown
+# artifact validating and reproducible, growth from an artifact under a size limit, errors.
+if(TARGET epc)
+  add_test(NAME Integration.GrowCli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_grow_cli.sh $<TARGET_FILE:epc>
+      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/grow_cli)
+  set_tests_properties(Integration.GrowCli PROPERTIES LABELS integration TIMEOUT 300)
+endif()
+
 # epc tune end to end: PD gains on the default config, the written problem config against an
 # independent recomputation of its LQR gain and through epc simulate, bad options, the
 # inner-loop and full-state models.

@@ -714,6 +714,9 @@ TEST(LearningController, LeastRecentlyUsedEvictionFollowsAReferenceOfAlg1) {
   append(flight, other_flight(base.problem));
   const std::size_t n = 2400;  // the line, the circle's start, the y line
   ASSERT_GE(flight.parameters.size(), n);
+  const std::vector<Vec> exact = exact_commands(
+      base.problem, std::vector<MpcParameters>(flight.parameters.begin(),
+                                               flight.parameters.begin() + static_cast<long>(n)));
   const std::size_t K = 5;
   LearningOptions opt;
   opt.max_table_entries = K;
@@ -758,6 +761,7 @@ TEST(LearningController, LeastRecentlyUsedEvictionFollowsAReferenceOfAlg1) {
   q.miss = MissPolicy::kSoftFallback;  // Alg. 1 line 16: the intermediate control
   Vec u0(3);
   long hits = 0, misses = 0, evictions = 0;
+  double worst = 0.0;  // the grown database's answers against the exact QP
   for (std::size_t k = 0; k < n; ++k) {
     const double now = static_cast<double>(k + 1);
     bool hit = true;
@@ -765,6 +769,7 @@ TEST(LearningController, LeastRecentlyUsedEvictionFollowsAReferenceOfAlg1) {
       hit = hit && find(blocks[b].table, tick_keys[k][b].first) >= 0;
     const QueryResult r = lc->query(flight.parameters[k], q, u0);
     ASSERT_EQ(r.status == QueryStatus::kDatabase, hit) << "tick " << k;
+    if (hit) worst = std::max(worst, (u0 - exact[k]).cwiseAbs().maxCoeff());
     hits += hit;
     misses += !hit;
     for (std::size_t b = 0; b < blocks.size(); ++b) {
@@ -804,6 +809,7 @@ TEST(LearningController, LeastRecentlyUsedEvictionFollowsAReferenceOfAlg1) {
     }
   }
   const LearningStatistics s = lc->statistics();
+  EXPECT_LT(worst, 1e-9);
   EXPECT_EQ(s.stale_records, 0u);
   EXPECT_EQ(s.controllers_evicted, static_cast<std::uint64_t>(evictions));
   EXPECT_GT(evictions, 10);

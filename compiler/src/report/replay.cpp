@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <memory>
 
 #include <stdexcept>
 
@@ -18,10 +20,60 @@ double excess(const Mat& G, const Vec& g, const Vec& z) {
   return worst;
 }
 
-TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, const ReplayOptions& o,
-                  const MissAnalysis& analysis, std::uint64_t stream) {
+// What a flight queries: a frozen database through its own workspace ...
+class FrozenQuerier {
+ public:
+  explicit FrozenQuerier(const Database& db) : ws_(db) {}
+  QueryResult query(const MpcParameters& p, const QueryOptions& q, VecRef u) {
+    return ws_.query(p, q, u);
+  }
+  const QueryWorkspace& workspace() const { return ws_; }
+  void after_tick(double /*dt*/) {}
+
+ private:
+  QueryWorkspace ws_;
+};
+
+// ... or a database that grows while it flies (Alg. 1, LearningController). The worker is
+// parked between hand-overs, so that the flight is a pure function of its inputs: a miss's
+// controller (and everything queued with it) is folded in and adopted at the first tick at
+// least `add_latency` of flight time after the miss (GrowthOptions), the counts at least every
+// `sync_period`. The ticks before fly the intermediate control (eq. 2.37).
+class GrowingQuerier {
+ public:
+  GrowingQuerier(LearningController& lc, const GrowthOptions& g) : lc_(lc), g_(g) {}
+  QueryResult query(const MpcParameters& p, const QueryOptions& q, VecRef u) {
+    const QueryResult r = lc_.query(p, q, u);
+    if (r.status != QueryStatus::kDatabase && r.status != QueryStatus::kRejectedInput &&
+        pending_since_ < 0)
+      pending_since_ = clock_;
+    return r;
+  }
+  const QueryWorkspace& workspace() const { return lc_.workspace(); }
+  void after_tick(double dt) {
+    clock_ += dt;
+    const bool miss_due = pending_since_ >= 0 && clock_ - pending_since_ >= g_.add_latency - 1e-12;
+    if (miss_due || clock_ - last_sync_ >= g_.sync_period) sync();
+  }
+  void sync() {
+    lc_.resume_worker();
+    const bool ok = lc_.flush(std::chrono::milliseconds(600000));
+    lc_.pause_worker();
+    if (!ok) throw std::runtime_error("replay --grow: the worker did not fold in the misses");
+    pending_since_ = -1.0;
+    last_sync_ = clock_;
+  }
+
+ private:
+  LearningController& lc_;
+  const GrowthOptions g_;
+  double clock_ = 0.0, last_sync_ = 0.0, pending_since_ = -1.0;
+};
+
+template <class Querier>
+TrajectoryLog fly(const Database& db, Querier& querier, const Trajectory& traj, Plant& plant,
+                  const ReplayOptions& o, const MissAnalysis* analysis, std::uint64_t stream) {
   TrajectoryLog log;
-  QueryWorkspace ws(db);
   const MpcProblem& p = db.data().problem;
   TickParameters former(db.data(), o.flight.feedforward);
   if (plant.state_size() != former.state_size() || plant.input_size() != p.nu)
@@ -47,7 +99,8 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     plant.estimate(x);
     former.form(x, traj, t, th);
     const auto t0 = std::chrono::steady_clock::now();
-    const QueryResult r = ws.query(th, query, u);
+    const QueryResult r = querier.query(th, query, u);
+    const QueryWorkspace& ws = querier.workspace();
     former.set_plan(r, ws);
     former.to_command(u);
     const auto t1 = std::chrono::steady_clock::now();
@@ -69,8 +122,8 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
     log.command.push_back(u.head<3>());
     log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
                                      p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
-    const BoundUse velocity = analysis.velocity_use(log.velocity.back());
-    const BoundUse acceleration = analysis.acceleration_use(ref.a);
+    const BoundUse velocity = analysis->velocity_use(log.velocity.back());
+    const BoundUse acceleration = analysis->acceleration_use(ref.a);
     log.velocity_ratio.push_back(velocity.ratio);
     log.acceleration_ratio.push_back(acceleration.ratio);
     if (o.explain_misses && r.status != QueryStatus::kDatabase) {
@@ -86,12 +139,13 @@ TrajectoryLog fly(const Database& db, const Trajectory& traj, Plant& plant, cons
       if (r.status != QueryStatus::kRejectedInput)
         for (std::size_t b = 0; b < nb; ++b)
           if (ws.controllers()[b] < 0)
-            m.blocks.push_back(analysis.nearest(static_cast<int>(b), th));
+            m.blocks.push_back(analysis->nearest(static_cast<int>(b), th));
       log.misses.push_back(std::move(m));
     }
     // The plan of a hit: the stored controller's whole input sequence.
     const bool whole_plan = plant_plan && r.status == QueryStatus::kDatabase;
     plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
+    querier.after_tick(period);
   }
   return log;
 }
@@ -108,10 +162,58 @@ std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& so
     const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
     const auto plant = plants.make(stream);
     TrajectoryLog& log = logs[static_cast<std::size_t>(i)];
-    log = fly(db, *traj, *plant, options, analysis, stream);
+    FrozenQuerier querier(db);
+    log = fly(db, querier, *traj, *plant, options, &analysis, stream);
     log.name = source.describe ? source.describe(i) : std::to_string(i);
   });
   return logs;
+}
+
+GrowthReplay replay_growing(DatabaseData initial, const TrajectorySource& source,
+                            const PlantFactory& plants, const ReplayOptions& options,
+                            const GrowthOptions& growth) {
+  if (!(growth.add_latency >= 0.0) || !std::isfinite(growth.add_latency))
+    throw std::invalid_argument("growth: add_latency: expected a finite time >= 0 s");
+  if (!(growth.sync_period > 0.0) || !std::isfinite(growth.sync_period))
+    throw std::invalid_argument("growth: sync_period: expected a finite time > 0 s");
+  if (options.explain_misses)
+    throw std::invalid_argument("growth: miss explanations need a frozen database");
+  LearningOptions lo;
+  lo.max_table_entries = growth.max_controllers;
+  lo.eviction = growth.eviction;
+  // Every record between two hand-overs fits: one miss or one transition per block and tick.
+  const double span = std::max(growth.add_latency, growth.sync_period);
+  const auto ticks = static_cast<std::size_t>(std::ceil(span / plants.period())) + 4;
+  lo.miss_capacity = ticks;
+  lo.transition_capacity = ticks * 64;
+  lo.publish_interval = std::chrono::milliseconds(0);  // publishes come from the hand-overs
+  std::string err;
+  const std::unique_ptr<LearningController> lc =
+      LearningController::create(std::move(initial), lo, &err);
+  if (!lc) throw std::invalid_argument("growth: " + err);
+  lc->pause_worker();
+  const std::shared_ptr<const Database> first = lc->snapshot();
+  const MissAnalysis analysis(*first, options.query.tolerances);
+  GrowingQuerier querier(*lc, growth);
+  GrowthReplay out;
+  out.logs.resize(static_cast<std::size_t>(source.count));
+  for (int i = 0; i < source.count; ++i) {
+    const auto traj = source.make(i);
+    const std::uint64_t stream = mix_stream(options.seed, static_cast<std::uint64_t>(i));
+    const auto plant = plants.make(stream);
+    TrajectoryLog& log = out.logs[static_cast<std::size_t>(i)];
+    log = fly(*first, querier, *traj, *plant, options, &analysis, stream);
+    log.name = source.describe ? source.describe(i) : std::to_string(i);
+    querier.sync();
+    out.controllers_after.push_back(lc->snapshot()->controllers());
+  }
+  out.statistics = lc->statistics();
+  out.grown = lc->snapshot()->data();
+  lc->resume_worker();
+  lc->stop();
+  if (out.statistics.publish_failures > 0)
+    throw std::runtime_error("growth: a grown database did not build: " + lc->last_error());
+  return out;
 }
 
 }  // namespace epc::compiler

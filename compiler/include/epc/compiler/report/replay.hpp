@@ -1,9 +1,9 @@
 #pragma once
-// Replay of an evaluation set under a frozen database, logging every tick: what `epc
-// report` summarizes and plots. Each trajectory is flown through a plant under the
-// runtime's query (no growth); the log keeps per tick the query's status, candidates and
-// latency, the controller of every block, the true state, the reference, the command and
-// the constraint excess of the applied command and the state; with explain_misses, every tick
+// Replay of an evaluation set under a frozen database (or one that grows in flight,
+// replay_growing), logging every tick: what `epc report` summarizes and plots. Each trajectory
+// is flown through a plant under the runtime's query; the log keeps per tick the query's status,
+// candidates and latency, the controller of every block, the true state, the reference, the command
+// and the constraint excess of the applied command and the state; with explain_misses, every tick
 // the database did not answer is explained (miss_analysis.hpp).
 #include <cstdint>
 #include <string>
@@ -11,6 +11,7 @@
 
 #include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/report/miss_analysis.hpp"
+#include "epc/db/learning.hpp"
 #include "epc/db/query.hpp"
 
 namespace epc::compiler {
@@ -55,5 +56,38 @@ struct ReplayOptions {
 /// Flies every trajectory of `source` under `db`; logs in trajectory order. Allocates.
 std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& source,
                                   const PlantFactory& plants, const ReplayOptions& options);
+
+/// Growth in flight (report Alg. 1): the database grows while the set is flown.
+struct GrowthOptions {
+  /// Most entries per table (LearningOptions::max_table_entries); 0 = unbounded.
+  std::size_t max_controllers = 0;
+  /// Which entries go beyond it: Alg. 1's least recently used by default.
+  LearningOptions::Eviction eviction = LearningOptions::Eviction::kLeastRecentlyUsed;
+  /// Flight time [s] from a miss until the worker's controller for it can answer: the worker
+  /// (exact QP, eq. 2.30, and the new snapshot) is handed the flight's records and its result is
+  /// adopted at the first tick at least this long after the miss; the ticks in between fly the
+  /// query's miss answer (the intermediate soft QP of eq. 2.37 under MissPolicy::kSoftFallback).
+  /// 0: from the tick after the miss.
+  double add_latency = 0.0;
+  /// Flight time [s] between hand-overs without a miss (visits and transitions, the order).
+  double sync_period = 0.25;
+};
+
+struct GrowthReplay {
+  std::vector<TrajectoryLog> logs;  ///< in trajectory order; controller ids of each tick's snapshot
+  DatabaseData grown;               ///< the database after the last flight (an artifact's content)
+  LearningStatistics statistics;
+  std::vector<long> controllers_after;  ///< oriented controllers stored after each flight
+};
+
+/// Flies the trajectories of `source` in order, one after another, under one database that
+/// starts as `initial` (empty tables: growth from nothing; an artifact's: growth of it) and grows
+/// from every miss (LearningController). Deterministic: the worker runs only at the hand-overs
+/// (GrowthOptions::add_latency), between ticks. options.threads is ignored (one flight at a
+/// time: each flies what the ones before it learned); explain_misses must be false. Throws
+/// std::invalid_argument on bad options or an initial database that does not build. Allocates.
+GrowthReplay replay_growing(DatabaseData initial, const TrajectorySource& source,
+                            const PlantFactory& plants, const ReplayOptions& options,
+                            const GrowthOptions& growth);
 
 }  // namespace epc::compiler

@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# Growth in flight (report Alg. 1) end to end through `epc simulate --grow`: a database grown
+# from empty along a back-and-forth line answers the second half of the flight, its artifact
+# passes `epc validate` and is byte-identical when grown again; grown further from it along a
+# circle under a size limit, the least recently used entries go and the result validates;
+# bad growth options exit 2 before flying and write nothing.
+#   test_grow_cli.sh EPC SOURCE_DIR WORK_DIR
+set -u -o pipefail
+EPC=$1
+SRC=$2
+W=$3
+rm -rf "$W" && mkdir -p "$W"
+CFG="$SRC/datasets/configs/default.yaml"
+export SOURCE_DATE_EPOCH=1700000000
+
+. "$(dirname "${BASH_SOURCE[0]}")/cli_helpers.sh"
+
+# field FILE LABEL N: the N-th whitespace-separated word after LABEL on its line.
+field() { grep -F -- "$2" "$1" | head -n 1 | sed -e "s/.*$2//" | awk -v n="$3" '{print $n}'; }
+
+# 1. From empty along the line: the worker's controllers answer the second half.
+run line simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 8 --grow \
+  --save-grown "$W/line.h5"
+expect_rc line 0 "epc simulate --grow along the line"
+added=$(field "$W/line.out" "controllers " 5)
+half=$(field "$W/line.out" "second half " 7 | tr -d '(%)')
+[ -n "$added" ] && [ "$added" -gt 0 ] || fail "no controller added ($added)"
+less_than 99.0 "$half" || fail "second-half coverage $half % of a grown database"
+[ -s "$W/line.h5" ] || fail "no grown artifact"
+pass "grown from empty: $added controllers, second half $half % from the database"
+
+run validate_line validate "$W/line.h5"
+expect_rc validate_line 0 "epc validate on the grown artifact"
+pass "the grown artifact validates"
+
+run again simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 8 --grow \
+  --save-grown "$W/line2.h5"
+expect_rc again 0 "second growth"
+cmp -s <(grep -v "grown database" "$W/line.out") <(grep -v "grown database" "$W/again.out") ||
+  fail "two growths printed different figures"
+cmp -s "$W/line.h5" "$W/line2.h5" || fail "two growths wrote different artifacts"
+pass "growth is deterministic (output and artifact bytes)"
+
+# 2. From the grown artifact along a circle, at most 6 entries per table.
+run circle simulate "$CFG" --trajectory circle --radius 1.5 --speed 1.65 --duration 8 --grow \
+  --database "$W/line.h5" --max-controllers 6 --save-grown "$W/circle.h5"
+expect_rc circle 0 "epc simulate --grow from an artifact with --max-controllers"
+evicted=$(field "$W/circle.out" "controllers " 7)
+[ -n "$evicted" ] && [ "$evicted" -gt 0 ] || fail "nothing evicted at 6 per table ($evicted)"
+grep -qF "from $W/line.h5, last-use order, at most 6 entries" "$W/circle.out" ||
+  fail "the growth line does not name the prior and the limit"
+run validate_circle validate "$W/circle.h5"
+expect_rc validate_circle 0 "epc validate on the bounded grown artifact"
+run inspect inspect --json "$W/circle.h5"
+expect_rc inspect 0 "epc inspect"
+/usr/bin/python3 - "$W/inspect.out" <<'PY' || fail "table sizes of the bounded artifact"
+import json, sys
+d = json.load(open(sys.argv[1]))
+def walk(x):
+    if isinstance(x, dict):
+        for k, v in x.items():
+            if k == "entries" and isinstance(v, int):
+                yield v
+            else:
+                yield from walk(v)
+    elif isinstance(x, list):
+        for v in x:
+            yield from walk(v)
+sizes = list(walk(d))
+assert sizes and max(sizes) <= 6, sizes
+print("table entries", sizes)
+PY
+pass "grown from an artifact under a limit: $evicted evicted, every table within 6, validates"
+
+# 3. Bad options: exit 2, name the option, fly nothing, write nothing.
+run no_grow simulate "$CFG" --max-controllers 5 --duration 1
+expect_rc no_grow 2 "--max-controllers without --grow"
+expect_err no_grow "need --grow" "--max-controllers without --grow"
+run bad_order simulate "$CFG" --grow --order sideways --duration 1 --save-grown "$W/bad.h5"
+expect_rc bad_order 2 "--order sideways"
+expect_err bad_order "--order 'sideways'" "--order sideways"
+run bad_dir simulate "$CFG" --grow --duration 1 --save-grown "$W/missing/out.h5"
+expect_rc bad_dir 2 "--save-grown into a missing folder"
+expect_err bad_dir "--save-grown" "--save-grown into a missing folder"
+no_output "$W/bad.h5" "$W/missing"
+pass "bad growth options exit 2 naming the option, writing nothing"
