@@ -880,8 +880,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("candidate_budget",
                              [](const Table& t) { return t.db->candidate_budget(t.t); })
       .def_property_readonly("cold_budget", [](const Table& t) { return t.db->cold_budget(t.t); });
-  for (const auto& [name, doc, get] : table_views())
-    table.def_property_readonly(name, get, doc);
+  for (const auto& [name, doc, get] : table_views()) table.def_property_readonly(name, get, doc);
   table
       .def_property_readonly(
           "witness_theta",
