@@ -99,26 +99,29 @@ TEST(ExportHost, WithTheDatabaseBudgetsEqualsTheRuntime) {
   }
 }
 
-// A full-state database (one coupled block per class, no sign symmetry on every table, a
-// 12-state model) built by epc build from the small full-state config, on ticks that walk away
-// from its witnesses: the same equalities in double, and the float bars.
-TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
-  const std::string dir = work("full_state");
+// A database that epc build makes from `config` (its database `name`, or the only one), on ticks
+// that walk away from its witnesses: the double export identical to the runtime, the plain float
+// export's decisions on at least `float_share` of the ticks, the guarded float export's on at
+// least 99.9 %.
+void replay_built_database(const std::string& label, const std::string& config,
+                           const std::string& name, double float_share, std::uint64_t seed) {
+  const std::string dir = work(label);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
-  ASSERT_EQ(run(std::string(EPC_CLI) +
-                " build " EPC_SOURCE_DIR "/datasets/configs/full_state_ci.yaml -o " + dir +
-                "/fs.h5 --threads 1 "
-                "--no-evaluation > " +
-                dir + "/build.log 2>&1"),
+  ASSERT_EQ(run(std::string(EPC_CLI) + " build " EPC_SOURCE_DIR "/datasets/configs/" + config +
+                " -o " + dir + "/db.h5 --threads 1 --no-evaluation > " + dir + "/build.log 2>&1"),
             0)
       << file_text(dir + "/build.log");
-  io::LoadResult loaded = io::read_artifact(dir + "/fs.h5");
+  io::LoadResult loaded = io::read_artifact(dir + "/db.h5");
   ASSERT_TRUE(loaded.ok) << loaded.error;
+  std::size_t index = 0;
+  while (!name.empty() && index < loaded.databases.size() && loaded.databases[index].name != name)
+    ++index;
+  ASSERT_LT(index, loaded.databases.size()) << "no database " << name;
   std::string error;
-  const std::unique_ptr<Database> db = Database::create(std::move(loaded.databases[0]), &error);
+  const std::unique_ptr<Database> db = Database::create(std::move(loaded.databases[index]), &error);
   ASSERT_TRUE(db) << error;
-  const std::vector<Tick> ticks = witness_ticks(*db, 6000, 20, 0.01, 11);
+  const std::vector<Tick> ticks = witness_ticks(*db, 6000, 20, 0.01, seed);
   const std::vector<Answer> runtime = runtime_answers(*db, ticks, export_query_options());
   const int nu = db->layout().nu, blocks = static_cast<int>(db->blocks().blocks.size());
   const double range = (db->input_upper() - db->input_lower()).maxCoeff();
@@ -140,7 +143,7 @@ TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
         replay_host(d, ticks, single ? 4 : 8, nu, blocks, &c, export_query_options(), &rechecks),
         "");
     const Comparison cmp = compare(runtime, c);
-    print(("full-state " + std::string(v.name) + " export vs runtime").c_str(), cmp);
+    print((label + " " + v.name + " export vs runtime").c_str(), cmp);
     long checks = 0;
     for (const Answer& a : c) checks += a.candidates;
     std::printf("  max |du| / command range %.3g; %ld checks, %ld decided in double\n",
@@ -154,11 +157,9 @@ TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
       EXPECT_EQ(cmp.counters_differ, 0);
       EXPECT_LE(cmp.max_abs_error, 1e-12);
     } else if (!v.guard) {
-      // Plain single precision is not enough for the 12-state model at the outer loop's bars
-      // (docs/export.md, "Precision"): about 1 % of these ticks, all next to a region's
-      // boundary, fail a check in float that passes in double.
       EXPECT_EQ(rechecks, 0);
-      EXPECT_LE(static_cast<double>(cmp.decision_differs), 0.02 * static_cast<double>(cmp.ticks));
+      EXPECT_GE(static_cast<double>(cmp.ticks - cmp.decision_differs),
+                float_share * static_cast<double>(cmp.ticks));
       EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
     } else {
       // Guarded checks (docs/export.md, "Guarded checks"): the double runtime's decisions on at
@@ -169,6 +170,21 @@ TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
       EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
     }
   }
+}
+
+// A full-state database (one coupled block per class, no sign symmetry on every table, a
+// 12-state model) built by epc build from the small full-state config. Plain single precision
+// is not enough for the 12-state model at the outer loop's bars (docs/export.md, "Precision"):
+// about 1 % of these ticks, all next to a region's boundary, fail a check in float that passes
+// in double; the guarded export takes the runtime's decisions.
+TEST(ExportHost, FullStateDatabaseEqualsTheRuntime) {
+  replay_built_database("full_state", "full_state_ci.yaml", "", 0.98, 11);
+}
+
+// The inner (attitude) database of the small cascaded build: torques of the 6-state attitude
+// model over N = 30, its own tables and fallback.
+TEST(ExportHost, InnerLoopDatabaseEqualsTheRuntime) {
+  replay_built_database("inner_loop", "cascaded_ci.yaml", "inner_loop", 0.98, 13);
 }
 
 TEST(ExportHost, FloatWithinTheDocumentedTolerance) {

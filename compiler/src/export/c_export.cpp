@@ -734,7 +734,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
       << "], m_lambda[" << max_n << "], m_u[" << max_n << "], m_y[" << max_sweep + 1 << "];\n"
       << "  double d_u_unc[" << max_n << "], d_gam[" << max_m << "], d_s[" << max_n
       << "], d_lambda[" << max_n << "], d_u[" << max_n << "], d_y[" << max_sweep + 1 << "];\n"
-      << "  int32_t d_ready; /* the double U_unc and bounds of the current block are set */\n";
+      << "  int32_t d_ready; /* the double U_unc and bounds of the current block are set */\n"
+      << "  /* Bounds on the rounding of a passing check's first inputs and of the command. */\n"
+      << "  " << P << "_real hit_err[" << max_n << "], u_err[" << at_least_1(L.nu) << "];\n";
   h << "} " << P << "_workspace;\n\n";
   const std::uint64_t fb_state =
       rs * static_cast<std::uint64_t>(2 * NA * NA + 9 * NA + 2 * FM + 1) +
@@ -748,7 +750,9 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
       4 * static_cast<std::uint64_t>(2 * at_least_1(nblocks) + 1) +
       2 * static_cast<std::uint64_t>(max_n) +
       static_cast<std::uint64_t>(max_m + (max_oriented + 7) / 8 + at_least_1(nfb)) +
-      (guard ? static_cast<std::uint64_t>(rs + 8) * (5 * max_n + max_m + max_sweep + 1) + 4 : 0);
+      (guard ? static_cast<std::uint64_t>(rs + 8) * (5 * max_n + max_m + max_sweep + 1) + 4 +
+                   rs * static_cast<std::uint64_t>(max_n + at_least_1(L.nu))
+             : 0);
   h << "/* Sets up a workspace (once, before the first tick). No allocation. */\n"
     << "void " << P << "_workspace_init(" << P << "_workspace* ws);\n"
     << "/* Zero references, c and uref; the nominal bounds gx, gu. */\n"

@@ -762,10 +762,18 @@ static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_ta
 static int32_t check(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb, int32_t o,
                      real_t primal_tol, real_t dual_tol, @P@_result* result) {
 #if @U@_GUARD
-  const int32_t v = check_guarded(ws, bk, tb, o, primal_tol, dual_tol);
-  if (v != 2) return v;
+  int32_t v = check_guarded(ws, bk, tb, o, primal_tol, dual_tol), i;
+  if (v == 1) {
+    /* The float plan's first inputs are within band x m of the exact ones. */
+    for (i = 0; i < bk->nu_first; ++i) ws->hit_err[i] = bk->band * ws->m_u[i];
+    return 1;
+  }
+  if (v == 0) return 0;
   ++result->rechecks;
-  return check_double(ws, bk, tb, o, primal_tol, dual_tol);
+  v = check_double(ws, bk, tb, o, primal_tol, dual_tol);
+  if (v)
+    for (i = 0; i < bk->nu_first; ++i) ws->hit_err[i] = @U@_EPS * @FABS@(ws->u[i]);
+  return v;
 #else
   (void)result;
   return check_candidate(ws, bk, tb, o, primal_tol, dual_tol);
@@ -895,6 +903,9 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     if (gamma < -max_(primal_tol, @U@_ROUNDING_TOL)) infeasible = 1;
   }
 
+#if @U@_GUARD
+  for (i = 0; i < @U@_NU; ++i) ws->u_err[i] = R_(0);
+#endif
   budget = options->max_candidates > 0 ? options->max_candidates : -1;
   for (i = 0; i < @U@_NFALLBACK; ++i) ws->fallback_done[i] = 0u;
   for (b = 0; b < @U@_NBLOCKS; ++b) {
@@ -942,6 +953,9 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     }
     if (found >= 0) {
       for (i = 0; i < bk->nu_first; ++i) u0[bk->vars[i]] = ws->u[i];
+#if @U@_GUARD
+      for (i = 0; i < bk->nu_first; ++i) ws->u_err[bk->vars[i]] = ws->hit_err[i];
+#endif
       ws->previous[b] = found;
       ws->used[b] = found;
       ++result.blocks_hit;
@@ -985,7 +999,11 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
     }
     if (u < lo || u > hi) {
       const real_t bound = u < lo ? lo : hi;
-      if (@FABS@(u - bound) > max_(primal_tol, @U@_ROUNDING_TOL) * max_(R_(1), @FABS@(bound)))
+      real_t allowed = max_(primal_tol, @U@_ROUNDING_TOL) * max_(R_(1), @FABS@(bound));
+#if @U@_GUARD
+      allowed += ws->u_err[i]; /* a stored controller's float rounding (its check's band) */
+#endif
+      if (@FABS@(u - bound) > allowed)
         result.status = @U@_STATUS_LAST_RESORT;
       u = clip_(u, lo, hi);
     }
