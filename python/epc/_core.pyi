@@ -227,6 +227,9 @@ def simulate(
     seed: int = 0,
     reference: Union[None, PathLike, Reference] = None,
 ) -> Dict[str, Any]: ...
+def explore(
+    config: PathLike, seed: int = 0, threads: int = 1, output: Optional[PathLike] = None
+) -> Database: ...
 def report(
     artifact: PathLike,
     eval: PathLike,

@@ -22,6 +22,7 @@
 #include "epc/compiler/config_error.hpp"
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
+#include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/explore/flight.hpp"
 #include "epc/compiler/explore/tick_parameters.hpp"
 #include "epc/compiler/report/cascaded_plants.hpp"
@@ -547,6 +548,40 @@ py::dict simulate(const std::string& config, py::object database, const std::str
   out["max_abs_velocity"] = vec3(r.max_abs_velocity);
   out["log"] = tick_log(logs.front());
   return out;
+}
+
+// ---- exploration ----------------------------------------------------------------------
+
+/// The exploration layer of `epc build` (report Alg. 3): the config's trajectory families flown
+/// and merged in order (Exploration), pruned to the exploration's bound per table, with the plant
+/// and feedforward recorded so that replays fly the database as it was built.
+std::shared_ptr<Database> explore(const std::string& config, std::uint64_t seed, int threads,
+                                  const std::string& output) {
+  using namespace epc::compiler;
+  if (threads < 1) throw py::value_error("threads: expected an integer >= 1");
+  const BuildConfig cfg = load_build_config(config);
+  ExplorationSettings settings = cfg.settings;
+  settings.seed = seed;
+  DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
+  base.name = cfg.project.problem.model;
+  DatabaseData data;
+  {
+    py::gil_scoped_release release;
+    Exploration ex(base, interleave(cfg.trajectories), make_plants(cfg), settings);
+    while (ex.step(threads, 4 * threads)) {
+    }
+    data = ex.finish();
+  }
+  record_plant(cfg.plant, data);
+  record_feedforward(cfg.project.problem.feedforward, data);
+  if (!output.empty()) {
+    std::string error;
+    if (!io::write_artifact(output, {data}, &error)) throw Error(error);
+  }
+  std::string error;
+  std::unique_ptr<Database> db = Database::create(std::move(data), &error);
+  if (!db) throw Error(config + ": " + error);
+  return db;
 }
 
 // ---- reports --------------------------------------------------------------------------
@@ -1277,6 +1312,24 @@ PYBIND11_MODULE(_core, m) {
         "dict of arrays (t, status, candidates, controllers (ticks, blocks), position, reference,\n"
         "velocity, command (ticks, 3), ...). Raises EpcError for a bad config or CSV file with\n"
         "the message the CLI prints.");
+
+  m.def(
+      "explore",
+      [](const py::object& config, std::uint64_t seed, int threads, const py::object& output) {
+        return explore(py::str(config).cast<std::string>(), seed, threads,
+                       output.is_none() ? std::string() : py::str(output).cast<std::string>());
+      },
+      py::arg("config"), py::arg("seed") = 0, py::arg("threads") = 1,
+      py::arg("output") = py::none(),
+      "The exploration of `epc build CONFIG --seed SEED --threads T` (report Alg. 3, through\n"
+      "epc::compiler::Exploration): the config's trajectory families flown in closed loop, the\n"
+      "exact QP solved every tick, every flight's active sets merged in trajectory order, each\n"
+      "table pruned to max_controllers_per_table, Omega and the cold order computed. Returns the\n"
+      "Database (and writes it to `output` as an artifact when given). Not the whole build: no\n"
+      "refinement, byte budget, inner loop, evaluation, checkpoints or build statistics (the\n"
+      "CLI's epc build puts those together); for a config without refinement, max_bytes and\n"
+      "inner problem the tables equal epc build's. Raises EpcError for a config that does not "
+      "load.");
 
   m.def(
       "report",
