@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "epc/control/outer_loop_parameters.hpp"
 #include "epc/dynamics/discretize.hpp"
 #include "epc/dynamics/outer_loop.hpp"
 #include "epc/qp/dual_active_set.hpp"
@@ -13,19 +14,17 @@ namespace epc::compiler {
 
 void outer_loop_parameters(const MpcProblem& p, const Vec& x, const Trajectory& traj, double t,
                            MpcParameters& out) {
-  // N + 1 samples: step k's input reference is the acceleration at t + k dt, its state
-  // reference the position and velocity one step later, so each sample serves two steps.
-  ReferenceSample now = traj.sample(t);
-  for (int k = 0; k < p.N; ++k) {
-    const ReferenceSample next = traj.sample(t + (k + 1) * p.dt);
-    out.r.segment<3>(6 * k) = next.p - x.head<3>();
-    out.r.segment<3>(6 * k + 3) = next.v - x.tail<3>();
-    out.uref.segment<3>(3 * k) = now.a;
-    now = next;
-  }
-  out.c.noalias() = p.A * x;
-  out.c -= x;
-  p.deviation_state_bounds(x, out.gx);
+  epc::outer_loop_parameters(
+      p, x, t,
+      [&traj](double when) {
+        const ReferenceSample s = traj.sample(when);
+        TranslationalReference r;
+        r.p = s.p;
+        r.v = s.v;
+        r.a = s.a;
+        return r;
+      },
+      true, out);
 }
 
 ClosedLoopResult run_outer_loop_mpc(const MpcProblem& p, const Trajectory& traj, const Vec& x_init,

@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "epc/control/outer_loop_parameters.hpp"
 #include "epc/db/query.hpp"
 #include "epc/io/artifact.hpp"
 
@@ -61,20 +62,22 @@ int main(int argc, char** argv) {
   epc::Mat Bp(6, 3);
   Bp << 0.5 * period * period * epc::Mat::Identity(3, 3), period * epc::Mat::Identity(3, 3);
   epc::Vec x = epc::Vec::Zero(6), xn(6), u0(3);
-  const epc::Vec target = (epc::Vec(3) << 1.0, -0.5, 1.0).finished();
+  const epc::Vec3 target(1.0, -0.5, 1.0);
   int answered[4] = {0, 0, 0, 0};
   double worst_us = 0.0;
 
   auto next = std::chrono::steady_clock::now();
   for (int k = 0; k < ticks; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    for (int s = 0; s < p.N; ++s) {
-      th.r.segment<3>(6 * s) = target - x.head<3>();
-      th.r.segment<3>(6 * s + 3) = -x.tail<3>();
-    }
-    th.c.noalias() = p.A * x;
-    th.c -= x;
-    p.deviation_state_bounds(x, th.gx);
+    // The runtime's former (eq. 2.25-2.30) on the reference: a hold point at `target`.
+    epc::outer_loop_parameters(
+        p, x, k * period,
+        [&target](double) {
+          epc::TranslationalReference ref;
+          ref.p = target;
+          return ref;
+        },
+        true, th);
     const epc::QueryResult r = ws.query(th, epc::QueryOptions{}, u0);
     const auto t1 = std::chrono::steady_clock::now();
     worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(t1 - t0).count());

@@ -3,8 +3,12 @@
 // trajectories' derivatives.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "epc/compiler/closed_loop.hpp"
 #include "epc/compiler/config.hpp"
+#include "epc/control/outer_loop_parameters.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace epc::compiler {
 namespace {
@@ -14,6 +18,81 @@ MpcProblem benchmark_problem(int N) {
   const ProblemConfig c =
       load_problem_config(EPC_SOURCE_DIR "/datasets/problems/benchmark_double_integrator.yaml");
   return build_problem(c, v.params, N);
+}
+
+// The runtime's outer-loop former against its definition written out per entry (eq.
+// 2.25-2.30 in deviation coordinates), on a polynomial reference with analytic derivatives and
+// random states and times: r from the sample one step ahead, uref from the step's own, c = A x
+// - x, gx from the state box row by row; with feedforward off uref is zero and the rest equal.
+TEST(OuterLoopParameters, EqualTheDeviationDefinitionAndAllocateNothing) {
+  const ProjectConfig cfg = load_project_config(EPC_SOURCE_DIR "/datasets/configs/default.yaml");
+  const MpcProblem p = build_problem(cfg.problem, cfg.vehicle.params);
+  auto sample = [](double t) {
+    TranslationalReference r;
+    r.p = Vec3(0.3 * t * t * t - t, std::sin(2 * t), 1 + 0.5 * t * t);
+    r.v = Vec3(0.9 * t * t - 1, 2 * std::cos(2 * t), t);
+    r.a = Vec3(1.8 * t, -4 * std::sin(2 * t), 1.0);
+    return r;
+  };
+  std::mt19937_64 rng(2025);
+  std::uniform_real_distribution<double> U(-3, 3);
+  MpcParameters th = MpcParameters::nominal(p), off = MpcParameters::nominal(p);
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec x(6);
+    for (int i = 0; i < 6; ++i) x(i) = U(rng);
+    const double t = 5 + U(rng);
+    {
+      test::AllocationCounter count;
+      outer_loop_parameters(p, x, t, sample, true, th);
+      outer_loop_parameters(p, x, t, sample, false, off);
+      if (test::allocation_counter_available()) {
+        EXPECT_EQ(count.stop(), 0u);
+      }
+    }
+    for (int k = 0; k < p.N; ++k) {
+      const TranslationalReference next = sample(t + (k + 1) * p.dt), now = sample(t + k * p.dt);
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_DOUBLE_EQ(th.r(6 * k + i), next.p(i) - x(i));
+        EXPECT_DOUBLE_EQ(th.r(6 * k + 3 + i), next.v(i) - x(3 + i));
+        EXPECT_DOUBLE_EQ(th.uref(3 * k + i), now.a(i));
+        EXPECT_EQ(off.uref(3 * k + i), 0.0);
+      }
+    }
+    EXPECT_LT((th.c - (p.A * x - x)).cwiseAbs().maxCoeff(), 1e-12);
+    // The state rows about x: Gx_k x_{k+1} <= gx_k becomes Gx_k xbar <= gx_k - Gx_k x, row
+    // by row.
+    Index o = 0;
+    for (int k = 0; k < p.N; ++k)
+      for (Index i = 0; i < p.Gx[k].rows(); ++i, ++o) {
+        double row = p.gx[k](i);
+        for (int j = 0; j < 6; ++j) row -= p.Gx[k](i, j) * x(j);
+        EXPECT_NEAR(th.gx(o), row, 1e-12) << k << " " << i;
+      }
+    EXPECT_EQ(o, th.gx.size());
+    EXPECT_EQ(off.r, th.r);
+    EXPECT_EQ(off.gx, th.gx);
+  }
+  // The compiler's trajectory form is the same former.
+  const CircleTrajectory circle(2.0, 2.0, 1.0, 40.0);
+  Vec x(6);
+  x << 1.5, 0.2, 0.9, 0.1, -0.3, 0.0;
+  MpcParameters a = MpcParameters::nominal(p), b = MpcParameters::nominal(p);
+  compiler::outer_loop_parameters(p, x, circle, 3.0, a);
+  outer_loop_parameters(
+      p, x, 3.0,
+      [&circle](double w) {
+        const ReferenceSample s = circle.sample(w);
+        TranslationalReference r;
+        r.p = s.p;
+        r.v = s.v;
+        r.a = s.a;
+        return r;
+      },
+      true, b);
+  EXPECT_EQ(a.r, b.r);
+  EXPECT_EQ(a.uref, b.uref);
+  EXPECT_EQ(a.c, b.c);
+  EXPECT_EQ(a.gx, b.gx);
 }
 
 TEST(ClosedLoop, VelocityBoundHoldsOnTheCircleAndLine) {

@@ -11,11 +11,10 @@
 
 namespace epc::compiler {
 
-/// QP parameters of one outer-loop tick (deviation coordinates about the current state
-/// x (6) = [p; v] at time t): r_k = [p_ref; v_ref](t + k dt) - x, c = (A - I) x (the free
-/// motion of the model from x), uref_k = a_ref(t + k dt) as feedforward (eq. 2.27), state
-/// bounds shifted to deviation coordinates (gx - Gx x), nominal input bounds. Writes into `out`,
-/// which must have the sizes of MpcParameters::nominal(p).
+/// QP parameters of one outer-loop tick from `traj` (epc::outer_loop_parameters, the runtime's
+/// former, with input feedforward): r_k = [p_ref; v_ref](t + (k + 1) dt) - x, c = (A - I) x,
+/// uref_k = a_ref(t + k dt) (eq. 2.27), state bounds about x; gu is left as it is. Writes into
+/// `out`, which must have the sizes of MpcParameters::nominal(p).
 void outer_loop_parameters(const MpcProblem& p, const Vec& x, const Trajectory& traj, double t,
                            MpcParameters& out);
 
