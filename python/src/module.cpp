@@ -848,6 +848,8 @@ PYBIND11_MODULE(_core, m) {
   // Files, configs and artifacts that cannot be used raise epc.EpcError (a RuntimeError).
   static PyObject* error_type =
       py::register_exception<Error>(m, "EpcError", PyExc_RuntimeError).ptr();
+  m.attr("EpcError").attr("__doc__") =
+      "A file, config or artifact that cannot be used; the message is the one the CLI prints.";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
