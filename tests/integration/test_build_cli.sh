@@ -697,21 +697,35 @@ mode_mpi() {
   expect_grep np3 out "; 2: busy" "per-rank figures in the summary"
   pass "mpi: -np 2 and -np 3 builds are byte-identical to the one-thread build"
 
-  # With a refinement: its restart flights are flown by the ranks too.
+  # With a refinement and the evaluation: the restart flights, the validation replays, the
+  # evaluation and its size curve are flown by the ranks too; the artifact carries the
+  # figures of all of them, and the summary prints them alike.
   { cat "$SRC/datasets/explorations/ci_small.yaml"
     printf 'refinement:\n  validation: %s\n  target_coverage: 1.0\n  max_rounds: 2\n' \
       "$SRC/datasets/evaluation/ci_small.yaml"
     printf '  max_restarts: 20\n'; } >"$D/refine_exploration.yaml"
   write_config "$D/refine.yaml" "$SRC/datasets/problems/outer_loop.yaml" \
     "$D/refine_exploration.yaml"
-  run refine1 build "$D/refine.yaml" -o "$D/refine1.h5" --threads 1 --no-evaluation
-  expect_rc refine1 0 "a refining build (--threads 1)"
+  run refine1 build "$D/refine.yaml" -o "$D/refine1.h5" --threads 1
+  expect_rc refine1 0 "a refining, evaluated build (--threads 1)"
   expect_grep refine1 err "restart points" "the refining build's restart flights"
-  run_raw refine3 timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$D/refine.yaml" \
-    -o "$D/refine3.h5" --threads 1 --no-evaluation
-  expect_rc refine3 0 "mpirun -np 3 of a refining build"
-  same "$D/refine1.h5" "$D/refine3.h5" "a refining build under MPI vs one thread"
-  pass "mpi: a refining build (restart flights on the ranks) is byte-identical too"
+  expect_grep refine1 out "coverage by size" "the evaluation's size curve"
+  for k in 2 3; do
+    run_raw refine$k timeout 300 mpirun --oversubscribe -np $k "$EPC" build "$D/refine.yaml" \
+      -o "$D/refine$k.h5" --threads $((4 - k))
+    expect_rc refine$k 0 "mpirun -np $k of a refining, evaluated build"
+    same "$D/refine1.h5" "$D/refine$k.h5" "a refining, evaluated build under -np $k vs one thread"
+    expect_grep refine$k out "  rank replays        " "the replays' traffic in the summary"
+    # The figures printed from the ranks' summaries are those of the one-process build.
+    local fig
+    for fig in "validation coverage" "  coverage  " "candidates per hit" "tracking rms" \
+      "worst trajectory"; do
+      [ "$(grep -F -- "$fig" "$D/refine1.out" "$D/refine1.err" | sed 's/^[^:]*://')" = \
+        "$(grep -F -- "$fig" "$D/refine$k.out" "$D/refine$k.err" | sed 's/^[^:]*://')" ] ||
+        fail "-np $k prints other '$fig' figures than one process"
+    done
+  done
+  pass "mpi: a refining, evaluated build (replays and restart flights on the ranks) is byte-identical under -np 2 and -np 3"
 
   # A worker rank killed: the job fails, the last checkpoint remains, a single process
   # resumes it to the uninterrupted bytes.
@@ -743,10 +757,26 @@ mode_mpi() {
   [ $rc -ne 0 ] || fail "mpi kill: the job exited 0 with rank 1 killed"
   [ -e "$OUT" ] && fail "mpi kill: an artifact was written by the failed job"
   [ -f "$CKPT" ] || fail "mpi kill: no checkpoint left"
+  # epc's own error: the rank that is gone, and how to continue.
+  local want
+  for want in "epc build: rank 1 of 3 stopped answering: it died or was killed" \
+    "continue with --resume"; do
+    grep -qF -- "$want" "$dir/build.err" ||
+      { show "$dir/build.err"; fail "mpi kill: epc's error does not say '$want'"; }
+  done
+  cp "$CKPT" "$dir/kept.checkpoint"
   REF=$LONG_REF
   ICONFIG=$LONG_CONFIG
   resume_and_compare kill 2
-  pass "mpi: a killed rank ends the job (exit $rc); one process resumes it to the same bytes"
+  # The same checkpoint resumed by two ranks: the same bytes too.
+  rm -f "$OUT"
+  cp "$dir/kept.checkpoint" "$CKPT"
+  run_raw kill_mpi timeout 300 mpirun --oversubscribe -np 2 "$EPC" build "$LONG_CONFIG" -o "$OUT" \
+    --threads 2 --resume --no-evaluation
+  expect_rc kill_mpi 0 "mpirun -np 2 epc build --resume after the kill"
+  expect_grep kill_mpi err "resuming at trajectory" "--resume under MPI after the kill"
+  same "$LONG_REF" "$OUT" "the killed job's checkpoint resumed by two ranks"
+  pass "mpi: a killed rank ends the job (exit $rc) naming it; one process and two ranks resume it to the same bytes"
 
   # A single process interrupted, resumed under MPI.
   interrupt INT single "$LONG_CONFIG" || fail "single: the build finished before SIGINT"

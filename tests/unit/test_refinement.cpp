@@ -1,7 +1,8 @@
 // Miss-driven refinement (explore/refinement.hpp) and the table budget: a gap planted by
 // withholding a family from training is closed on held-out members of that family; the
 // loop is independent of the thread count; restart windows and restart points; budgets in
-// entries and bytes against the artifact's real size; a grown database keeps every entry.
+// entries and bytes against the artifact's real size; a grown database keeps every entry;
+// replays flown as slices and summarized (a cluster build's ranks) equal the whole replay.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -420,6 +421,212 @@ TEST(FlightWire, ExperienceRoundTripsBitForBitAndMergesTheSame) {
   FlightExperience h;
   EXPECT_FALSE(decode_flight(bytes.substr(0, bytes.size() / 2), base, h));
   EXPECT_FALSE(decode_flight("", base, h));
+}
+
+TEST(StreamOffset, ASlicesStreamsAreTheWholeSetsStreams) {
+  for (const std::uint64_t seed : {0ull, 17ull, ~0ull - 3})
+    for (const std::uint64_t first : {0ull, 1ull, 12345ull, ~0ull / 3})
+      for (std::uint64_t k = 0; k < 5; ++k)
+        EXPECT_EQ(mix_stream(stream_offset(seed, first), k), mix_stream(seed, first + k));
+}
+
+// A set's replay flown as slices (the ranks of a cluster build) and summarized gives the
+// figures of the whole set flown in one replay and read from its tick logs.
+TEST(ReplaySlices, FlyAsInTheWholeSetAndSummarizeToItsFigures) {
+  const DatabaseData base = test::base_data();
+  const DatabaseData d = apply_budget(rich(base), TableBudget{}).data;
+  std::string error;
+  const auto db = Database::create(d, &error);
+  ASSERT_TRUE(db) << error;
+  EvaluationOptions eo;
+  eo.flight = start_offsets();
+  eo.seed = 29;
+  eo.threads = 2;
+  const auto plants = double_integrator_plants(0.01);
+  const TrajectorySource source = interleave({fast_lemniscates(907, 4), fast_lemniscates(5, 1)});
+  std::vector<TrajectoryLog> logs;
+  const EvaluationResult whole = evaluate_database(*db, source, *plants, eo, &logs);
+  ASSERT_EQ(logs.size(), 5u);
+  ASSERT_LT(whole.coverage(), 1.0) << "no miss: the restart points are not exercised";
+  ReplaySet set = evaluation_set(source, *plants, eo);
+  set.miss_spacing = 0.3;
+  std::vector<FlightSummary> sliced;
+  for (const auto& [first, count] : std::vector<std::pair<int, int>>{{0, 1}, {1, 3}, {4, 1}}) {
+    for (FlightSummary& f : fly_summaries(*db, set, first, count, count))
+      sliced.push_back(std::move(f));
+  }
+  ASSERT_EQ(sliced.size(), logs.size());
+  long misses = 0;
+  for (std::size_t i = 0; i < logs.size(); ++i) {
+    const TrajectoryLog& log = logs[i];
+    const FlightSummary& f = sliced[i];
+    // Against the tick log itself.
+    EXPECT_EQ(f.evaluation.name, log.name);
+    EXPECT_EQ(f.evaluation.queries, static_cast<long>(log.ticks()));
+    long hits = 0;
+    double sq = 0;
+    std::vector<std::int64_t> by_candidates;
+    for (std::size_t k = 0; k < log.ticks(); ++k) {
+      sq += (log.position[k] - log.reference[k]).squaredNorm();
+      if (static_cast<QueryStatus>(log.status[k]) != QueryStatus::kDatabase) continue;
+      ++hits;
+      const auto c = static_cast<std::size_t>(log.candidates[k]);
+      if (by_candidates.size() <= c) by_candidates.resize(c + 1, 0);
+      ++by_candidates[c];
+    }
+    EXPECT_EQ(f.evaluation.hits, hits);
+    EXPECT_EQ(f.tracking_sq, sq);
+    EXPECT_EQ(f.candidates, by_candidates);
+    EXPECT_EQ(f.evaluation.tracking_rms, whole.trajectories[i].tracking_rms);
+    EXPECT_EQ(f.evaluation.max_abs_velocity, whole.trajectories[i].max_abs_velocity);
+    misses += f.evaluation.queries - f.evaluation.hits;
+  }
+  EXPECT_GT(misses, 0);
+  // The set's figures.
+  const EvaluationResult r = evaluation_of(sliced);
+  EXPECT_EQ(r.queries, whole.queries);
+  EXPECT_EQ(r.hits, whole.hits);
+  EXPECT_EQ(r.fallbacks, whole.fallbacks);
+  EXPECT_EQ(r.tracking_rms, whole.tracking_rms);
+  EXPECT_EQ(r.max_abs_velocity, whole.max_abs_velocity);
+  EXPECT_EQ(r.candidates_per_hit.size(), whole.candidates_per_hit.size());
+  EXPECT_EQ(r.mean_candidates(), whole.mean_candidates());
+  for (const double q : {0.5, 0.9, 0.99, 1.0})
+    EXPECT_EQ(r.candidates_quantile(q), whole.candidates_quantile(q));
+  const CoverageInterval a = coverage_interval(r), b = coverage_interval(whole);
+  EXPECT_EQ(a.low, b.low);
+  EXPECT_EQ(a.high, b.high);
+  // The restart points of the slices are those of the logs.
+  const std::vector<RestartPoint> p = restart_points(sliced, 7), q = restart_points(logs, 0.3, 7);
+  ASSERT_EQ(p.size(), q.size());
+  ASSERT_GT(p.size(), 0u);
+  for (std::size_t j = 0; j < p.size(); ++j) {
+    EXPECT_EQ(p[j].trajectory, q[j].trajectory);
+    EXPECT_EQ(p[j].t, q[j].t);
+    EXPECT_EQ(p[j].p, q[j].p);
+    EXPECT_EQ(p[j].v, q[j].v);
+  }
+}
+
+// Replays flown elsewhere, through the bytes the ranks exchange (the database out, the
+// summaries back), two trajectories at a time: the refinement and the size curve they give
+// are the local ones.
+TEST(ReplaySlices, RemoteReplaysGiveTheLocalRefinementAndSizeCurve) {
+  const DatabaseData base = test::base_data();
+  const DatabaseData before = trained(base);
+  RefinementSettings rs = planted_gap_settings();
+  rs.max_rounds = 2;
+  const auto plants = double_integrator_plants(0.01);
+  int replays = 0;
+  auto remote_for = [&](const ReplaySet& set) -> RemoteReplay {
+    return [&, set](const DatabaseData& d, std::vector<FlightSummary>& out) {
+      ++replays;
+      DatabaseData got;
+      if (!decode_database(encode_database(d), base, got)) return false;
+      std::string error;
+      const auto db = Database::create(got, &error);
+      if (!db) return false;
+      out.clear();
+      for (int first = 0; first < set.source.count; first += 2)
+        for (const FlightSummary& f :
+             fly_summaries(*db, set, first, std::min(2, set.source.count - first), 1)) {
+          FlightSummary back;
+          if (!decode_summary(encode_summary(f), back)) return false;
+          out.push_back(std::move(back));
+        }
+      return true;
+    };
+  };
+  const RefinementResult local =
+      refine(base, before, rs, TableBudget{}, *plants, start_offsets(), 5, 2);
+  const RefinementResult remote =
+      refine(base, before, rs, TableBudget{}, *plants, start_offsets(), 5, 2, nullptr, {}, {},
+             remote_for(validation_set(rs, *plants, start_offsets())));
+  EXPECT_EQ(replays, static_cast<int>(local.rounds.size()));
+  ASSERT_EQ(remote.rounds.size(), local.rounds.size());
+  for (std::size_t i = 0; i < local.rounds.size(); ++i) {
+    EXPECT_EQ(remote.rounds[i].ticks, local.rounds[i].ticks);
+    EXPECT_EQ(remote.rounds[i].hits, local.rounds[i].hits);
+    EXPECT_EQ(remote.rounds[i].restarts, local.rounds[i].restarts);
+    EXPECT_EQ(remote.rounds[i].added, local.rounds[i].added);
+  }
+  EXPECT_GT(local.rounds.front().restarts, 0);
+  ASSERT_EQ(remote.explored.tables.size(), local.explored.tables.size());
+  for (std::size_t t = 0; t < local.explored.tables.size(); ++t) {
+    EXPECT_EQ(remote.explored.tables[t].active_rows, local.explored.tables[t].active_rows);
+    EXPECT_EQ(remote.explored.tables[t].witness_theta, local.explored.tables[t].witness_theta);
+    EXPECT_EQ(remote.explored.tables[t].phi_count, local.explored.tables[t].phi_count);
+  }
+
+  EvaluationOptions eo;
+  eo.flight = start_offsets();
+  eo.seed = 29;
+  const TrajectorySource set = interleave({fast_lemniscates(907, 3)});
+  const DatabaseData d = local.final.data;
+  const std::vector<SizePoint> a = size_curve(d, set, *plants, eo, 4);
+  const std::vector<SizePoint> b =
+      size_curve(d, set, *plants, eo, 4, remote_for(evaluation_set(set, *plants, eo)));
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].per_table, b[i].per_table);
+    EXPECT_EQ(a[i].bytes, b[i].bytes);
+    EXPECT_EQ(a[i].ticks, b[i].ticks);
+    EXPECT_EQ(a[i].hits, b[i].hits);
+  }
+}
+
+TEST(FlightWire, SummaryAndDatabaseRoundTripBitForBit) {
+  const DatabaseData base = test::base_data();
+  DatabaseData d = apply_budget(trained(base), TableBudget{}).data;
+  d.name = "sent";
+  d.statistics = {{"a", 1.5}, {"b", -0.0}};
+  d.tables[0].candidate_budget = 7;
+  d.tables[0].cold_budget = 11;
+  DatabaseData got;
+  const std::string bytes = encode_database(d);
+  ASSERT_TRUE(decode_database(bytes, base, got));
+  EXPECT_EQ(got.name, d.name);
+  EXPECT_EQ(got.statistics, d.statistics);
+  ASSERT_EQ(got.tables.size(), d.tables.size());
+  for (std::size_t t = 0; t < d.tables.size(); ++t) {
+    EXPECT_EQ(got.tables[t].matrices, d.tables[t].matrices);
+    EXPECT_EQ(got.tables[t].omega, d.tables[t].omega);
+    EXPECT_EQ(got.tables[t].cold_order, d.tables[t].cold_order);
+    EXPECT_EQ(got.tables[t].candidate_budget, d.tables[t].candidate_budget);
+    EXPECT_EQ(got.tables[t].cold_budget, d.tables[t].cold_budget);
+  }
+  EXPECT_FALSE(decode_database(bytes.substr(0, bytes.size() / 2), base, got));
+
+  FlightSummary s;
+  s.evaluation.name = "lemniscate 3";
+  s.evaluation.queries = 800;
+  s.evaluation.hits = 790;
+  s.evaluation.fallbacks = 9;
+  s.evaluation.rejected = 1;
+  s.evaluation.tracking_rms = 0.1 + 1e-17;
+  s.evaluation.max_abs_velocity = Vec3(1.0 / 3, 2.0, -0.0);
+  s.tracking_sq = 8.000000000000001;
+  s.candidates = {0, 5, 700, 85};
+  s.miss_t = {1.23, 4.56};
+  s.miss_p = {Vec3(1, 2, 3), Vec3(0.1, 0.2, 0.3)};
+  s.miss_v = {Vec3(-1, 0, 1), Vec3(1e-300, 2, 3)};
+  FlightSummary back;
+  const std::string sb = encode_summary(s);
+  ASSERT_TRUE(decode_summary(sb, back));
+  EXPECT_EQ(back.evaluation.name, s.evaluation.name);
+  EXPECT_EQ(back.evaluation.queries, s.evaluation.queries);
+  EXPECT_EQ(back.evaluation.hits, s.evaluation.hits);
+  EXPECT_EQ(back.evaluation.fallbacks, s.evaluation.fallbacks);
+  EXPECT_EQ(back.evaluation.rejected, s.evaluation.rejected);
+  EXPECT_EQ(back.evaluation.tracking_rms, s.evaluation.tracking_rms);
+  EXPECT_EQ(back.evaluation.max_abs_velocity, s.evaluation.max_abs_velocity);
+  EXPECT_EQ(back.tracking_sq, s.tracking_sq);
+  EXPECT_EQ(back.candidates, s.candidates);
+  EXPECT_EQ(back.miss_t, s.miss_t);
+  EXPECT_EQ(back.miss_p, s.miss_p);
+  EXPECT_EQ(back.miss_v, s.miss_v);
+  EXPECT_FALSE(decode_summary(sb.substr(0, sb.size() - 3), back));
+  EXPECT_FALSE(decode_summary("", back));
 }
 
 }  // namespace

@@ -65,6 +65,24 @@ int interrupted_after_writing(const std::string& output) {
   return 128 + static_cast<int>(g_signal);
 }
 
+// Why a build stops early: the signal, or in an MPI job what went wrong on the ranks (a rank
+// that died or was killed, named). The exit code goes to `code`.
+std::string stop_reason(RankSession* ranks, int& code) {
+  code = g_signal ? 128 + static_cast<int>(g_signal) : 1;
+  const std::string failed = ranks ? ranks->account_for_ranks() : std::string();
+  if (!failed.empty()) return failed;
+  return "interrupted (signal " + std::to_string(static_cast<int>(g_signal)) + ")";
+}
+
+// The held-out evaluation's flight options, the same on every rank.
+compiler::EvaluationOptions evaluation_options(const compiler::BuildConfig& cfg, int threads) {
+  compiler::EvaluationOptions eo;
+  eo.flight = cfg.evaluation.flight;
+  eo.seed = cfg.evaluation.seed;
+  eo.threads = threads;
+  return eo;
+}
+
 bool parse_shard(const std::string& s, int& index, int& count) {
   const auto slash = s.find('/');
   if (slash == std::string::npos) return false;
@@ -231,12 +249,25 @@ int run_build(const BuildOptions& o) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     std::unique_ptr<RestartFlier> restarts;
-    if (cfg.has_refinement)
+    // The replay sets rank 0 hands out: the refinement's validation set, and the evaluation
+    // (a cascaded build's flies on rank 0: its plants carry the inner database).
+    std::vector<const ReplaySet*> sets(2, nullptr);
+    ReplaySet validation, evaluation;
+    if (cfg.has_refinement) {
       restarts = std::make_unique<RestartFlier>(cfg.refinement, *plants, settings.flight);
-    return ranks->serve(ex, restarts.get(), base, threads, &g_cancel);
+      validation = validation_set(cfg.refinement, *plants, settings.flight);
+      sets[kValidationSet] = &validation;
+    }
+    if (cfg.has_evaluation && !cfg.has_inner) {
+      evaluation = evaluation_set(interleave(cfg.evaluation.trajectories), *plants,
+                                  evaluation_options(cfg, threads));
+      sets[kEvaluationSet] = &evaluation;
+    }
+    return ranks->serve(ex, restarts.get(), sets, base, threads, &g_cancel);
   }
   const int flying_ranks = ranks ? std::max(1, ranks->size() - 1) : 1;
-  if (ranks && ranks->size() > 1) ex.set_batch_flier(ranks->coordinator(base, threads, &g_cancel));
+  const bool spread_out = ranks && ranks->size() > 1;
+  if (spread_out) ex.set_batch_flier(ranks->coordinator(base, threads, &g_cancel));
 
   const double interval =
       o.checkpoint_interval > 0 ? o.checkpoint_interval : cfg.checkpoint_interval_s;
@@ -319,12 +350,15 @@ int run_build(const BuildOptions& o) {
   progress.update(ex.progress(), true);
   progress.end();
   if (g_cancel.load()) {
+    int code = 0;
+    const std::string why = stop_reason(ranks.get(), code);
+    if (spread_out) std::fprintf(stderr, "epc build: %s\n", why.c_str());
     save();
     std::fprintf(stderr,
-                 "epc build: interrupted (signal %d) after %d trajectories; checkpoint %s; "
-                 "continue with --resume\n",
-                 static_cast<int>(g_signal), ex.progress().done, ckpt.c_str());
-    return 128 + static_cast<int>(g_signal);
+                 "epc build: %s after %d trajectories; checkpoint %s; continue with --resume%s\n",
+                 spread_out ? "stopped" : why.c_str(), ex.progress().done, ckpt.c_str(),
+                 spread_out ? " (the same command; any number of ranks, or one process)" : "");
+    return code;
   }
   const double explore_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - explore_start).count();
@@ -356,16 +390,23 @@ int run_build(const BuildOptions& o) {
                      round, r.restarts, r.flights, r.added);
     };
     RestartBatchFlier remote;
-    if (ranks && ranks->size() > 1) remote = ranks->restart_coordinator(base, threads, &g_cancel);
+    RemoteReplay remote_replay;
+    if (spread_out) {
+      remote = ranks->restart_coordinator(base, threads, &g_cancel);
+      remote_replay = ranks->replay_coordinator(
+          kValidationSet, interleave(cfg.refinement.validation).count, threads, &g_cancel);
+    }
     refined = refine(base, ex.explored(), cfg.refinement, budget, *plants, settings.flight, o.seed,
-                     threads, &g_cancel, report_round, remote);
+                     threads, &g_cancel, report_round, remote, remote_replay);
     if (refined.cancelled || g_cancel.load()) {
+      int code = 0;
+      const std::string why = stop_reason(ranks.get(), code);
       save();
       std::fprintf(stderr,
-                   "epc build: interrupted (signal %d) in the refinement; checkpoint %s (the "
-                   "refinement starts again on --resume)\n",
-                   static_cast<int>(g_signal), ckpt.c_str());
-      return 128 + static_cast<int>(g_signal);
+                   "epc build: %s in the refinement; checkpoint %s (the refinement starts again "
+                   "on --resume)\n",
+                   why.c_str(), ckpt.c_str());
+      return code;
     }
     final = std::move(refined.final);
   } else {
@@ -376,8 +417,6 @@ int run_build(const BuildOptions& o) {
   }
   const double refine_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
-  // The other ranks are done: the inner loop and the evaluation fly here.
-  if (ranks) ranks->release_workers();
   DatabaseData data = std::move(final.data);
   ex.add_statistics(data, final.pruned);
   record_budget(budget, final, data);
@@ -413,12 +452,14 @@ int run_build(const BuildOptions& o) {
                           &g_cancel);
     inner_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - i0).count();
     if (g_cancel.load()) {
+      int code = 0;
+      const std::string why = stop_reason(ranks.get(), code);
       save();
       std::fprintf(stderr,
-                   "epc build: interrupted (signal %d) in the inner-loop exploration; checkpoint "
-                   "%s; continue with --resume\n",
-                   static_cast<int>(g_signal), ckpt.c_str());
-      return 128 + static_cast<int>(g_signal);
+                   "epc build: %s in the inner-loop exploration; checkpoint %s; continue with "
+                   "--resume\n",
+                   why.c_str(), ckpt.c_str());
+      return code;
     }
     record_plant(cfg.plant, inner.database);
     record_feedforward(cfg.project.problem.feedforward, inner.database);
@@ -479,10 +520,7 @@ int run_build(const BuildOptions& o) {
       std::fprintf(stderr, "epc build: the built database does not load: %s\n", e.c_str());
       return 1;
     }
-    EvaluationOptions eo;
-    eo.flight = cfg.evaluation.flight;
-    eo.seed = cfg.evaluation.seed;
-    eo.threads = threads;
+    const EvaluationOptions eo = evaluation_options(cfg, threads);
     const auto e0 = std::chrono::steady_clock::now();
     // A cascaded build is evaluated as it flies: the outer database over the inner one.
     std::shared_ptr<const Database> inner_db;
@@ -502,8 +540,25 @@ int run_build(const BuildOptions& o) {
       eval_plants = cp.plants;
       inner_record = cp.inner;
     }
-    const EvaluationResult r =
-        evaluate_database(*db, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
+    // Under MPI the ranks fly it (not a cascaded build's: its plants carry the inner database).
+    const TrajectorySource eval_source = interleave(cfg.evaluation.trajectories);
+    RemoteReplay remote;
+    if (spread_out && !inner_db)
+      remote = ranks->replay_coordinator(kEvaluationSet, eval_source.count, threads, &g_cancel);
+    EvaluationResult r;
+    if (remote) {
+      std::vector<FlightSummary> flown;
+      if (!remote(data, flown)) {
+        std::fprintf(stderr,
+                     "epc build: the evaluation did not complete: %s; %s holds the database "
+                     "without its evaluation figures\n",
+                     ranks->account_for_ranks().c_str(), o.output.c_str());
+        return 1;
+      }
+      r = evaluation_of(flown);
+    } else {
+      r = evaluate_database(*db, eval_source, *eval_plants, eo);
+    }
     const double es = std::chrono::duration<double>(std::chrono::steady_clock::now() - e0).count();
     // The inner counts of this evaluation, before the size curve flies the set again.
     const InnerLoopCounts inner_eval = inner_record ? inner_record->total() : InnerLoopCounts{};
@@ -533,8 +588,7 @@ int run_build(const BuildOptions& o) {
     databases.front().statistics.emplace_back("evaluation.coverage_ci_high", ci.high);
     databases.front().statistics.emplace_back("evaluation.trajectories", ci.trajectories);
     // Coverage against size on the same flights, for a user choosing max_bytes.
-    const std::vector<SizePoint> curve =
-        size_curve(data, interleave(cfg.evaluation.trajectories), *eval_plants, eo);
+    const std::vector<SizePoint> curve = size_curve(data, eval_source, *eval_plants, eo, 8, remote);
     print_size_curve(stdout, curve);
     record_size_curve(curve, databases.front());
     // Signals wait for this write (a kill in it would leave its temporary behind); the
@@ -553,6 +607,13 @@ int run_build(const BuildOptions& o) {
           "  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
           "%ld fallback)\n",
           100.0 * inner_eval.coverage(), inner_eval.hits, inner_eval.ticks, inner_eval.fallbacks);
+  }
+  if (spread_out && ranks->replay_traffic().replays > 0) {
+    const RankSession::ReplayTraffic& t = ranks->replay_traffic();
+    std::printf(
+        "  rank replays        %d replays of %ld trajectories on the ranks: databases sent "
+        "%.2f MB, figures received %.3f MB\n",
+        t.replays, t.flights, t.database_bytes / 1e6, t.figure_bytes / 1e6);
   }
   return 0;
 }

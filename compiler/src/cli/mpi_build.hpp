@@ -3,14 +3,19 @@
 // as a single process would (configs, checkpoints, merge, refinement, evaluation, the
 // artifact); it hands the exploration's trajectories out in small batches to ranks 1..K-1 as
 // they become free, and they fly them on their own threads and send the experiences back.
-// Rank 0 merges them in trajectory order, so the artifact is byte-identical to `epc build
-// --threads 1` whatever K and the threads per rank (docs/exploration.md, "Builds on a
-// cluster").
+// The refinement's restart flights and the replays of a set under a database (the
+// refinement's validation rounds, the evaluation and its size curve) are handed out the same
+// way: for a replay rank 0 sends each rank the database once, the rank sends back per
+// trajectory only what rank 0 needs (FlightSummary). Rank 0 merges everything in trajectory
+// order, so the artifact is byte-identical to `epc build --threads 1` whatever K and the
+// threads per rank (docs/exploration.md, "Builds on a cluster").
 #include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/explore/refinement.hpp"
 
@@ -22,6 +27,9 @@ bool launched_as_ranks();
 
 /// Whether this program was built with MPI (EPC_WITH_MPI).
 bool built_with_mpi();
+
+/// The replay sets of a cluster build, the same on every rank (ReplaySet).
+enum ReplaySetId : int { kValidationSet = 0, kEvaluationSet = 1 };
 
 /// The job's communicator for the duration of a build: MPI_Init on construction,
 /// MPI_Finalize on destruction. Only with built_with_mpi().
@@ -36,32 +44,57 @@ class RankSession {
 
   /// Rank 0: a batch flier that spreads each batch over ranks 1..size-1, `chunk` items at a
   /// time per request. Per-rank figures accumulate in busy_seconds / bytes.
-  compiler::BatchFlier coordinator(const DatabaseData& base, int chunk,
-                                   const std::atomic<bool>* cancel);
+  /// A rank that fails (interrupted, or its results do not decode) sets `cancel`: the build
+  /// then stops as on a signal.
+  compiler::BatchFlier coordinator(const DatabaseData& base, int chunk, std::atomic<bool>* cancel);
   /// Rank 0: the same for the refinement's restart flights.
   compiler::RestartBatchFlier restart_coordinator(const DatabaseData& base, int chunk,
-                                                  const std::atomic<bool>* cancel);
-  /// Rank 0: tells every other rank that the exploration is over.
+                                                  std::atomic<bool>* cancel);
+  /// Rank 0: replays of the set `set` (of `count` trajectories) under the database given to
+  /// each call, spread over the ranks `chunk` trajectories at a time.
+  compiler::RemoteReplay replay_coordinator(ReplaySetId set, int count, int chunk,
+                                            std::atomic<bool>* cancel);
+  /// Rank 0: tells every other rank that the build is over.
   void release_workers();
+  /// Rank 0, once the build stops early (a signal, a failed rank): asks every other rank to
+  /// stop and waits up to `grace_s` for each to answer. Returns what went wrong on the
+  /// ranks, naming them ("rank 2 of 3 stopped answering: ..."), or "" when every rank
+  /// answered and none failed.
+  std::string account_for_ranks(double grace_s = 0.5);
   /// Ranks 1..size-1: fly what rank 0 sends (trajectories of `ex`, restart flights of
-  /// `restarts` when the build refines) until it releases them, on `threads` threads.
+  /// `restarts` when the build refines, replays of `sets[id]` where given) until it releases
+  /// them, on `threads` threads.
   int serve(const compiler::Exploration& ex, const compiler::RestartFlier* restarts,
-            const DatabaseData& base, int threads, const std::atomic<bool>* cancel);
+            const std::vector<const compiler::ReplaySet*>& sets, const DatabaseData& base,
+            int threads, const std::atomic<bool>* cancel);
 
-  /// Per rank (index = rank): seconds spent flying and bytes of experience sent, as rank 0
-  /// saw them (rank 0 itself flies nothing).
+  /// Per rank (index = rank): seconds spent flying and bytes of experience and replay figures
+  /// sent, as rank 0 saw them (rank 0 itself flies nothing).
   const std::vector<double>& busy_seconds() const { return busy_; }
   const std::vector<double>& bytes() const { return bytes_; }
+  /// Rank 0's replays: how many, the trajectories flown, the bytes of databases sent and of
+  /// figures received (all ranks).
+  struct ReplayTraffic {
+    int replays = 0;
+    long flights = 0;
+    double database_bytes = 0, figure_bytes = 0;
+  };
+  const ReplayTraffic& replay_traffic() const { return traffic_; }
 
  private:
-  // Rank 0: hands out n flights, `chunk` at a time, through send(rank, first, count) and
-  // collects the experiences in order. False when cancelled or a rank failed.
+  // Rank 0: hands out n items, `chunk` at a time, through send(rank, first, count); each
+  // answer's item bytes go to accept(position, bytes). False when cancelled or a rank
+  // failed (failure_ says which).
   bool spread(int n, int chunk, const std::function<void(int, int, int)>& send,
-              const DatabaseData& base, std::vector<compiler::FlightExperience>& out,
-              const std::atomic<bool>* cancel);
+              const std::function<bool(int, const std::string&)>& accept, std::atomic<bool>* cancel,
+              double* received = nullptr);
   int rank_ = 0, size_ = 1;
-  bool released_ = false;
+  bool released_ = false, accounted_ = false;
+  std::string failure_;
   std::vector<double> busy_, bytes_;
+  ReplayTraffic traffic_;
+  int generation_ = 0;                // of the database a replay flies under
+  std::vector<int> generation_sent_;  // per rank: the last generation it was sent
 };
 
 }  // namespace epc::cli

@@ -28,18 +28,18 @@ long entries(const DatabaseData& d) {
 
 std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs, double spacing,
                                          int max_points) {
+  std::vector<FlightSummary> flights(logs.size());
+  for (std::size_t i = 0; i < logs.size(); ++i) collect_misses(logs[i], spacing, flights[i]);
+  return restart_points(flights, max_points);
+}
+
+std::vector<RestartPoint> restart_points(const std::vector<FlightSummary>& flights,
+                                         int max_points) {
   std::vector<RestartPoint> all;
-  for (std::size_t i = 0; i < logs.size(); ++i) {
-    const TrajectoryLog& log = logs[i];
-    bool any = false;
-    double last = 0;
-    for (std::size_t k = 0; k < log.ticks(); ++k) {
-      if (static_cast<QueryStatus>(log.status[k]) == QueryStatus::kDatabase) continue;
-      if (any && log.t[k] < last + spacing) continue;
-      any = true;
-      last = log.t[k];
-      all.push_back({static_cast<int>(i), log.t[k], log.position[k], log.velocity[k]});
-    }
+  for (std::size_t i = 0; i < flights.size(); ++i) {
+    const FlightSummary& f = flights[i];
+    for (std::size_t k = 0; k < f.miss_t.size(); ++k)
+      all.push_back({static_cast<int>(i), f.miss_t[k], f.miss_p[k], f.miss_v[k]});
   }
   if (max_points <= 0 || static_cast<int>(all.size()) <= max_points) return all;
   std::vector<RestartPoint> thinned;
@@ -48,6 +48,18 @@ std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs,
   for (int j = 0; j < max_points; ++j)
     thinned.push_back(all[static_cast<std::size_t>(j) * n / static_cast<std::size_t>(max_points)]);
   return thinned;
+}
+
+ReplaySet validation_set(const RefinementSettings& settings, const PlantFactory& plants,
+                         const FlightOptions& flight) {
+  ReplaySet set;
+  set.source = interleave(settings.validation);
+  set.plants = &plants;
+  set.options.flight = settings.validation_flight;
+  set.options.flight.feedforward = flight.feedforward;
+  set.options.seed = settings.validation_seed;
+  set.miss_spacing = settings.restart_spacing;
+  return set;
 }
 
 RestartFlier::RestartFlier(const RefinementSettings& settings, const PlantFactory& plants,
@@ -81,40 +93,39 @@ RefinementResult refine(const DatabaseData& base, DatabaseData explored,
                         const RefinementSettings& settings, const TableBudget& budget,
                         const PlantFactory& plants, const FlightOptions& flight, std::uint64_t seed,
                         int threads, const std::atomic<bool>* cancel,
-                        const RefinementProgress& progress, const RestartBatchFlier& remote) {
+                        const RefinementProgress& progress, const RestartBatchFlier& remote,
+                        const RemoteReplay& remote_replay) {
   RefinementResult out;
-  const TrajectorySource source = interleave(settings.validation);
+  const ReplaySet validation = validation_set(settings, plants, flight);
   const RestartFlier restarts(settings, plants, flight);
-
-  ReplayOptions ro;
-  ro.flight = settings.validation_flight;
-  ro.flight.feedforward = flight.feedforward;
-  ro.seed = settings.validation_seed;
-  ro.threads = threads;
 
   std::vector<std::unique_ptr<ExperienceFlier>> fliers;
   for (int round = 0;; ++round) {
     out.final = apply_budget(explored, budget);
-    std::string error;
-    const std::unique_ptr<Database> db = Database::create(out.final.data, &error);
-    if (!db) throw std::runtime_error("refinement: the database does not load: " + error);
-    const std::vector<TrajectoryLog> logs = replay(*db, source, plants, ro);
-    RefinementRound r;
-    for (const TrajectoryLog& log : logs) {
-      bool missed = false;
-      for (int s : log.status) {
-        ++r.ticks;
-        const bool hit = static_cast<QueryStatus>(s) == QueryStatus::kDatabase;
-        r.hits += hit ? 1 : 0;
-        missed = missed || !hit;
+    std::vector<FlightSummary> replayed;
+    if (remote_replay) {
+      if (!remote_replay(out.final.data, replayed) ||
+          static_cast<int>(replayed.size()) != validation.source.count) {
+        out.cancelled = true;
+        out.explored = std::move(explored);
+        return out;
       }
-      r.missed_trajectories += missed ? 1 : 0;
+    } else {
+      std::string error;
+      const std::unique_ptr<Database> db = Database::create(out.final.data, &error);
+      if (!db) throw std::runtime_error("refinement: the database does not load: " + error);
+      replayed = fly_summaries(*db, validation, 0, validation.source.count, threads);
+    }
+    RefinementRound r;
+    for (const FlightSummary& f : replayed) {
+      r.ticks += f.evaluation.queries;
+      r.hits += f.evaluation.hits;
+      r.missed_trajectories += f.evaluation.hits < f.evaluation.queries ? 1 : 0;
     }
     out.target_met = r.coverage() >= settings.target_coverage;
-    const std::vector<RestartPoint> points =
-        out.target_met || round >= settings.max_rounds
-            ? std::vector<RestartPoint>{}
-            : restart_points(logs, settings.restart_spacing, settings.max_restarts);
+    const std::vector<RestartPoint> points = out.target_met || round >= settings.max_rounds
+                                                 ? std::vector<RestartPoint>{}
+                                                 : restart_points(replayed, settings.max_restarts);
     if (progress) progress(r, round, false);
     if (points.empty()) {
       out.rounds.push_back(r);

@@ -86,7 +86,7 @@ BudgetedDatabase apply_budget(const DatabaseData& explored, const TableBudget& b
 
 std::vector<SizePoint> size_curve(const DatabaseData& db, const TrajectorySource& source,
                                   const PlantFactory& plants, const EvaluationOptions& options,
-                                  int points) {
+                                  int points, const RemoteReplay& remote) {
   std::vector<SizePoint> curve;
   const std::int64_t largest = largest_table(db);
   for (std::int64_t k = largest; k >= 1 && static_cast<int>(curve.size()) < points; k /= 2) {
@@ -95,12 +95,24 @@ std::vector<SizePoint> size_curve(const DatabaseData& db, const TrajectorySource
     const DatabaseData d = pruned(db, pt.per_table, {}, nullptr);
     pt.controllers = total_entries(d);
     pt.bytes = size_of(d);
-    std::string error;
-    const std::unique_ptr<Database> small = Database::create(d, &error);
-    if (!small) throw std::runtime_error("size curve: the pruned database does not load: " + error);
-    const EvaluationResult r = evaluate_database(*small, source, plants, options);
-    pt.ticks = r.queries;
-    pt.hits = r.hits;
+    if (remote) {
+      std::vector<FlightSummary> flown;
+      if (!remote(d, flown) || static_cast<int>(flown.size()) != source.count)
+        throw std::runtime_error("size curve: the flights of the bound " +
+                                 std::to_string(pt.per_table) + " did not complete");
+      for (const FlightSummary& f : flown) {
+        pt.ticks += f.evaluation.queries;
+        pt.hits += f.evaluation.hits;
+      }
+    } else {
+      std::string error;
+      const std::unique_ptr<Database> small = Database::create(d, &error);
+      if (!small)
+        throw std::runtime_error("size curve: the pruned database does not load: " + error);
+      const EvaluationResult r = evaluate_database(*small, source, plants, options);
+      pt.ticks = r.queries;
+      pt.hits = r.hits;
+    }
     curve.push_back(pt);
   }
   return curve;

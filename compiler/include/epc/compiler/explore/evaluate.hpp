@@ -6,6 +6,7 @@
 // each with its own QueryWorkspace on the shared read-only Database, and are aggregated in
 // trajectory order, so the figures do not depend on the thread count.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -70,5 +71,52 @@ EvaluationResult evaluate_database(const Database& db, const TrajectorySource& s
 
 /// The figures of flights already flown (replay()).
 EvaluationResult evaluation_of(const std::vector<TrajectoryLog>& logs);
+
+/// What a set's figures need of one flight, instead of its tick log (what the ranks of a
+/// cluster build send back): its evaluation figures, the sum of squared tracking errors, the
+/// hits by candidates checked, and the ticks a refinement restarts from.
+struct FlightSummary {
+  TrajectoryEvaluation evaluation;
+  double tracking_sq = 0.0;              ///< sum over ticks of |p - p_ref|^2 [m^2]
+  std::vector<std::int64_t> candidates;  ///< [c]: hits that checked c candidates
+  /// The flight's missed ticks restart_points() takes (the first, then each at least the
+  /// spacing after the previous one): time [s], position and velocity.
+  std::vector<double> miss_t;
+  std::vector<Vec3> miss_p, miss_v;
+};
+
+/// `log` summarized; with `miss_spacing` >= 0 its missed ticks at that spacing [s] too.
+FlightSummary summarize_flight(const TrajectoryLog& log, double miss_spacing = -1.0);
+/// Appends the missed ticks of `log` at `spacing` [s] to into.miss_* (reads t, status,
+/// position and velocity only).
+void collect_misses(const TrajectoryLog& log, double spacing, FlightSummary& into);
+
+/// The figures of summarized flights: those evaluation_of() gives for their logs, except
+/// that candidates_per_hit holds each trajectory's hits in increasing candidate order (its
+/// mean and quantiles are the same).
+EvaluationResult evaluation_of(const std::vector<FlightSummary>& flights);
+
+/// A set of references flown under a database: what replay() takes besides the database,
+/// and the miss spacing of the summaries (negative: no missed ticks).
+struct ReplaySet {
+  TrajectorySource source;
+  const PlantFactory* plants = nullptr;
+  ReplayOptions options;
+  double miss_spacing = -1.0;
+};
+
+/// The evaluation of `source` as evaluate_database() flies it.
+ReplaySet evaluation_set(const TrajectorySource& source, const PlantFactory& plants,
+                         const EvaluationOptions& options);
+
+/// Flies trajectories first .. first + count - 1 of `set` under `db` on `threads` threads and
+/// summarizes them: the flights replay() of the whole set flies for those trajectories (the
+/// same streams), so slices flown anywhere give the whole set's figures. Allocates.
+std::vector<FlightSummary> fly_summaries(const Database& db, const ReplaySet& set, int first,
+                                         int count, int threads);
+
+/// Flies a whole set under a database elsewhere (a cluster's ranks) and returns one summary
+/// per trajectory in order; false when cancelled or when the flights did not complete.
+using RemoteReplay = std::function<bool(const DatabaseData&, std::vector<FlightSummary>&)>;
 
 }  // namespace epc::compiler

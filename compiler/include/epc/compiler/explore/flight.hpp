@@ -114,6 +114,10 @@ std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std:
 
 /// splitmix64: the stream of the i-th flight from the build seed.
 std::uint64_t mix_stream(std::uint64_t seed, std::uint64_t i);
+/// The seed whose streams 0, 1, 2, ... are `seed`'s streams first, first + 1, ...:
+/// mix_stream(stream_offset(seed, first), k) == mix_stream(seed, first + k), so a slice of a
+/// set flies as it would within the whole set.
+std::uint64_t stream_offset(std::uint64_t seed, std::uint64_t first);
 /// Uniform in [0, 1) from a splitmix64 state (advances it). Bitwise reproducible.
 double uniform01(std::uint64_t& state);
 

@@ -5,6 +5,7 @@
 // same values bit for bit, so merging decoded flights builds the same database.
 #include <string>
 
+#include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/flight.hpp"
 
 namespace epc::compiler {
@@ -15,5 +16,17 @@ std::string encode_flight(const FlightExperience& f);
 /// `f` from encode_flight()'s bytes, the tables into a copy of `base` (problem, model,
 /// vehicle). Returns false (f unspecified) for bytes that do not decode. Allocates.
 bool decode_flight(const std::string& bytes, const DatabaseData& base, FlightExperience& f);
+
+/// The bytes of a flight's summary (evaluate.hpp), all of it. Allocates.
+std::string encode_summary(const FlightSummary& s);
+/// `s` from encode_summary()'s bytes; false for bytes that do not decode. Allocates.
+bool decode_summary(const std::string& bytes, FlightSummary& s);
+
+/// The bytes of what a database's flights depend on beyond its problem: its name, tables
+/// (with their candidate budgets) and statistics, for ranks that fly a replay under it.
+std::string encode_database(const DatabaseData& d);
+/// `d` from encode_database()'s bytes on a copy of `base` (problem, model, vehicle, fallback,
+/// limits); false for bytes that do not decode. Allocates.
+bool decode_database(const std::string& bytes, const DatabaseData& base, DatabaseData& d);
 
 }  // namespace epc::compiler

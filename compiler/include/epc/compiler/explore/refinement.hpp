@@ -70,6 +70,14 @@ struct RestartPoint {
 /// thinned evenly to at most `max_points`.
 std::vector<RestartPoint> restart_points(const std::vector<TrajectoryLog>& logs, double spacing,
                                          int max_points);
+/// The same from the flights' summaries (summarize_flight() with the spacing): their missed
+/// ticks in trajectory order, thinned evenly to at most `max_points`.
+std::vector<RestartPoint> restart_points(const std::vector<FlightSummary>& flights, int max_points);
+
+/// The validation set as each round flies it: its references, the validation flight options
+/// with the exploration's feedforward switch, the validation seed, and the restart spacing.
+ReplaySet validation_set(const RefinementSettings& settings, const PlantFactory& plants,
+                         const FlightOptions& flight);
 
 /// One restart flight, all that makes it: the validation reference, the time it restarts at,
 /// its time scale, the start state and the flight's stream. Plain data (sent between the
@@ -108,8 +116,8 @@ using RestartBatchFlier =
 using RefinementProgress = std::function<void(const RefinementRound&, int round, bool flown)>;
 
 /// Refines `explored` (a builder's unpruned content of `base`'s problem). With `remote`, the
-/// restart flights fly there instead of on local threads (the same flights, so the same
-/// result). `flight` carries
+/// restart flights fly there instead of on local threads, and with `remote_replay` the
+/// validation replays (the same flights, so the same result). `flight` carries
 /// the exploration's feedforward switch; `seed` the build's. `threads` >= 1. Once `cancel`
 /// is set the loop stops between flights (result.cancelled, nothing of that round merged).
 /// Allocates.
@@ -118,7 +126,8 @@ RefinementResult refine(const DatabaseData& base, DatabaseData explored,
                         const PlantFactory& plants, const FlightOptions& flight, std::uint64_t seed,
                         int threads, const std::atomic<bool>* cancel = nullptr,
                         const RefinementProgress& progress = {},
-                        const RestartBatchFlier& remote = {});
+                        const RestartBatchFlier& remote = {},
+                        const RemoteReplay& remote_replay = {});
 
 /// Records the refinement among `data`'s statistics ("refinement.*": rounds, validation
 /// coverage before and after, flights, controllers added).

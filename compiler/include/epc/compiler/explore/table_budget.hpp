@@ -48,10 +48,12 @@ struct SizePoint {
 /// Coverage of `db` pruned to smaller bounds on entries per table (the largest table's size,
 /// then halves of it, `points` in all, the largest first): each pruned database flies the
 /// evaluation set `source` in closed loop under the runtime's query, as evaluate_database()
-/// does. Allocates.
+/// does; with `remote`, the flights fly there (the same flights: the same curve). Throws
+/// std::runtime_error when a pruned database does not load or the remote flights do not
+/// complete. Allocates.
 std::vector<SizePoint> size_curve(const DatabaseData& db, const TrajectorySource& source,
                                   const PlantFactory& plants, const EvaluationOptions& options,
-                                  int points = 8);
+                                  int points = 8, const RemoteReplay& remote = {});
 
 /// Records the budget and what it kept among `data`'s statistics ("budget.*").
 void record_budget(const TableBudget& budget, const BudgetedDatabase& kept, DatabaseData& data);
