@@ -179,6 +179,14 @@ class Reference:
     @staticmethod
     def csv(path: PathLike, cutoff_hz: float = 0.0) -> Reference: ...
     @staticmethod
+    def samples(
+        t: npt.ArrayLike,
+        position: npt.ArrayLike,
+        yaw: Optional[npt.ArrayLike] = None,
+        name: str = "samples",
+        cutoff_hz: float = 0.0,
+    ) -> Reference: ...
+    @staticmethod
     def circle(
         radius: float = 2.0, speed: float = 2.5, height: float = 1.0, duration: float = 20.0
     ) -> Reference: ...

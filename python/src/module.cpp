@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
@@ -1247,6 +1248,54 @@ PYBIND11_MODULE(_core, m) {
           "A CSV log (t, px, py, pz, optional derivatives and yaw), smoothed by the minimum-snap\n"
           "spline (cutoff_hz 0: min(1.5 Hz, rate / 10)). Raises EpcError naming file, line and\n"
           "column for a file that cannot be used.")
+      .def_static(
+          "samples",
+          [](const py::array_t<double, py::array::c_style | py::array::forcecast>& t,
+             const py::array_t<double, py::array::c_style | py::array::forcecast>& position,
+             const py::object& yaw, const std::string& name, double cutoff_hz) {
+            const py::ssize_t n = t.size();
+            if (t.ndim() != 1 || position.ndim() != 2 || position.shape(0) != n ||
+                position.shape(1) != 3)
+              throw py::value_error("samples: expected t (n,) and position (n, 3)");
+            py::array_t<double, py::array::c_style | py::array::forcecast> y;
+            const bool has_yaw = !yaw.is_none();
+            if (has_yaw) {
+              y = yaw.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
+              if (y.ndim() != 1 || y.shape(0) != n)
+                throw py::value_error("samples: expected yaw (n,)");
+            }
+            // The samples as the CSV text they stand for, every number with 17 significant
+            // digits (read back bit for bit): one reader, one smoothing, for files and arrays.
+            std::string text = has_yaw ? "t,px,py,pz,yaw\n" : "t,px,py,pz\n";
+            char buf[32];
+            const double* tp = t.data();
+            const double* pp = position.data();
+            for (py::ssize_t k = 0; k < n; ++k) {
+              std::snprintf(buf, sizeof buf, "%.17g", tp[k]);
+              text += buf;
+              for (int i = 0; i < 3; ++i) {
+                std::snprintf(buf, sizeof buf, ",%.17g", pp[3 * k + i]);
+                text += buf;
+              }
+              if (has_yaw) {
+                std::snprintf(buf, sizeof buf, ",%.17g", y.data()[k]);
+                text += buf;
+              }
+              text += '\n';
+            }
+            compiler::CsvOptions o;
+            o.cutoff_hz = cutoff_hz;
+            return Reference{std::make_shared<compiler::CsvTrajectory>(
+                                 compiler::CsvTrajectory::parse(text, name, o)),
+                             name};
+          },
+          py::arg("t"), py::arg("position"), py::arg("yaw") = py::none(),
+          py::arg("name") = "samples", py::arg("cutoff_hz") = 0.0,
+          "A reference from arrays: times t (n,) [s], positions (n, 3) [m] and optionally yaw\n"
+          "(n,) [rad], read and smoothed exactly as the same numbers in a CSV log "
+          "(Reference.csv):\n"
+          "the same checks (at least 4 rows, time increasing, bounds), with `name` standing for\n"
+          "the file in messages.")
       .def_static(
           "circle",
           [](double radius, double speed, double height, double duration) {

@@ -72,3 +72,27 @@ def test_reference_errors(tmp_path):
         epc.Reference.csv(csv)
     with pytest.raises(ValueError, match="radius"):
         epc.Reference.circle(radius=-1)
+
+
+def test_reference_from_arrays_flies_as_its_csv_file(artifact_path):
+    csv = CONFIG.parent.parent / "trajectories" / "synthetic_flight_20hz.csv"
+    data = np.loadtxt(csv, delimiter=",", comments="#", skiprows=4)
+    t, p, yaw = data[:, 0], data[:, 1:4], data[:, 4]
+    from_file = epc.Reference.csv(csv)
+    from_arrays = epc.Reference.samples(t, p, yaw=yaw, name="log")
+    assert from_arrays.name == "log" and from_arrays.duration == from_file.duration
+    ts = np.linspace(-1.0, from_file.duration + 1.0, 333)
+    for key, value in from_file.sample(ts).items():
+        np.testing.assert_array_equal(from_arrays.sample(ts)[key], value, err_msg=key)
+    db = epc.load(artifact_path)[0]
+    a = epc.simulate(str(CONFIG), database=db, reference=from_arrays)
+    b = epc.simulate(str(CONFIG), database=db, reference=str(csv))
+    for key in ("position", "command", "status", "controllers"):
+        np.testing.assert_array_equal(a["log"][key], b["log"][key])
+    # Without yaw: yaw 0 throughout.
+    flat = epc.Reference.samples(t, p)
+    assert not flat.sample(ts)["yaw"].any()
+    with pytest.raises(ValueError, match=r"position \(n, 3\)"):
+        epc.Reference.samples(t, p[:, :2])
+    with pytest.raises(epc.EpcError, match="mine"):
+        epc.Reference.samples(t[::-1], p, name="mine")
