@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Growth in flight (report Alg. 1) end to end through `epc simulate --grow`: a database grown
+# Growth in flight (report Alg. 1) end to end through `epc simulate --grow` and `epc report
+# --grow`: a database grown
 # from empty along a back-and-forth line answers the second half of the flight, its artifact
 # passes `epc validate` and is byte-identical when grown again; grown further from it along a
 # circle under a size limit, the least recently used entries go and the result validates;
@@ -72,7 +73,48 @@ print("table entries", sizes)
 PY
 pass "grown from an artifact under a limit: $evicted evicted, every table within 6, validates"
 
-# 3. Bad options: exit 2, name the option, fly nothing, write nothing.
+# 3. epc report --grow --from-empty on the CI evaluation set: the artifact gives the problem and
+# the plant; report.json says what grew, its coverage is the tick logs' and the second-half
+# figure is recounted from them; the grown database validates.
+run report report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" -o "$W/report" \
+  --grow --from-empty --no-figures --save-grown "$W/report.h5"
+expect_rc report 0 "epc report --grow --from-empty"
+/usr/bin/python3 - "$W/report" <<'PY' || fail "report.json of a grown run"
+import csv, glob, json, os, sys
+d = json.load(open(os.path.join(sys.argv[1], "report.json")))
+g = d["runs"][0]["growth"]
+assert g["from"] == "empty" and g["controllers_added"] > 0 and g["solve_failures"] == 0, g
+files = sorted(glob.glob(os.path.join(sys.argv[1], "ticks", "run0_*.csv")))
+assert len(files) == len(g["controllers_after"]) > 1, (len(files), g)
+assert g["controllers_after"] == sorted(g["controllers_after"]), "an unbounded growth only adds"
+ticks = hits = half = half_hits = 0
+worst = 1.0
+for f in files:
+    s = [int(r["status"]) for r in csv.DictReader(open(f))]
+    ticks += len(s)
+    hits += s.count(0)
+    h = s[len(s) // 2:]
+    half += len(h)
+    half_hits += h.count(0)
+    worst = min(worst, h.count(0) / len(h))
+assert abs(d["summary"]["coverage"] - hits / ticks) < 1e-12, (d["summary"]["coverage"], hits, ticks)
+assert abs(g["second_half_coverage"] - half_hits / half) < 1e-12, g
+assert abs(g["worst_second_half_coverage"] - worst) < 1e-12, g
+assert g["second_half_coverage"] >= 0.98, g
+entries, oriented = d["runs"][0]["summary"]["controllers"], g["controllers_after"][-1]
+assert entries <= oriented <= 2 * entries, (entries, oriented)  # an entry is one or two
+print("grown", g["controllers_added"], "second half", g["second_half_coverage"])
+PY
+run validate_report validate "$W/report.h5"
+expect_rc validate_report 0 "epc validate on the database epc report grew"
+run frozen report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" -o "$W/frozen" \
+  --no-figures
+expect_rc frozen 0 "a frozen report"
+/usr/bin/python3 -c "import json,sys; assert json.load(open(sys.argv[1]))['runs'][0]['growth'] is None" \
+  "$W/frozen/report.json" || fail "a frozen run's growth must be null"
+pass "epc report --grow: growth figures recounted from the ticks, the grown database validates"
+
+# 4. Bad options: exit 2, name the option, fly nothing, write nothing.
 run no_grow simulate "$CFG" --max-controllers 5 --duration 1
 expect_rc no_grow 2 "--max-controllers without --grow"
 expect_err no_grow "need --grow" "--max-controllers without --grow"
@@ -82,5 +124,9 @@ expect_err bad_order "--order 'sideways'" "--order sideways"
 run bad_dir simulate "$CFG" --grow --duration 1 --save-grown "$W/missing/out.h5"
 expect_rc bad_dir 2 "--save-grown into a missing folder"
 expect_err bad_dir "--save-grown" "--save-grown into a missing folder"
-no_output "$W/bad.h5" "$W/missing"
+run report_no_grow report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
+  -o "$W/r2" --from-empty
+expect_rc report_no_grow 2 "epc report --from-empty without --grow"
+expect_err report_no_grow "need --grow" "epc report --from-empty without --grow"
+no_output "$W/bad.h5" "$W/missing" "$W/r2"
 pass "bad growth options exit 2 naming the option, writing nothing"

@@ -19,11 +19,13 @@
 #include "epc/compiler/report/replay.hpp"
 #include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
+#include "epc/db/builder.hpp"
 #include "epc/db/problem_hash.hpp"
 #include "epc/io/artifact.hpp"
 #include "epc/io/output_file.hpp"
 #include "options.hpp"
 #include "report_io.hpp"
+#include "timestamp.hpp"
 
 namespace epc::cli {
 namespace {
@@ -42,6 +44,12 @@ struct ReportOptions {
   std::string name;  // database inside the artifact (default: the first outer or full-state one)
   int threads = 1;
   bool no_figures = false;
+  // Growth in flight (Alg. 1, compiler::replay_growing): every run grows from the artifact's
+  // controllers, or from none with from_empty.
+  bool grow = false, from_empty = false;
+  long max_controllers = 0;
+  double add_latency = 0.0;
+  std::string save_grown;
 };
 ReportOptions g_report;
 
@@ -109,9 +117,59 @@ struct Run {
   std::unique_ptr<Database> db;
   std::shared_ptr<const Database> inner;  // a cascaded artifact's attitude loop, or none
   std::shared_ptr<InnerLoopRecord> inner_record;
+  std::string growth_json;  // empty: a frozen run
 };
 
+// report.json's `growth` of a run grown in flight (schema/report_v1.md).
+std::string growth_json(const ReportOptions& o, const GrowthReplay& g) {
+  long half = 0, half_hits = 0;
+  double worst_half = 1.0;
+  for (const TrajectoryLog& log : g.logs) {
+    long n = 0, h = 0;
+    for (std::size_t k = log.ticks() / 2; k < log.ticks(); ++k) {
+      ++n;
+      h += log.status[k] == static_cast<int>(QueryStatus::kDatabase);
+    }
+    half += n;
+    half_hits += h;
+    if (n > 0) worst_half = std::min(worst_half, static_cast<double>(h) / static_cast<double>(n));
+  }
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "{\"from\": \"%s\", \"max_controllers\": %ld, \"add_latency_s\": %.17g, "
+                "\"controllers_added\": %llu, \"controllers_evicted\": %llu, "
+                "\"misses_solved\": %llu, \"solve_failures\": %llu, "
+                "\"second_half_coverage\": %.17g, \"worst_second_half_coverage\": %.17g, "
+                "\"controllers_after\": [",
+                o.from_empty ? "empty" : "artifact", o.max_controllers, o.add_latency,
+                static_cast<unsigned long long>(g.statistics.controllers_added),
+                static_cast<unsigned long long>(g.statistics.controllers_evicted),
+                static_cast<unsigned long long>(g.statistics.misses_solved),
+                static_cast<unsigned long long>(g.statistics.solve_failures),
+                half ? static_cast<double>(half_hits) / static_cast<double>(half) : 0.0,
+                g.logs.empty() ? 0.0 : worst_half);
+  std::string s = buf;
+  for (std::size_t i = 0; i < g.controllers_after.size(); ++i)
+    s += (i ? ", " : "") + std::to_string(g.controllers_after[i]);
+  return s + "]}";
+}
+
 int run_report(const ReportOptions& o) {
+  if (!o.grow &&
+      (o.from_empty || o.max_controllers > 0 || o.add_latency > 0.0 || !o.save_grown.empty())) {
+    std::fprintf(stderr,
+                 "epc report: --from-empty, --max-controllers, --add-latency and --save-grown "
+                 "need --grow\n");
+    return 2;
+  }
+  if (!o.save_grown.empty()) {
+    if (const std::string bad =
+            io::check_output_path(o.save_grown, {o.database, o.eval, o.config, o.compare});
+        !bad.empty()) {
+      std::fprintf(stderr, "epc report: --save-grown %s\n", bad.c_str());
+      return 2;
+    }
+  }
   QueryOptions query;
   if (!parse_strategy(o.strategy, query)) {
     std::fprintf(stderr,
@@ -253,8 +311,55 @@ int run_report(const ReportOptions& o) {
     ro.seed = eval.seed;
     ro.query = r == 0 ? query : query2;
     ro.threads = o.threads;
-    ro.explain_misses = true;
-    runs[r].logs = replay(*runs[r].db, source, *plants[r], ro);
+    ro.explain_misses = !o.grow;
+    if (o.grow) {
+      // Alg. 1: misses fly the intermediate soft QP (eq. 2.37) while the worker adds the
+      // controller; the report then describes the grown database.
+      ro.query.miss = MissPolicy::kSoftFallback;
+      // A growing database has no settled transition statistics to derive a Markov budget
+      // from, and past a budget a block would fly the intermediate control although the
+      // controller is stored: the checks run to the end of the table, as in Alg. 1.
+      ro.query.candidate_budget = 0;
+      ro.query.cold_budget = 0;
+      DatabaseData initial = runs[r].db->data();
+      if (o.from_empty) initial = DatabaseBuilder(std::move(initial)).finish();
+      GrowthOptions g;
+      g.max_controllers = static_cast<std::size_t>(o.max_controllers);
+      g.add_latency = o.add_latency;
+      GrowthReplay grown;
+      try {
+        grown = replay_growing(std::move(initial), source, *plants[r], ro, g);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "epc report: --grow: %s\n", e.what());
+        return 2;
+      }
+      runs[r].growth_json = growth_json(o, grown);
+      runs[r].logs = std::move(grown.logs);
+      record_candidate_budgets(grown.grown);
+      if (r == 0 && !o.save_grown.empty()) {
+        io::WriteOptions wo;
+        wo.created_utc = fixed_timestamp();
+        std::string error;
+        if (!io::write_artifact(o.save_grown, {grown.grown}, &error, wo)) {
+          std::fprintf(stderr, "epc report: --save-grown %s: %s\n", o.save_grown.c_str(),
+                       error.c_str());
+          return 1;
+        }
+      }
+      std::string error;
+      DatabaseOptions dopt;
+      dopt.eform_cache = eform;
+      runs[r].controllers = 0;
+      for (const auto& t : grown.grown.tables)
+        runs[r].controllers += static_cast<long>(t.entries());
+      runs[r].db = Database::create(std::move(grown.grown), &error, dopt);
+      if (!runs[r].db) {
+        std::fprintf(stderr, "epc report: --grow: the grown database: %s\n", error.c_str());
+        return 1;
+      }
+    } else {
+      runs[r].logs = replay(*runs[r].db, source, *plants[r], ro);
+    }
     runs[r].total = figures_of(runs[r].logs, "total");
     runs[r].label = fs::path(runs[r].artifact).filename().string() + " / " + runs[r].strategy;
   }
@@ -286,6 +391,7 @@ int run_report(const ReportOptions& o) {
     s.db = r.db.get();
     s.logs = &r.logs;
     s.total = r.total;
+    s.growth_json = r.growth_json;
     ctx.runs.push_back(std::move(s));
   }
   if (!write_report(folder.temp_path(), ctx, &error)) {
@@ -306,6 +412,10 @@ int run_report(const ReportOptions& o) {
         r.label.c_str(), 100.0 * r.total.coverage, r.total.fallback_calls, r.total.candidates.mean,
         r.total.candidates.p99, r.total.latency_us.median, r.total.latency_us.p99);
   for (const Run& r : runs) std::printf("  %s\n", budget_line(*r.db, r.total).c_str());
+  for (const Run& r : runs)
+    if (!r.growth_json.empty())
+      std::printf("  %-32s grown in flight: %s\n", r.label.c_str(), r.growth_json.c_str());
+  if (!o.save_grown.empty()) std::printf("  grown database %s\n", o.save_grown.c_str());
   for (const Run& r : runs) {
     if (!r.inner) continue;
     const InnerLoopCounts c = r.inner_record->total();
@@ -364,6 +474,18 @@ void register_report(CLI::App& app) {
   sub->add_option("--name", g_report.name,
                   "Database inside the artifact (default: the first outer-loop or full-state "
                   "one, over the artifact's inner-loop database when it has one)");
+  sub->add_flag("--grow", g_report.grow,
+                "Grow the database while the set is flown (Alg. 1), one flight after another");
+  sub->add_flag("--from-empty", g_report.from_empty,
+                "--grow: start from no controller (the artifact gives the problem and plant)");
+  sub->add_option("--max-controllers", g_report.max_controllers,
+                  "--grow: most entries per table; the least recently used go (0: unbounded)")
+      ->check(IntegerIn(0, 2147483647));
+  sub->add_option("--add-latency", g_report.add_latency,
+                  "--grow: flight time [s] from a miss until its controller answers (0: the "
+                  "next tick)")
+      ->check(FiniteNumber(0, 3600, false));
+  sub->add_option("--save-grown", g_report.save_grown, "--grow: write the grown database here");
   sub->add_option("--threads", g_report.threads,
                   "Replay threads (1 keeps the latency figures undisturbed)")
       ->check(IntegerIn(1, 1024));

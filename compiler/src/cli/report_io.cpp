@@ -150,6 +150,7 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent,
   o << p << "\"inner_loop\": " << inner_loop_json(r) << ",\n";
   o << p << "\"misses\": " << misses << ",\n";
   o << p << "\"build_size\": " << size_json(r.db->data()) << ",\n";
+  o << p << "\"growth\": " << (r.growth_json.empty() ? "null" : r.growth_json) << ",\n";
   o << p << "\"trajectories\": [";
   for (std::size_t i = 0; i < r.logs->size(); ++i) {
     std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
@@ -219,7 +220,7 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
   std::ostringstream o;
   const RunSummary& main = ctx.runs.front();
   o << "{\n";
-  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.2\",\n";
+  o << "  \"schema\": \"epc-report\",\n  \"schema_version\": \"1.3\",\n";
   o << "  \"artifact\": " << json_quote(main.artifact) << ",\n";
   o << "  \"evaluation\": " << json_quote(ctx.eval) << ",\n";
   o << "  \"plant\": " << json_quote(ctx.plant) << ",\n";

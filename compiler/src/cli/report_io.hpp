@@ -21,6 +21,8 @@ struct RunSummary {
   const Database* inner_db = nullptr;
   compiler::InnerLoopCounts inner_total;
   std::vector<compiler::InnerLoopCounts> inner_trajectories;
+  /// A run grown in flight (--grow): report.json's `growth` object; empty for a frozen run.
+  std::string growth_json;
 };
 
 struct ReportContext {

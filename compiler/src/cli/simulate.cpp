@@ -71,6 +71,10 @@ int run_grow(const SimulateOptions& o, compiler::BuildConfig& cfg,
     return 2;
   }
   query.miss = MissPolicy::kSoftFallback;  // Alg. 1 line 16: the intermediate control
+  // No Markov budget: a growing database has no settled statistics to derive it from, and past
+  // it a stored controller would go unused (the checks run to the end of the table, Alg. 1).
+  query.candidate_budget = 0;
+  query.cold_budget = 0;
   DatabaseData initial;
   if (o.database.empty()) {
     initial = DatabaseBuilder(database_data(cfg.project.vehicle, cfg.project.problem)).finish();
