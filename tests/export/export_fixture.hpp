@@ -270,7 +270,7 @@ inline bool write_ticks(const std::string& path, const std::vector<Tick>& ticks,
       static_cast<std::uint32_t>(ticks.size()),
       params,
       static_cast<std::uint32_t>(p0.uref.size() / (p0.r.size() / p0.c.size())),
-      static_cast<std::uint32_t>(options.max_candidates),
+      (static_cast<std::uint32_t>(options.max_candidates) & 0xFFFFu) | miss_bit(options),
       budgets(options)};
   f.write(reinterpret_cast<const char*>(header), sizeof header);
   for (const Tick& t : ticks) {

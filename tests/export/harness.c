@@ -7,7 +7,8 @@
  *           counts each query with a platform cycle counter (cortex_m4/startup.c).
  *
  * Tick file: 8 uint32 (magic "EPCT", version 1, sizeof(real), ticks, parameters per tick, nu,
- * max_candidates, the candidate and cold budgets as two int16 (low, high)), then per tick a uint32
+ * max_candidates (low 16 bits; bit 16: the soft fallback on a miss, else the exact solve), the
+ * candidate and cold budgets as two int16 (low, high)), then per tick a uint32
  * of flags (bit 0: reset the workspace first) and the parameters r, c, uref, gx, gu as reals.
  * Result file: 8 uint32 (magic "EPCR", version 1, sizeof(real), ticks, nu, blocks, calibration:
  * counter ticks of a 20000-instruction loop and of an empty measurement), then per tick u0 (nu
@@ -81,7 +82,8 @@ static int32_t run(const char* ticks_path, const char* results_path) {
     return 1;
   }
   ticks = header[3];
-  options.max_candidates = (int32_t)header[6];
+  options.max_candidates = (int32_t)(header[6] & 0xFFFFu);
+  options.miss = (header[6] >> 16) & 1u ? EPCX_MISS_SOFT_FALLBACK : EPCX_MISS_SOLVE;
   options.candidate_budget = (int32_t)(int16_t)(header[7] & 0xFFFFu);
   options.cold_budget = (int32_t)(int16_t)(header[7] >> 16);
   out = IO_OPEN(results_path, 1);

@@ -60,5 +60,25 @@ std::uint32_t budget_word(const O&, long) {
 inline std::uint32_t budgets(const QueryOptions& o) {
   return budget_word(o, 0);
 }
+/// Bit 16 of a tick file's max_candidates word: the soft fallback on a miss (a runtime without
+/// a miss policy has only that).
+template <class O>
+auto miss_word(const O& o, int) -> decltype((void)o.miss, std::uint32_t()) {
+  return o.miss == decltype(o.miss)::kSoftFallback ? 1u << 16 : 0u;
+}
+template <class O>
+std::uint32_t miss_word(const O&, long) {
+  return 1u << 16;
+}
+inline std::uint32_t miss_bit(const QueryOptions& o) {
+  return miss_word(o, 0);
+}
+/// The miss policy of a tick file's word (where the runtime has one).
+template <class O>
+auto set_miss(O& o, std::uint32_t word, int) -> decltype((void)o.miss, void()) {
+  o.miss = (word >> 16) & 1u ? decltype(o.miss)::kSoftFallback : decltype(o.miss)::kSolve;
+}
+template <class O>
+void set_miss(O&, std::uint32_t, long) {}
 
 }  // namespace epc::test::exp

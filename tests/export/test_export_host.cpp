@@ -99,6 +99,85 @@ TEST(ExportHost, WithTheDatabaseBudgetsEqualsTheRuntime) {
   }
 }
 
+// The runtime's default options (QueryOptions{}: the database's Markov-derived budgets, a miss
+// answered by the exact QP warm-started from the nearest checked candidate, the soft fallback
+// only where that QP is infeasible) against the export's defaults, on the recorded ticks and the
+// far-off ones: double identical (statuses, controllers, counters, commands within 1e-12), the
+// float exports within their bars.
+TEST(ExportHost, RuntimeDefaultsEqualTheRuntime) {
+  const Replay& r = replay();
+  ASSERT_TRUE(r.db);
+  const QueryOptions options;  // the runtime's defaults
+  ASSERT_EQ(miss_bit(options), 0u) << "the runtime's default miss policy is not the exact solve";
+  std::vector<Tick> ticks = r.ticks;
+  const std::vector<Tick> far = stress_ticks(r.db->data().problem, 3000, 7);
+  ticks.insert(ticks.end(), far.begin(), far.end());
+  const std::vector<Answer> runtime = runtime_answers(*r.db, ticks, options);
+  const double range = (r.db->input_upper() - r.db->input_lower()).maxCoeff();
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool single = variant > 0, guarded = variant == 2;
+    const std::string dir = work(guarded  ? "defaults_float_guard"
+                                 : single ? "defaults_float"
+                                          : "defaults_double");
+    ASSERT_EQ(
+        export_to(*r.db,
+                  single ? compiler::ExportPrecision::kFloat : compiler::ExportPrecision::kDouble,
+                  dir, guarded),
+        "");
+    ASSERT_EQ(compile_host_harness(dir), "");
+    std::vector<Answer> c;
+    ASSERT_EQ(replay_host(dir, ticks, single ? 4 : 8, r.nu(), r.blocks(), &c, options), "");
+    ASSERT_EQ(c.size(), ticks.size());
+    const Comparison cmp = compare(runtime, c);
+    print(guarded  ? "guarded float export, runtime defaults"
+          : single ? "float export, runtime defaults"
+                   : "double export, runtime defaults",
+          cmp);
+    // The solve answers most misses from the database: few soft fallbacks remain.
+    EXPECT_GT(cmp.database_ticks, cmp.ticks / 2);
+    // Commands: absolute error on the recorded ticks, relative (to max(1, |u|)) on all, and
+    // the ticks whose command is off by more than 1e-4 of the command range.
+    const std::vector<Answer> rec_ref(runtime.begin(),
+                                      runtime.begin() + static_cast<long>(r.ticks.size()));
+    const std::vector<Answer> rec_got(c.begin(), c.begin() + static_cast<long>(r.ticks.size()));
+    const double recorded_error = compare(rec_ref, rec_got).max_abs_error;
+    double relative = 0.0;
+    long off = 0;
+    for (std::size_t t = 0; t < c.size(); ++t) {
+      double e = 0.0;
+      for (Index i = 0; i < c[t].u0.size(); ++i) {
+        const double d = std::abs(runtime[t].u0(i) - c[t].u0(i));
+        e = std::max(e, d);
+        relative = std::max(relative, d / std::max(1.0, std::abs(runtime[t].u0(i))));
+      }
+      off += e > 1e-4 * range;
+    }
+    std::printf(
+        "  recorded ticks max |du| %.3g; max relative error %.3g; %ld ticks off by more "
+        "than 1e-4 of the range\n",
+        recorded_error, relative, off);
+    if (!single) {
+      print_differences(runtime, c, cmp);
+      EXPECT_EQ(cmp.status_differs, 0);
+      EXPECT_EQ(cmp.controllers_differ, 0);
+      EXPECT_EQ(cmp.counters_differ, 0);
+      EXPECT_EQ(cmp.iterations_differ, 0);
+      EXPECT_LE(recorded_error, 1e-12);
+      // The exact QP's optimum from far-off states carries the solver's rounding (its dot
+      // products are not Eigen's): 1.3e-12 on a command of 11.5.
+      EXPECT_LE(relative, 1e-12);
+    } else {
+      EXPECT_LE(static_cast<double>(cmp.decision_differs), 1e-3 * static_cast<double>(cmp.ticks));
+      EXPECT_LE(recorded_error, 1e-5 * range);
+      // docs/export.md, "The exact solve on a miss": a few far-off ticks whose exact QP is
+      // infeasible by less than float's feasibility tolerance solve it in float where the
+      // runtime takes the soft fallback (or the other way round).
+      EXPECT_LE(static_cast<double>(off), 1e-3 * static_cast<double>(cmp.ticks));
+      EXPECT_LE(cmp.max_abs_error_same, 3e-3 * range);
+    }
+  }
+}
+
 // A database that epc build makes from `config` (its database `name`, or the only one), on ticks
 // that walk away from its witnesses: the double export identical to the runtime, the plain float
 // export's decisions on at least `float_share` of the ticks, the guarded float export's on at

@@ -409,6 +409,50 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     fb_max_nc = std::max(fb_max_nc, static_cast<int>(q.theta_columns().size()));
     max_offset = std::max(max_offset, fb_terms.back().ptr.back());
   }
+  // The exact QP of every block (a miss under MissPolicy::kSolve): the fallback's solver on the
+  // block's own problem without soft rows; its state has the fallback's layout, so the state's
+  // sizes cover both.
+  std::vector<FallbackSetup> exact_setups;
+  for (int b = 0; b < nblocks; ++b) {
+    const ParametricQp& qp = db.block_qp(b);
+    exact_setups.push_back(fallback_setup(qp.H(), qp.Gamma(), {}, 0.0));
+    if (!exact_setups.back().ok)
+      return fail("block " + std::to_string(b) +
+                  ": the QP's Hessian is not numerically positive definite");
+  }
+  fb_max_n = std::max(fb_max_n, max_n);
+  fb_max_na = std::max(fb_max_na, max_n);
+  fb_max_m = std::max(fb_max_m, max_m);
+  // The distinct active sets of every table, sorted by size and rows, for the solve's lookup.
+  struct SetIndex {
+    std::vector<long> ids, offsets{0}, rows;
+  };
+  std::vector<SetIndex> set_index;
+  for (const ControllerTableData& tb : data.tables) {
+    std::map<std::vector<long>, long> first;
+    const long O = static_cast<long>(tb.oriented());
+    for (long o = 0; o < O; ++o) {
+      const bool sym = tb.symmetric();
+      const auto e = static_cast<std::size_t>(sym ? o / 2 : o);
+      const bool mirrored = sym && (o % 2) == 1;
+      std::vector<long> rows;
+      for (int64_t i = tb.active_offsets[e]; i < tb.active_offsets[e + 1]; ++i) {
+        const int r = tb.active_rows[static_cast<std::size_t>(i)];
+        rows.push_back(mirrored ? tb.mirror[static_cast<std::size_t>(r)] : r);
+      }
+      std::sort(rows.begin(), rows.end());
+      rows.insert(rows.begin(), static_cast<long>(rows.size()));  // order by size first
+      first.emplace(std::move(rows), o);
+    }
+    SetIndex ix;
+    for (const auto& [key, o] : first) {
+      ix.ids.push_back(o);
+      ix.rows.insert(ix.rows.end(), key.begin() + 1, key.end());
+      ix.offsets.push_back(static_cast<long>(ix.rows.size()));
+    }
+    max_offset = std::max(max_offset, static_cast<long>(ix.rows.size()));
+    set_index.push_back(std::move(ix));
+  }
   max_index = std::max({max_index, static_cast<long>(max_m), static_cast<long>(fb_max_m),
                         static_cast<long>(max_n), static_cast<long>(fb_max_na)});
   if (max_m > 32767 || fb_max_m > 32767) return fail("a block has more than 32767 constraint rows");
@@ -441,10 +485,15 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     const std::string oo = w.off(s + "omega_offsets", tb.omega_offsets, Part::kMarkov);
     const std::string om = w.ctrl(s + "omega", tb.omega, Part::kMarkov);
     const std::string co = w.ctrl(s + "cold_order", tb.cold_order, Part::kMarkov);
+    const SetIndex& ix = set_index[static_cast<std::size_t>(t)];
+    const std::string si = w.ctrl(s + "set_ids", ix.ids, Part::kTables);
+    const std::string so = w.off(s + "set_offsets", ix.offsets, Part::kTables);
+    const std::string sr = w.idx(s + "set_rows", ix.rows, Part::kTables);
     tables << "  {" << tb.entries() << ", " << tb.oriented() << ", " << (tb.symmetric() ? 1 : 0)
            << ", " << db.candidate_budget(t) << ", " << db.cold_budget(t) << ", " << mirror << ", "
            << ao << ", " << ar << ", " << mo << ", " << mm << ", " << ml << ", " << oo << ", " << om
-           << ", " << co << "},\n";
+           << ", " << co << ", " << ix.ids.size() << ", " << si << ", " << so << ", " << sr
+           << "},\n";
   }
   tables << "};\n";
 
@@ -518,21 +567,16 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   }
   blocks << "};\n";
 
-  // ---- fallback blocks ----
+  // ---- fallback blocks, and the exact QP of every block ----
   std::ostringstream fallbacks;
-  if (nfb > 0) fallbacks << "static const " << P << "_fallback fallback_[" << nfb << "] = {\n";
-  for (int k = 0; k < nfb; ++k) {
-    const ParametricQp& q = fp.block_qps[static_cast<std::size_t>(k)];
-    const FallbackSetup& su = setups[static_cast<std::size_t>(k)];
-    const BoundTerms& bt = fb_terms[static_cast<std::size_t>(k)];
-    const std::vector<int>& soft = fp.soft_rows[static_cast<std::size_t>(k)];
+  auto qp_struct = [&](const std::string& s, const ParametricQp& q, const FallbackSetup& su,
+                       const BoundTerms& bt, const std::vector<int>& soft, double slack_weight) {
     std::vector<long> soft_col(static_cast<std::size_t>(q.m()), -1);
     for (std::size_t j = 0; j < soft.size(); ++j)
       soft_col[static_cast<std::size_t>(soft[j])] = static_cast<long>(j);
-    const std::string s = "f" + std::to_string(k) + "_";
     fallbacks << "  {" << q.n() << ", " << q.m() << ", " << static_cast<int>(soft.size()) << ", "
               << su.na << ", " << static_cast<int>(q.theta_columns().size()) << ", " << q.nu_first()
-              << ", " << real_literal(data.fallback.slack_weight, single) << ",\n   "
+              << ", " << real_literal(slack_weight, single) << ",\n   "
               << w.idx(s + "vars", q.vars(), Part::kFallback) << ", "
               << w.idx(s + "theta_cols", q.theta_columns(), Part::kFallback) << ", "
               << w.reals(s + "Htheta", q.Htheta(), Part::kFallback) << ",\n   "
@@ -549,8 +593,19 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
               << w.reals(s + "G", su.G, Part::kFallback) << ", "
               << w.reals(s + "row_norm", su.row_norm, Part::kFallback) << ", "
               << w.reals(s + "inv_row_norm", su.inv_norm, Part::kFallback) << "},\n";
-  }
+  };
+  if (nfb > 0) fallbacks << "static const " << P << "_fallback fallback_[" << nfb << "] = {\n";
+  for (int k = 0; k < nfb; ++k)
+    qp_struct("f" + std::to_string(k) + "_", fp.block_qps[static_cast<std::size_t>(k)],
+              setups[static_cast<std::size_t>(k)], fb_terms[static_cast<std::size_t>(k)],
+              fp.soft_rows[static_cast<std::size_t>(k)], data.fallback.slack_weight);
   if (nfb > 0) fallbacks << "};\n";
+  fallbacks << "static const " << P << "_fallback exact_[" << nblocks << "] = {\n";
+  for (int b = 0; b < nblocks; ++b)
+    qp_struct("x" + std::to_string(b) + "_", db.block_qp(b),
+              exact_setups[static_cast<std::size_t>(b)], terms[static_cast<std::size_t>(b)], {},
+              0.0);
+  fallbacks << "};\n";
 
   // ---- global arrays ----
   std::vector<long> const_g;
@@ -587,15 +642,16 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   const std::string g_A = w.reals("model_A", prob.A, Part::kGlobal);
   const std::string g_sx = w.reals("state_row_x", state_rows, Part::kGlobal);
   const std::string g_gx = w.reals("gx_nominal", prob.stacked_gx(), Part::kGlobal);
-  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (5 * 4 + 9 * ps), Part::kTables);
+  w.raw(tables.str(), static_cast<std::uint64_t>(ntables) * (6 * 4 + 12 * ps), Part::kTables);
   w.raw(blocks.str(), static_cast<std::uint64_t>(nblocks) * (6 * 4 + rs + 20 * ps), Part::kBlocks);
-  w.raw(fallbacks.str(), static_cast<std::uint64_t>(nfb) * (6 * 4 + rs + 14 * ps), Part::kFallback);
+  w.raw(fallbacks.str(), static_cast<std::uint64_t>(nfb + nblocks) * (6 * 4 + rs + 14 * ps),
+        Part::kFallback);
   std::ostringstream dbs;
   dbs << "const " << P << "_database " << P << "_db = {blocks_, tables_, "
       << (nfb > 0 ? "fallback_" : "0") << ", " << g_theta << ", " << g_bound << ", " << g_bofi
       << ", " << g_cg << ", " << g_cc << ", " << g_lo << ", " << g_hi << ", " << g_safe << ", "
-      << g_gu << ", " << g_lim << ", " << g_A << ", " << g_sx << ", " << g_gx << "};\n";
-  w.raw(dbs.str(), 16 * ps, Part::kGlobal);
+      << g_gu << ", " << g_lim << ", " << g_A << ", " << g_sx << ", " << g_gx << ", exact_};\n";
+  w.raw(dbs.str(), 17 * ps, Part::kGlobal);
 
   // ---- the header ----
   auto at_least_1 = [](long v) { return std::max(1L, v); };
@@ -651,11 +707,16 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
   tol_define("ROUNDING_TOL", tol.rounding_tol);
   h << "/* 1: guarded checks (float evaluation, a double check within the rounding band). */\n"
     << define(U, "GUARD", guard ? 1 : 0);
+  h << "/* What a block does when no candidate within its budget applies (the runtime's\n"
+    << " * MissPolicy): its exact QP, answered from the stored controller of the optimal active "
+       "set\n"
+    << " * where there is one (the default); or the soft-constrained fallback QP only. */\n"
+    << "#define " << U << "_MISS_SOLVE 0\n#define " << U << "_MISS_SOFT_FALLBACK 1\n";
   h << "\n/* How a tick was answered (the runtime's QueryStatus). */\n"
     << "#define " << U << "_STATUS_DATABASE 0    /* every block: a stored controller, the exact "
     << "MPC command */\n"
-    << "#define " << U << "_STATUS_FALLBACK 1    /* a block used the soft-constrained fallback "
-    << "QP */\n"
+    << "#define " << U << "_STATUS_FALLBACK 1    /* a block was answered by a solve (the exact "
+    << "QP's optimum, or the soft fallback) */\n"
     << "#define " << U << "_STATUS_LAST_RESORT 2 /* clipped unconstrained law, or an answer "
     << "clipped into the box */\n"
     << "#define " << U << "_STATUS_REJECTED_INPUT 3 /* bad parameters: the previous command */\n"
@@ -679,6 +740,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "   * k > 0, 0 = no budget, -1 = the table's Markov-derived budget (" << P << "_table). */\n"
     << "  int32_t candidate_budget;\n  int32_t cold_budget;\n"
     << "  " << P << "_real primal_tol;\n  " << P << "_real dual_tol;\n"
+    << "  int32_t miss; /* " << U << "_MISS_* */\n"
     << "} " << P << "_options;\n\n"
     << "typedef struct {\n"
     << "  int32_t status;              /* " << U << "_STATUS_* */\n"
@@ -689,6 +751,10 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  int32_t clamped_bounds;      /* gu entries looser than nominal, replaced by it */\n"
     << "  int32_t rejected_field;      /* " << U << "_FIELD_* */\n"
     << "  int32_t rechecks;            /* guarded checks decided in double (" << U << "_GUARD) */\n"
+    << "  int32_t blocks_found_by_solve; /* of blocks_hit: found by the exact solve */\n"
+    << "  int32_t blocks_solved;       /* answered by the exact QP's optimum (no stored set) */\n"
+    << "  int32_t blocks_soft;         /* answered by the soft fallback or its last resort */\n"
+    << "  int32_t solves, solve_iterations; /* exact solves run, their add/drop steps */\n"
     << "} " << P << "_result;\n\n";
   // Workspace.
   const long NA = fb_max_na, FM = fb_max_m;
@@ -721,6 +787,10 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << fb_max_n << "];\n"
     << "  " << P << "_real last_u0[" << at_least_1(L.nu) << "];\n"
     << "  " << P << "_fallback_state fb[" << at_least_1(nfb) << "];\n"
+    << "  " << P << "_fallback_state ex[" << at_least_1(nblocks)
+    << "]; /* exact solve per block */\n"
+    << "  int32_t solved_last[" << at_least_1(nblocks)
+    << "]; /* the block's last miss was solved */\n"
     << "  int32_t previous[" << at_least_1(nblocks) << "]; /* Markov state per block */\n"
     << "  int32_t used[" << at_least_1(nblocks)
     << "];     /* controller of the last tick, -1 after a miss */\n"
@@ -746,8 +816,8 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
                                       at_least_1(fb_theta) + at_least_1(fb_bound) + 4 * max_n +
                                       max_m + max_sweep + 1 + fb_max_nc + fb_max_m + fb_max_n +
                                       at_least_1(L.nu)) +
-      fb_state * static_cast<std::uint64_t>(at_least_1(nfb)) +
-      4 * static_cast<std::uint64_t>(2 * at_least_1(nblocks) + 1) +
+      fb_state * static_cast<std::uint64_t>(at_least_1(nfb) + at_least_1(nblocks)) +
+      4 * static_cast<std::uint64_t>(3 * at_least_1(nblocks) + 1) +
       2 * static_cast<std::uint64_t>(max_n) +
       static_cast<std::uint64_t>(max_m + (max_oriented + 7) / 8 + at_least_1(nfb)) +
       (guard ? static_cast<std::uint64_t>(rs + 8) * (5 * max_n + max_m + max_sweep + 1) + 4 +
@@ -765,12 +835,13 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "_params* p);\n"
     << "/* Forgets the Markov state, the warm starts and the last command (a mode switch). */\n"
     << "void " << P << "_reset(" << P << "_workspace* ws);\n"
-    << "/* No cap and no budgets (every candidate may be checked), the export's tolerances. */\n"
+    << "/* The runtime's defaults: no cap, the tables' Markov-derived budgets (-1), the exact\n"
+    << " * solve on a miss; the export's tolerances. */\n"
     << P << "_options " << P << "_default_options(void);\n"
     << "/* One tick: parameters p, command u0 (nu) out. Always writes a finite u0 inside the\n"
     << " * nominal input box. Bounded time: at most every stored controller checked once per\n"
     << " * block (or the budgets and max_candidates of the options), then at most\n * " << U
-    << "_FB_MAX_ITERATIONS add/drop steps per fallback block. */\n"
+    << "_FB_MAX_ITERATIONS add/drop steps of the exact QP and of each fallback block. */\n"
     << P << "_result " << P << "_query(" << P << "_workspace* ws, const " << P
     << "_params* p, const " << P << "_options* options,\n    " << P << "_real u0[" << U
     << "_NU]);\n\n";
@@ -789,6 +860,10 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  const " << P << "_off* omega_offsets;   /* oriented + 1 */\n"
     << "  const " << P << "_ctrl* omega;          /* Markov successors, most frequent first */\n"
     << "  const " << P << "_ctrl* cold_order;     /* oriented, most visited first */\n"
+    << "  int32_t nsets;                        /* distinct active sets, by size and rows: */\n"
+    << "  const " << P << "_ctrl* set_ids;        /* the first oriented controller of each */\n"
+    << "  const " << P << "_off* set_offsets;     /* nsets + 1 */\n"
+    << "  const " << P << "_idx* set_rows;        /* each set's rows, ascending */\n"
     << "} " << P << "_table;\n\n"
     << "typedef struct {\n"
     << "  int32_t n, m, nc, nu_first, table, nsweep;\n"
@@ -850,6 +925,7 @@ bool generate_c_export(const Database& db, const ExportOptions& options, CExport
     << "  const " << P << "_real* model_A;             /* nx x nx: x+ = A x + B u + c */\n"
     << "  const " << P << "_real* state_row_x;         /* mx x nx: state rows on their x_k */\n"
     << "  const " << P << "_real* gx_nominal;          /* mx */\n"
+    << "  const " << P << "_fallback* exact;           /* nblocks: each block's exact QP */\n"
     << "} " << P << "_database;\n\n"
     << "extern const " << P << "_database " << P << "_db;\n\n"
     << "#ifdef __cplusplus\n}\n#endif\n\n#endif /* " << U << "_H */\n";

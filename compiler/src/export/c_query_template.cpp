@@ -41,8 +41,9 @@ static real_t max_(real_t a, real_t b) { return a < b ? b : a; }
 @P@_options @P@_default_options(void) {
   @P@_options o;
   o.max_candidates = 0;
-  o.candidate_budget = 0;
-  o.cold_budget = 0;
+  o.candidate_budget = -1;
+  o.cold_budget = -1;
+  o.miss = @U@_MISS_SOLVE;
   o.primal_tol = @U@_PRIMAL_TOL;
   o.dual_tol = @U@_DUAL_TOL;
   return o;
@@ -78,6 +79,10 @@ void @P@_reset(@P@_workspace* ws) {
     ws->used[i] = -1;
   }
   for (i = 0; i < @U@_NFALLBACK; ++i) ws->fb[i].warm_n = 0;
+  for (i = 0; i < @U@_NBLOCKS; ++i) {
+    ws->ex[i].warm_n = 0;
+    ws->solved_last[i] = 0;
+  }
   for (i = 0; i < @U@_NU; ++i) ws->last_u0[i] = @P@_db.safe_input[i];
   ws->has_last = 0;
 }
@@ -89,8 +94,8 @@ void @P@_workspace_init(@P@_workspace* ws) {
 #if @U@_GUARD
   ws->d_ready = 0;
 #endif
-  for (i = 0; i < @U@_NFALLBACK; ++i) {
-    @P@_fallback_state* s = &ws->fb[i];
+  for (i = 0; i < @U@_NFALLBACK + @U@_NBLOCKS; ++i) {
+    @P@_fallback_state* s = i < @U@_NFALLBACK ? &ws->fb[i] : &ws->ex[i - @U@_NFALLBACK];
     s->q_count = 0;
     s->updates_since_fresh = 0;
     s->iterations = 0;
@@ -461,10 +466,10 @@ static int32_t qp_verify(const @P@_fallback* f, @P@_fallback_state* s, const rea
   return (na == 0 || worst <= @U@_QP_STATIONARITY_TOL * scale) ? 1 : 0;
 }
 
-/* One solve: h (n), gamma (m), warm start from s->warm. Results in s->u (na), s->lambda (m),
- * the sorted active set in s->warm (when optimal). */
-static int32_t qp_solve(const @P@_fallback* f, @P@_fallback_state* s, const real_t* h,
-                        const real_t* gamma) {
+/* One solve without the verification (the runtime's SoftConstrainedQp::solve_unverified): h
+ * (n), gamma (m), warm start from s->warm. Results in s->u (na), s->lambda (m). */
+static int32_t qp_solve_unverified(const @P@_fallback* f, @P@_fallback_state* s,
+                                   const real_t* h, const real_t* gamma) {
   const int32_t n = f->n, na = f->na, m = f->m;
   int32_t st, i, k;
   s->iterations = 0;
@@ -486,8 +491,26 @@ static int32_t qp_solve(const @P@_fallback* f, @P@_fallback_state* s, const real
   for (i = 0; i < m; ++i) s->lambda[i] = R_(0);
   for (k = 0; k < s->q_count; ++k) s->lambda[s->active[k]] = s->lambda_active[k];
   if (s->partial_row >= 0) s->lambda[s->partial_row] = s->partial_multiplier;
+  return st;
+}
+
+/* One verified solve (SoftConstrainedQp::solve). */
+static int32_t qp_solve(const @P@_fallback* f, @P@_fallback_state* s, const real_t* h,
+                        const real_t* gamma) {
+  int32_t st = qp_solve_unverified(f, s, h, gamma);
   if (st == QP_OPTIMAL && !qp_verify(f, s, h, gamma)) st = QP_NUMERICAL_FAILURE;
   return st;
+}
+
+/* The solver's active set, sorted ascending (as the runtime reports it), into s->warm. */
+static void qp_sorted_active(@P@_fallback_state* s) {
+  int32_t i, k;
+  for (k = 0; k < s->q_count; ++k) {
+    const int16_t v = s->active[k];
+    for (i = k; i > 0 && s->warm[i - 1] > v; --i) s->warm[i] = s->warm[i - 1];
+    s->warm[i] = v;
+  }
+  s->warm_n = s->q_count;
 }
 
 /* ---- the query ------------------------------------------------------------------------ */
@@ -517,14 +540,15 @@ static void prepare_block(const @P@_block* bk, const real_t* theta, const real_t
  * primal_tol on every inactive row (the sweep: mirrored rows share one product, chained rows
  * extend an earlier one). Leaves the plan in ws->u. */
 static int32_t check_candidate(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb,
-                               int32_t o, real_t primal_tol, real_t dual_tol) {
+                               int32_t o, real_t primal_tol, real_t dual_tol, real_t* worst_out) {
   const int32_t e = tb->symmetric ? o / 2 : o;
   const int32_t mirrored = tb->symmetric && (o % 2) == 1;
   const int32_t start = (int32_t)tb->active_offsets[e];
   const int32_t na = (int32_t)tb->active_offsets[e + 1] - start;
   const real_t* M = tb->matrices + tb->matrix_offsets[e];
   const int32_t n = bk->n;
-  int32_t i, j, k, w, ok = 1;
+  int32_t i, j, k, w, w0, ok = 1;
+  real_t worst = -(real_t)INFINITY;
   for (i = 0; i < na; ++i) {
     int32_t r = tb->active_rows[start + i];
     real_t acc;
@@ -541,8 +565,15 @@ static int32_t check_candidate(@P@_workspace* ws, const @P@_block* bk, const @P@
     const real_t* col = M + j * na;
     for (i = 0; i < na; ++i) ws->lambda[i] += t * col[i];
   }
-  for (i = 0; i < na; ++i)
-    if (!(ws->lambda[i] >= -dual_tol)) return 0;
+  /* The runtime's LawCheck::worst: the largest -lambda_i up to the first failed one, then
+   * the largest row violation over the sweep's chunks of 8 up to the chunk that fails. */
+  for (i = 0; i < na; ++i) {
+    if (worst < -ws->lambda[i]) worst = -ws->lambda[i];
+    if (!(ws->lambda[i] >= -dual_tol)) {
+      *worst_out = worst;
+      return 0;
+    }
+  }
   for (i = 0; i < n; ++i) {
     real_t acc = ws->u_unc[i];
     for (j = 0; j < na; ++j) acc -= ws->lambda[j] * bk->W[ws->rows[j] * n + i];
@@ -550,17 +581,25 @@ static int32_t check_candidate(@P@_workspace* ws, const @P@_block* bk, const @P@
   }
   for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 1u;
   ws->y[0] = R_(0);
-  for (w = 0; w < bk->nsweep && ok; ++w) {
-    const int32_t row = bk->sw_row[w], mir = bk->sw_mirror[w];
-    const real_t b1 = ws->active_mask[row] ? (real_t)INFINITY : ws->gam[row];
-    const real_t b2 = (mir >= 0 && !ws->active_mask[mir]) ? ws->gam[mir] : (real_t)INFINITY;
-    real_t acc = ws->y[bk->sw_base[w] + 1];
-    for (k = (int32_t)bk->sw_ptr[w]; k < (int32_t)bk->sw_ptr[w + 1]; ++k)
-      acc += bk->sw_val[k] * ws->u[bk->sw_col[k]];
-    ws->y[w + 1] = acc;
-    ok = (acc - b1 <= primal_tol) && (-acc - b2 <= primal_tol);
+  for (w0 = 0; w0 < bk->nsweep && ok; w0 += 8) {
+    const int32_t w1 = bk->nsweep < w0 + 8 ? bk->nsweep : w0 + 8;
+    for (w = w0; w < w1; ++w) {
+      const int32_t row = bk->sw_row[w], mir = bk->sw_mirror[w];
+      const real_t b1 = ws->active_mask[row] ? (real_t)INFINITY : ws->gam[row];
+      const real_t b2 = (mir >= 0 && !ws->active_mask[mir]) ? ws->gam[mir] : (real_t)INFINITY;
+      real_t acc = ws->y[bk->sw_base[w] + 1], v1, v2, vm;
+      for (k = (int32_t)bk->sw_ptr[w]; k < (int32_t)bk->sw_ptr[w + 1]; ++k)
+        acc += bk->sw_val[k] * ws->u[bk->sw_col[k]];
+      ws->y[w + 1] = acc;
+      v1 = acc - b1;
+      v2 = -acc - b2;
+      vm = v1 > v2 ? v1 : v2;
+      worst = vm > worst ? vm : worst;
+      ok = ok & (v1 <= primal_tol) & (v2 <= primal_tol);
+    }
   }
   for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 0u;
+  *worst_out = worst;
   return ok;
 }
 #endif
@@ -595,7 +634,7 @@ static void prepare_magnitudes(@P@_workspace* ws, const @P@_block* bk) {
 /* 1: the controller applies, 0: it does not, 2: undecided in float (no comparison failed
  * beyond its band, one is within it). Leaves the plan in ws->u when 1. */
 static int32_t check_guarded(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb,
-                             int32_t o, real_t primal_tol, real_t dual_tol) {
+                             int32_t o, real_t primal_tol, real_t dual_tol, real_t* worst) {
   const int32_t e = tb->symmetric ? o / 2 : o;
   const int32_t mirrored = tb->symmetric && (o % 2) == 1;
   const int32_t start = (int32_t)tb->active_offsets[e];
@@ -631,8 +670,10 @@ static int32_t check_guarded(@P@_workspace* ws, const @P@_block* bk, const @P@_t
     }
   }
   /* lambda_i >= -dual_tol */
+  *worst = -(real_t)INFINITY;
   for (i = 0; i < na; ++i) {
     const real_t v = ws->lambda[i] + dual_tol, err = band * ws->m_lambda[i];
+    if (*worst < -ws->lambda[i]) *worst = -ws->lambda[i];
     if (!(v - err >= R_(0))) {
       if (v + err < R_(0)) return 0;
       undecided = 1;
@@ -664,6 +705,7 @@ static int32_t check_guarded(@P@_workspace* ws, const @P@_block* bk, const @P@_t
     ws->m_y[w + 1] = mag;
     if (on1) {
       const real_t v = (acc - ws->gam[row]) - primal_tol;
+      if (*worst < acc - ws->gam[row]) *worst = acc - ws->gam[row];
       const real_t err = band * (mag + ws->m_gam[row]);
       if (!(v + err <= R_(0))) {
         if (v - err > R_(0)) ok = 0;
@@ -672,6 +714,7 @@ static int32_t check_guarded(@P@_workspace* ws, const @P@_block* bk, const @P@_t
     }
     if (on2 && ok) {
       const real_t v = (-acc - ws->gam[mir]) - primal_tol;
+      if (*worst < -acc - ws->gam[mir]) *worst = -acc - ws->gam[mir];
       const real_t err = band * (mag + ws->m_gam[mir]);
       if (!(v + err <= R_(0))) {
         if (v - err > R_(0)) ok = 0;
@@ -706,7 +749,7 @@ static void prepare_double(@P@_workspace* ws, const @P@_block* bk) {
 /* check_candidate in double on the double data (hi + lo): the runtime's compact check of these
  * parameters. Leaves the plan, rounded to float, in ws->u. */
 static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb,
-                            int32_t o, real_t primal_tol, real_t dual_tol) {
+                            int32_t o, real_t primal_tol, real_t dual_tol, real_t* worst_out) {
   const int32_t e = tb->symmetric ? o / 2 : o;
   const int32_t mirrored = tb->symmetric && (o % 2) == 1;
   const int32_t start = (int32_t)tb->active_offsets[e];
@@ -732,8 +775,14 @@ static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_ta
     for (i = 0; i < na; ++i)
       ws->d_lambda[i] += t * HL_(tb->matrices, tb->matrices_lo, moff + j * na + i);
   }
-  for (i = 0; i < na; ++i)
-    if (!(ws->d_lambda[i] >= -dtol)) return 0;
+  double worst = -(double)INFINITY;
+  for (i = 0; i < na; ++i) {
+    if (worst < -ws->d_lambda[i]) worst = -ws->d_lambda[i];
+    if (!(ws->d_lambda[i] >= -dtol)) {
+      *worst_out = (real_t)worst;
+      return 0;
+    }
+  }
   for (i = 0; i < n; ++i) {
     double acc = ws->d_u_unc[i];
     for (j = 0; j < na; ++j) acc -= ws->d_lambda[j] * HL_(bk->W, bk->W_lo, ws->rows[j] * n + i);
@@ -749,9 +798,12 @@ static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_ta
     for (k = (int32_t)bk->sw_ptr[w]; k < (int32_t)bk->sw_ptr[w + 1]; ++k)
       acc += HL_(bk->sw_val, bk->sw_val_lo, k) * ws->d_u[bk->sw_col[k]];
     ws->d_y[w + 1] = acc;
+    if (worst < acc - b1) worst = acc - b1;
+    if (worst < -acc - b2) worst = -acc - b2;
     ok = (acc - b1 <= ptol) && (-acc - b2 <= ptol);
   }
   for (i = 0; i < na; ++i) ws->active_mask[ws->rows[i]] = 0u;
+  *worst_out = (real_t)worst;
   if (ok)
     for (i = 0; i < n; ++i) ws->u[i] = (real_t)ws->d_u[i];
   return ok;
@@ -760,9 +812,9 @@ static int32_t check_double(@P@_workspace* ws, const @P@_block* bk, const @P@_ta
 
 /* One candidate check: the compact check, guarded in a guarded export. */
 static int32_t check(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb, int32_t o,
-                     real_t primal_tol, real_t dual_tol, @P@_result* result) {
+                     real_t primal_tol, real_t dual_tol, @P@_result* result, real_t* worst) {
 #if @U@_GUARD
-  int32_t v = check_guarded(ws, bk, tb, o, primal_tol, dual_tol), i;
+  int32_t v = check_guarded(ws, bk, tb, o, primal_tol, dual_tol, worst), i;
   if (v == 1) {
     /* The float plan's first inputs are within band x m of the exact ones. */
     for (i = 0; i < bk->nu_first; ++i) ws->hit_err[i] = bk->band * ws->m_u[i];
@@ -770,13 +822,13 @@ static int32_t check(@P@_workspace* ws, const @P@_block* bk, const @P@_table* tb
   }
   if (v == 0) return 0;
   ++result->rechecks;
-  v = check_double(ws, bk, tb, o, primal_tol, dual_tol);
+  v = check_double(ws, bk, tb, o, primal_tol, dual_tol, worst);
   if (v)
     for (i = 0; i < bk->nu_first; ++i) ws->hit_err[i] = @U@_EPS * @FABS@(ws->u[i]);
   return v;
 #else
   (void)result;
-  return check_candidate(ws, bk, tb, o, primal_tol, dual_tol);
+  return check_candidate(ws, bk, tb, o, primal_tol, dual_tol, worst);
 #endif
 }
 
@@ -807,15 +859,89 @@ static int32_t solve_fallback_block(@P@_workspace* ws, int32_t fb, real_t* u0,
     s->warm_n = 0;
     return 0;
   }
-  /* The next tick starts from this active set, sorted ascending (as the runtime reports it). */
-  for (k = 0; k < s->q_count; ++k) {
-    const int16_t v = s->active[k];
-    for (i = k; i > 0 && s->warm[i - 1] > v; --i) s->warm[i] = s->warm[i - 1];
-    s->warm[i] = v;
-  }
-  s->warm_n = s->q_count;
+  /* The next tick starts from this active set. */
+  qp_sorted_active(s);
   for (i = 0; i < f->nu_first; ++i) u0[f->vars[i]] = s->u[i];
   return 1;
+}
+
+/* The oriented controller of table tb whose active set is the sorted rows (n), or -1: a binary
+ * search over the table's distinct sets, ordered by size and then row by row (the first
+ * oriented controller of each set, as the runtime's Database::find_controller). */
+static int32_t find_controller(const @P@_table* tb, const int16_t* rows, int32_t n) {
+  int32_t lo = 0, hi = tb->nsets - 1;
+  while (lo <= hi) {
+    const int32_t mid = lo + (hi - lo) / 2;
+    const int32_t b = (int32_t)tb->set_offsets[mid];
+    const int32_t len = (int32_t)tb->set_offsets[mid + 1] - b;
+    int32_t c = len < n ? -1 : len > n ? 1 : 0, i;
+    for (i = 0; i < n && c == 0; ++i) {
+      const int32_t r = tb->set_rows[b + i];
+      c = r < rows[i] ? -1 : r > rows[i] ? 1 : 0;
+    }
+    if (c == 0) return (int32_t)tb->set_ids[mid];
+    if (c < 0)
+      lo = mid + 1;
+    else
+      hi = mid - 1;
+  }
+  return -1;
+}
+
+/* A miss under @U@_MISS_SOLVE (the runtime's MissPolicy::kSolve): block b's exact QP (horizon
+ * N, every row hard), h = Htheta theta_b and the bounds of the checks, started from the solver's
+ * own last active set when the block's last tick was a solve and otherwise from the rows of
+ * candidate warm_o. An optimal active set that a stored controller holds is checked with that
+ * controller's law (not counted as a candidate), so that the answer is the database's; otherwise
+ * the verified optimum's first inputs are the command. Returns the controller (its plan in
+ * ws->u), -1 for the solver's command (written to u0), -2 when the solve gave no optimum. */
+static int32_t solve_exact_block(@P@_workspace* ws, int32_t b, int32_t warm_o, real_t primal_tol,
+                                 real_t dual_tol, real_t* u0, @P@_result* result) {
+  const @P@_block* bk = &@P@_db.blocks[b];
+  const @P@_table* tb = &@P@_db.tables[bk->table];
+  const @P@_fallback* f = &@P@_db.exact[b];
+  @P@_fallback_state* s = &ws->ex[b];
+  real_t worst;
+  int32_t i, j, st, o;
+  for (i = 0; i < f->n; ++i) ws->fb_h[i] = R_(0);
+  for (j = 0; j < f->nc; ++j) {
+    const real_t t = ws->theta[f->theta_cols[j]];
+    const real_t* col = f->Htheta + j * f->n;
+    for (i = 0; i < f->n; ++i) ws->fb_h[i] += col[i] * t;
+  }
+  if (!ws->solved_last[b]) {
+    s->warm_n = 0;
+    if (warm_o >= 0) {
+      const int32_t e = tb->symmetric ? warm_o / 2 : warm_o;
+      const int32_t mirrored = tb->symmetric && (warm_o % 2) == 1;
+      const int32_t start = (int32_t)tb->active_offsets[e];
+      const int32_t na = (int32_t)tb->active_offsets[e + 1] - start;
+      for (i = 0; i < na; ++i) {
+        const int32_t r = tb->active_rows[start + i];
+        s->warm[i] = (int16_t)(mirrored ? tb->mirror[r] : r);
+      }
+      s->warm_n = na;
+    }
+  }
+  st = qp_solve_unverified(f, s, ws->fb_h, ws->gam);
+  ++result->solves;
+  result->solve_iterations += s->iterations;
+  if (st != QP_OPTIMAL) {
+    ws->solved_last[b] = 0;
+    return -2;
+  }
+  ws->solved_last[b] = 1;
+  qp_sorted_active(s);
+  o = find_controller(tb, s->warm, s->warm_n);
+  if (o >= 0 && !(ws->checked[o >> 3] & (uint8_t)(1u << (o & 7)))) {
+    if (check(ws, bk, tb, o, primal_tol, dual_tol, result, &worst)) return o;
+  }
+  if (!qp_verify(f, s, ws->fb_h, ws->gam)) {
+    ws->solved_last[b] = 0;
+    return -2;
+  }
+  for (i = 0; i < f->nu_first; ++i) u0[f->vars[i]] = s->u[i];
+  return -1;
 }
 
 static real_t clip_(real_t u, real_t lo, real_t hi) {
@@ -866,6 +992,11 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
   result.clamped_bounds = 0;
   result.rejected_field = @U@_FIELD_NONE;
   result.rechecks = 0;
+  result.blocks_found_by_solve = 0;
+  result.blocks_solved = 0;
+  result.blocks_soft = 0;
+  result.solves = 0;
+  result.solve_iterations = 0;
 
   /* 1. Every entry finite and within its field's magnitude limit (non-finite entries are
    * reported before entries beyond a limit, fields in the order r, c, uref, gx, gu). */
@@ -911,7 +1042,8 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
   for (b = 0; b < @U@_NBLOCKS; ++b) {
     const @P@_block* bk = &db->blocks[b];
     const @P@_table* tb = &db->tables[bk->table];
-    int32_t found = -1, ok = 1;
+    int32_t found = -1, ok = 1, solved = 0, nearest = -1, k0 = 0, k1 = 0, kc = 0, k;
+    real_t worst, nearest_worst = (real_t)INFINITY;
     prepare_block(bk, ws->theta, ws->g, ws->u_unc, ws->gam);
 #if @U@_GUARD
     prepare_magnitudes(ws, bk);
@@ -924,7 +1056,6 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
       const int32_t prev = ws->previous[b];
       const int32_t want = prev >= 0 ? options->candidate_budget : options->cold_budget;
       const int32_t table_budget = prev >= 0 ? tb->candidate_budget : tb->cold_budget;
-      int32_t k, k0 = 0, k1 = 0;
       int32_t block_budget = want > 0 ? want : want == 0 ? -1 : table_budget;
       if (prev >= 0) {
         k0 = (int32_t)tb->omega_offsets[prev];
@@ -938,19 +1069,49 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
         if (budget > 0) --budget;
         if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
-        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result)) found = o;
+        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result, &worst)) {
+          found = o;
+        } else if (worst < nearest_worst) { /* NaN never wins */
+          nearest_worst = worst;
+          nearest = o;
+        }
       }
-      k1 = k; /* the successors marked: only they are cleared below */
+      k1 = k; /* the marked successors */
       for (k = 0; k < tb->oriented && found < 0 && budget != 0 && block_budget != 0; ++k) {
         const int32_t o = tb->cold_order[k];
-        if (ws->checked[o >> 3] & (uint8_t)(1u << (o & 7))) continue;
+        const uint8_t bit = (uint8_t)(1u << (o & 7));
+        if (ws->checked[o >> 3] & bit) continue;
+        ws->checked[o >> 3] |= bit;
         if (budget > 0) --budget;
         if (block_budget > 0) --block_budget;
         ++result.candidates_checked;
-        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result)) found = o;
+        if (check(ws, bk, tb, o, primal_tol, dual_tol, &result, &worst)) {
+          found = o;
+        } else if (worst < nearest_worst) {
+          nearest_worst = worst;
+          nearest = o;
+        }
       }
-      for (k = k0; k < k1; ++k) ws->checked[tb->omega[k] >> 3] = 0u;
+      kc = k; /* the marked part of the cold order */
     }
+    if (found >= 0) ws->solved_last[b] = 0;
+    /* 4. No candidate within the budget: under @U@_MISS_SOLVE the exact QP, started from the
+     * checked candidate with the smallest violation (or the solver's own last active set). A
+     * table without controllers goes to the soft fallback directly. */
+    if (found < 0 && !infeasible && options->miss == @U@_MISS_SOLVE && tb->oriented > 0) {
+      const int32_t o = solve_exact_block(ws, b, nearest, primal_tol, dual_tol, u0, &result);
+      if (o >= 0) {
+        found = o;
+        ++result.blocks_found_by_solve;
+      } else if (o == -1) {
+        solved = 1;
+      }
+    } else if (found < 0) {
+      ws->solved_last[b] = 0;
+    }
+    /* Every candidate marked this tick (the checks and the solve's lookup) is cleared. */
+    for (k = k0; k < k1; ++k) ws->checked[tb->omega[k] >> 3] = 0u;
+    for (k = 0; k < kc; ++k) ws->checked[tb->cold_order[k] >> 3] = 0u;
     if (found >= 0) {
       for (i = 0; i < bk->nu_first; ++i) u0[bk->vars[i]] = ws->u[i];
 #if @U@_GUARD
@@ -961,9 +1122,16 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
       ++result.blocks_hit;
       continue;
     }
-    /* 4. A miss: the block's first inputs from the fallback QP of the blocks that hold them.
-     * The Markov state keeps the last controller that applied. */
+    /* 5. A miss: the block's first inputs from the exact QP's optimum (solved), or else from the
+     * soft-constrained fallback QP of the blocks that hold them. The Markov state keeps the
+     * last controller that applied. */
     ws->used[b] = -1;
+    any_fallback = 1;
+    if (solved) {
+      ++result.blocks_solved;
+      continue;
+    }
+    ++result.blocks_soft;
     if (!fallback_params_ready) {
       for (i = 0; i < @U@_FB_THETA_SIZE; ++i) ws->theta_f[i] = ws->theta[db->theta_index[i]];
       for (i = 0; i < @U@_FB_BOUND_SIZE; ++i) ws->g_f[i] = ws->g[db->bound_index[i]];
@@ -979,7 +1147,6 @@ static int32_t field_state(const real_t* x, int32_t n, real_t limit) {
       ws->fallback_done[fb] = 1u;
       ok = solve_fallback_block(ws, fb, u0, &result) && ok;
     }
-    any_fallback = 1;
     if (!ok) {
       last_resort(ws, bk, u0);
       any_last_resort = 1;

@@ -64,7 +64,8 @@ int main(int argc, char** argv) {
                                0u};
   std::fwrite(oh, sizeof oh, 1, out);
   epc::QueryOptions options = epc::test::exp::export_query_options();
-  options.max_candidates = static_cast<int>(h[6]);
+  options.max_candidates = static_cast<int>(h[6] & 0xFFFFu);
+  epc::test::exp::set_miss(options, h[6], 0);
   epc::test::exp::set_budgets(options, static_cast<std::int16_t>(h[7] & 0xFFFFu),
                               static_cast<std::int16_t>(h[7] >> 16), 0);
   epc::QueryWorkspace ws(*db);
