@@ -778,6 +778,43 @@ mode_mpi() {
   same "$LONG_REF" "$OUT" "the killed job's checkpoint resumed by two ranks"
   pass "mpi: a killed rank ends the job (exit $rc) naming it; one process and two ranks resume it to the same bytes"
 
+  # A signal to one worker rank alone: the job stops with rank 0's checkpoint, naming it.
+  dir=$D/term1
+  mkdir -p "$dir"
+  OUT=$dir/out.h5
+  CKPT=$OUT.checkpoint
+  timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" -o "$OUT" --threads 1 \
+    --checkpoint-interval 0.05 --no-evaluation >"$dir/build.out" 2>"$dir/build.err" &
+  job=$!
+  n=0
+  victim=""
+  while [ -z "$victim" ] || [ ! -e "$CKPT" ]; do
+    kill -0 "$job" 2>/dev/null || break
+    n=$((n + 1))
+    [ $n -gt 6000 ] && { kill -9 "$job"; fail "mpi term: no checkpoint after 120 s"; }
+    if [ -z "$victim" ]; then
+      for p in $(pgrep -f "build $LONG_CONFIG -o $OUT"); do
+        tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=2' &&
+          victim=$p
+      done
+    fi
+    sleep 0.02
+  done
+  [ -n "$victim" ] || fail "mpi term: rank 2 was not found before the job ended"
+  kill -TERM "$victim" 2>/dev/null || fail "mpi term: the job ended before rank 2 was signalled"
+  wait "$job"
+  rc=$?
+  [ $rc -ne 0 ] || fail "mpi term: the job exited 0 with rank 2 interrupted"
+  [ -e "$OUT" ] && fail "mpi term: an artifact was written by the interrupted job"
+  [ -f "$CKPT" ] || fail "mpi term: no checkpoint left"
+  grep -qF "epc build: rank 2 of 3 was interrupted" "$dir/build.err" ||
+    { show "$dir/build.err"; fail "mpi term: epc's error does not name rank 2"; }
+  run_raw term_resume timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" \
+    -o "$OUT" --threads 1 --resume --no-evaluation
+  expect_rc term_resume 0 "mpirun -np 3 epc build --resume after a rank's signal"
+  same "$LONG_REF" "$OUT" "a job stopped by one rank's signal, resumed"
+  pass "mpi: a signal to one rank stops the job naming it (exit $rc); --resume gives the same bytes"
+
   # A single process interrupted, resumed under MPI.
   interrupt INT single "$LONG_CONFIG" || fail "single: the build finished before SIGINT"
   run_raw resume_mpi timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" -o "$OUT" \

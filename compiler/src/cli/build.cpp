@@ -69,7 +69,7 @@ int interrupted_after_writing(const std::string& output) {
 // that died or was killed, named). The exit code goes to `code`.
 std::string stop_reason(RankSession* ranks, int& code) {
   code = g_signal ? 128 + static_cast<int>(g_signal) : 1;
-  const std::string failed = ranks ? ranks->account_for_ranks() : std::string();
+  const std::string failed = ranks ? ranks->account_for_ranks(g_signal != 0) : std::string();
   if (!failed.empty()) return failed;
   return "interrupted (signal " + std::to_string(static_cast<int>(g_signal)) + ")";
 }
@@ -493,15 +493,6 @@ int run_build(const BuildOptions& o) {
   fig.from = o.from;
   fig.validation = refine_now ? cfg.refinement.validation_file : std::string();
   print_build_summary(stdout, o.output, data, ex.state().stop_reason, fig);
-  if (ranks && ranks->size() > 1) {
-    // Per rank: time spent flying and the experience it sent to rank 0 (the reduce).
-    std::printf("  ranks               rank 0 merged for %.1f s; ", ex.progress().merge_seconds);
-    for (int r = 1; r < ranks->size(); ++r)
-      std::printf("%s%d: busy %.1f s, sent %.2f MB", r > 1 ? "; " : "", r,
-                  ranks->busy_seconds()[static_cast<std::size_t>(r)],
-                  ranks->bytes()[static_cast<std::size_t>(r)] / 1e6);
-    std::printf("\n");
-  }
   if (cfg.has_inner) {
     std::printf(
         "  inner database      '%s': %d trajectories, %ld inner ticks, %ld QP failures, "
@@ -552,7 +543,7 @@ int run_build(const BuildOptions& o) {
         std::fprintf(stderr,
                      "epc build: the evaluation did not complete: %s; %s holds the database "
                      "without its evaluation figures\n",
-                     ranks->account_for_ranks().c_str(), o.output.c_str());
+                     ranks->account_for_ranks(false).c_str(), o.output.c_str());
         return 1;
       }
       r = evaluation_of(flown);
@@ -607,6 +598,20 @@ int run_build(const BuildOptions& o) {
           "  inner coverage      %.3f%%  (%ld of %ld inner queries from the database, "
           "%ld fallback)\n",
           100.0 * inner_eval.coverage(), inner_eval.hits, inner_eval.ticks, inner_eval.fallbacks);
+  }
+  if (spread_out) {
+    // Per rank: time spent flying and the bytes it sent to rank 0 (the reduce); rank 0's time
+    // waiting for them, the rest of the build's being its serial part.
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf(
+        "  ranks               rank 0 merged for %.1f s, waited for the ranks %.1f s of %.1f s; ",
+        ex.progress().merge_seconds, ranks->wait_seconds(), wall);
+    for (int r = 1; r < ranks->size(); ++r)
+      std::printf("%s%d: busy %.1f s, sent %.2f MB", r > 1 ? "; " : "", r,
+                  ranks->busy_seconds()[static_cast<std::size_t>(r)],
+                  ranks->bytes()[static_cast<std::size_t>(r)] / 1e6);
+    std::printf("\n");
   }
   if (spread_out && ranks->replay_traffic().replays > 0) {
     const RankSession::ReplayTraffic& t = ranks->replay_traffic();

@@ -128,7 +128,7 @@ void RankSession::release_workers() {
   for (int w = 1; w < size_; ++w) send_items(w, {});
 }
 
-std::string RankSession::account_for_ranks(double grace_s) {
+std::string RankSession::account_for_ranks(bool signalled_here, double grace_s) {
   if (rank_ != 0 || size_ <= 1 || accounted_) return failure_;
   accounted_ = true;
   const char stop = 0;
@@ -164,6 +164,9 @@ std::string RankSession::account_for_ranks(double grace_s) {
                std::to_string(size_) + " stopped answering: " +
                (silent.size() > 1 ? "they died or were killed" : "it died or was killed") +
                " (the launcher then ends the job)";
+  } else if (signalled_here) {
+    // The signal reached the whole job (the ranks' interrupted batches follow from it).
+    failure_.clear();
   } else if (failure_.empty() && !interrupted.empty()) {
     std::sort(interrupted.begin(), interrupted.end());
     failure_ = std::string(interrupted.size() > 1 ? "ranks " : "rank ") + rank_list(interrupted) +
@@ -175,6 +178,14 @@ std::string RankSession::account_for_ranks(double grace_s) {
 bool RankSession::spread(int n, int chunk, const std::function<void(int, int, int)>& send,
                          const std::function<bool(int, const std::string&)>& accept,
                          std::atomic<bool>* cancel, double* received) {
+  const auto t0 = std::chrono::steady_clock::now();
+  struct Waited {  // rank 0's time in here, however it returns
+    std::chrono::steady_clock::time_point t0;
+    double& total;
+    ~Waited() {
+      total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+  } waited{t0, wait_seconds_};
   // Positions of what each rank is flying now.
   std::vector<std::vector<int>> given(static_cast<std::size_t>(size_));
   int next = 0, outstanding = 0;
@@ -487,7 +498,7 @@ compiler::RestartBatchFlier RankSession::restart_coordinator(const DatabaseData&
 compiler::RemoteReplay RankSession::replay_coordinator(ReplaySetId, int, int, std::atomic<bool>*) {
   return {};
 }
-std::string RankSession::account_for_ranks(double) {
+std::string RankSession::account_for_ranks(bool, double) {
   return {};
 }
 bool RankSession::spread(int, int, const std::function<void(int, int, int)>&,

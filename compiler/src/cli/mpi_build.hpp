@@ -58,9 +58,10 @@ class RankSession {
   void release_workers();
   /// Rank 0, once the build stops early (a signal, a failed rank): asks every other rank to
   /// stop and waits up to `grace_s` for each to answer. Returns what went wrong on the
-  /// ranks, naming them ("rank 2 of 3 stopped answering: ..."), or "" when every rank
-  /// answered and none failed.
-  std::string account_for_ranks(double grace_s = 0.5);
+  /// ranks, naming them ("rank 2 of 3 stopped answering: ...", "rank 1 of 3 was
+  /// interrupted"), or "" when every rank answered and none failed; with `signalled_here`
+  /// (a signal reached rank 0 too: the whole job's) only ranks that did not answer count.
+  std::string account_for_ranks(bool signalled_here, double grace_s = 0.5);
   /// Ranks 1..size-1: fly what rank 0 sends (trajectories of `ex`, restart flights of
   /// `restarts` when the build refines, replays of `sets[id]` where given) until it releases
   /// them, on `threads` threads.
@@ -80,6 +81,9 @@ class RankSession {
     double database_bytes = 0, figure_bytes = 0;
   };
   const ReplayTraffic& replay_traffic() const { return traffic_; }
+  /// Rank 0: seconds spent handing out work and waiting for it (the rest of its time is the
+  /// build's serial part).
+  double wait_seconds() const { return wait_seconds_; }
 
  private:
   // Rank 0: hands out n items, `chunk` at a time, through send(rank, first, count); each
@@ -93,6 +97,7 @@ class RankSession {
   std::string failure_;
   std::vector<double> busy_, bytes_;
   ReplayTraffic traffic_;
+  double wait_seconds_ = 0.0;
   int generation_ = 0;                // of the database a replay flies under
   std::vector<int> generation_sent_;  // per rank: the last generation it was sent
 };
