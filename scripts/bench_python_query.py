@@ -10,9 +10,14 @@ copies with --noise (default 5 %) relative noise on r, c and uref, as tests/pyth
 pass) of: the C++ loop (query_truth --passes: MpcParameters filled by memcpy, then
 QueryWorkspace::query), Workspace.query_batch, the per-call loop ws.query(x, out) into a
 preallocated command, and ws.query(x) returning a new array; and the overheads against C++.
+
+With --instructions, each variant runs under `valgrind --tool=callgrind` on the first 2 000 and
+on the first 12 000 rows, and the difference of the instruction totals over the 10 000 extra
+queries is printed per query: a count that does not depend on what else the machine runs.
 """
 import argparse
 import os
+import re
 import pathlib
 import subprocess
 import sys
@@ -32,6 +37,8 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--noise", type=float, default=0.05,
                    help="relative noise of the copies of the witness parameters")
+    p.add_argument("--instructions", action="store_true",
+                   help="instructions per query under callgrind instead of wall time")
     p.add_argument("--truth", default=str(ROOT / "build" / "release" / "tests" / "python"
                                           / "query_truth"))
     a = p.parse_args(argv)
@@ -46,6 +53,8 @@ def main(argv=None):
     base = recorded_ticks(db, copies=1, noise=a.noise, seed=1)
     X = np.ascontiguousarray(np.tile(base, (-(-a.ticks // len(base)), 1))[: a.ticks])
     K = len(X)
+    if a.instructions:
+        return instructions(a, X)
     with tempfile.TemporaryDirectory() as d:
         truth = cpp_queries(pathlib.Path(a.database), X, pathlib.Path(d), passes=a.repeats)
     cpp = truth["ns_per_query"]
@@ -84,6 +93,52 @@ def main(argv=None):
         print(f"  {name:28s} {ns:8.0f} ns/query  {1e3 / ns:7.3f} M queries/s  "
               f"overhead {ns - cpp:+7.0f} ns")
     print(f"  batch throughput / per-call loop (out): {per_out / batch:.1f}x")
+    return 0
+
+
+PY_VARIANT = """
+import sys, numpy as np, epc
+db = epc.load(sys.argv[1])[0]
+X = np.load(sys.argv[2]); ws = db.workspace(); out = np.empty(db.nu)
+if sys.argv[3] == "batch":
+    ws.query_batch(X)
+elif sys.argv[3] == "out":
+    for x in X: ws.query(x, out)
+else:
+    for x in X: ws.query(x)
+"""
+
+
+def collected(cmd):
+    r = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", *cmd],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"bench_python_query: {' '.join(cmd)}: exit {r.returncode}\n{r.stderr}")
+    return int(re.search(r"Collected : (\d+)", r.stderr).group(1))
+
+
+def instructions(a, X):
+    k1, k2 = 2000, 12000
+    if len(X) < k2:
+        raise SystemExit("bench_python_query: --instructions needs --ticks >= 12000")
+    counts = {}
+    with tempfile.TemporaryDirectory() as d:
+        for k in (k1, k2):
+            raw = pathlib.Path(d) / f"p{k}.bin"
+            X[:k].tofile(raw)
+            counts[("C++", k)] = collected([a.truth, a.database, str(raw), str(raw) + ".out"])
+            npy = pathlib.Path(d) / f"p{k}.npy"
+            np.save(npy, X[:k])
+            for v in ("batch", "out", "new"):
+                counts[(v, k)] = collected([sys.executable, "-c", PY_VARIANT, a.database, str(npy), v])
+    per = {v: (counts[(v, k2)] - counts[(v, k1)]) / (k2 - k1)
+           for v in ("C++", "batch", "out", "new")}
+    names = {"C++": "C++ QueryWorkspace::query", "batch": "Workspace.query_batch",
+             "out": "ws.query(x, out) loop", "new": "ws.query(x) loop"}
+    print(f"database {a.database}: instructions per query (callgrind, rows {k1}..{k2})")
+    for v, n in per.items():
+        extra = "" if v == "C++" else f"  overhead {n - per['C++']:+8.0f}"
+        print(f"  {names[v]:28s} {n:9.0f}{extra}")
     return 0
 
 

@@ -277,7 +277,7 @@ QueryOptions query_options(const Database& db, const std::string& order, const s
 struct TickResult {
   QueryResult r;
   py::array_t<double> u;
-  py::array_t<int32_t> controllers;
+  std::vector<int32_t> controllers;  ///< turned into an array when asked for
 };
 
 /// epc.Workspace: a QueryWorkspace with the parameter vectors it copies each tick into (the
@@ -896,7 +896,7 @@ PYBIND11_MODULE(_core, m) {
           },
           "For REJECTED_INPUT: which parameter field was bad; None otherwise.")
       .def_property_readonly(
-          "controllers", [](const TickResult& r) { return r.controllers; },
+          "controllers", [](const TickResult& r) { return copy_of(r.controllers); },
           "Oriented controller each block used (blocks,), int32; -1 for a solve or fallback.")
       .def("__repr__", [](const TickResult& r) {
         return std::string("<epc.QueryResult ") + to_string(r.r.status) + ", " +
@@ -1144,10 +1144,7 @@ PYBIND11_MODULE(_core, m) {
                                       std::to_string(w.nu()) + " values");
             }
             r.r = w.query(params, r.u.mutable_data());
-            const std::vector<int>& c = w.controllers();
-            r.controllers = py::array_t<int32_t>(static_cast<py::ssize_t>(c.size()));
-            for (std::size_t b = 0; b < c.size(); ++b)
-              r.controllers.mutable_at(static_cast<py::ssize_t>(b)) = c[b];
+            r.controllers.assign(w.controllers().begin(), w.controllers().end());
             return r;
           },
           py::arg("parameters"), py::arg("out") = py::none(),
