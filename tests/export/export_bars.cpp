@@ -9,7 +9,9 @@
 // MODE contains "stress": 3000 independent random ticks far from any flight instead of the
 // recorded ones; "budget": the database's Markov-derived candidate budgets (candidate_budget =
 // cold_budget = -1), "budgetK": K checks per block (e.g. stress+budget16); "guard": the guarded
-// float export too (docs/export.md, "Guarded checks").
+// float export too (docs/export.md, "Guarded checks"); "defaults": the runtime's default options
+// (QueryOptions{}: the database's budgets, the exact solve on a miss) instead of the soft
+// fallback without budgets.
 #include <cctype>
 #include <cstdio>
 #include <cstdlib>
@@ -55,7 +57,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bool guard = mode.find("guard") != std::string::npos;
-  QueryOptions options = export_query_options();
+  QueryOptions options =
+      mode.find("defaults") != std::string::npos ? QueryOptions{} : export_query_options();
   const std::size_t b = mode.find("budget");
   if (b != std::string::npos) {
     // "budget": the database's Markov-derived budgets; "budgetK": K checks per block.
