@@ -11,6 +11,7 @@ from ._core import Reference as Reference
 from ._core import QueryStatus as QueryStatus
 from ._core import Table as Table
 from ._core import Workspace as Workspace
+from ._core import experiment as experiment
 from ._core import explore as explore
 from ._core import load as load
 from ._core import report as report

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -21,6 +22,7 @@
 #include <vector>
 
 #include "epc/compiler/config_error.hpp"
+#include "epc/compiler/experiment/experiment.hpp"
 #include "epc/compiler/explore/build_config.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/exploration.hpp"
@@ -549,6 +551,95 @@ py::dict simulate(const std::string& config, py::object database, const std::str
   out["max_abs_velocity"] = vec3(r.max_abs_velocity);
   out["log"] = tick_log(logs.front());
   return out;
+}
+
+// ---- experiments ----------------------------------------------------------------------
+
+/// What `epc experiment FILE [--database ID=PATH ...]` flies and prints
+/// (compiler/src/cli/experiment.cpp), with every flight's figures and time series.
+py::dict experiment(const std::string& file, const std::map<std::string, std::string>& databases) {
+  using namespace epc::compiler;
+  ExperimentSpec spec = load_experiment(file);
+  for (const auto& [id, path] : databases) {
+    bool found = false;
+    for (ControllerSpec& c : spec.controllers)
+      if (c.id == id) {
+        if (c.kind != "epc")
+          throw py::value_error("databases: " + id + "=" + path + ": controller '" + id +
+                                "' is kind " + c.kind + ", not epc");
+        c.database = path;
+        found = true;
+      }
+    if (!found) throw py::value_error("databases: " + id + " names no controller of " + file);
+  }
+  // The artifact's first database of the controller's model, as the CLI loads it.
+  const DatabaseLoader load = [](const std::string& path, const std::string& model,
+                                 DatabaseData& out, std::string& error) {
+    io::LoadResult r = io::read_artifact(path);
+    if (!r.ok) {
+      error = r.error;
+      return false;
+    }
+    for (DatabaseData& d : r.databases)
+      if (d.model == model) {
+        out = std::move(d);
+        return true;
+      }
+    error = "no " + model + " database in the artifact";
+    return false;
+  };
+  std::vector<FlightRecord> records;
+  try {
+    py::gil_scoped_release release;
+    records = run_experiment(spec, load);
+  } catch (const std::exception& e) {
+    throw Error(file + ": " + e.what());
+  }
+  py::dict o;
+  o["title"] = spec.title;
+  o["table"] = format_experiment(spec, records);
+  py::list flights;
+  for (const FlightRecord& r : records) {
+    py::dict f;
+    f["controller"] = r.controller;
+    f["reference"] = r.reference;
+    f["ticks"] = r.ticks;
+    f["flown_s"] = r.flown_s;
+    f["diverged"] = r.diverged;
+    f["diverged_at"] = r.diverged_at;
+    f["mae"] = vec3(r.mae);
+    f["max_error"] = r.max_error;
+    f["max_abs_velocity"] = vec3(r.max_abs_velocity);
+    f["max_tilt"] = r.max_tilt;
+    f["saturated_fraction"] = r.saturated_fraction;
+    f["rise_time"] = r.rise_time;
+    f["overshoot"] = r.overshoot;
+    f["violation_ticks"] = r.violation_ticks;
+    f["max_violation"] = r.max_violation;
+    f["mean_margin"] = r.mean_margin;
+    f["max_margin"] = r.max_margin;
+    f["mean_perturbation"] = r.mean_perturbation;
+    py::dict st;
+    st["ticks"] = r.stats.ticks;
+    st["qp_solves"] = r.stats.qp_solves;
+    st["qp_failures"] = r.stats.qp_failures;
+    st["hits"] = r.stats.hits;
+    st["fallbacks"] = r.stats.fallbacks;
+    st["max_deviation"] = r.stats.max_deviation;
+    st["compared"] = r.stats.compared;
+    st["candidates"] = r.stats.candidates;
+    st["tick_us"] = copy_of(r.stats.tick_us);
+    f["stats"] = st;
+    f["t"] = copy_of(r.t);
+    f["position"] = vec3_rows(r.p);
+    f["reference_position"] = vec3_rows(r.p_ref);
+    f["roll"] = copy_of(r.roll);
+    f["pitch"] = copy_of(r.pitch);
+    f["yaw"] = copy_of(r.yaw);
+    flights.append(f);
+  }
+  o["flights"] = flights;
+  return o;
 }
 
 // ---- exploration ----------------------------------------------------------------------
@@ -1360,6 +1451,20 @@ PYBIND11_MODULE(_core, m) {
         "dict of arrays (t, status, candidates, controllers (ticks, blocks), position, reference,\n"
         "velocity, command (ticks, 3), ...). Raises EpcError for a bad config or CSV file with\n"
         "the message the CLI prints.");
+
+  m.def(
+      "experiment",
+      [](const py::object& file, const std::map<std::string, std::string>& databases) {
+        return experiment(py::str(file).cast<std::string>(), databases);
+      },
+      py::arg("file"), py::arg("databases") = std::map<std::string, std::string>{},
+      "`epc experiment FILE [--database ID=PATH ...]` (docs/experiments.md): every reference of\n"
+      "the experiment file flown by every controller (exact MPC, database, PD) in the simulator.\n"
+      "`databases` maps an epc controller's id to the artifact it queries. Returns 'title',\n"
+      "'table' (the tables the CLI prints) and 'flights': per flight its figures, the\n"
+      "controller's statistics ('stats': ticks, QP solves, hits, fallbacks, tick_us, ...) and\n"
+      "its time series (t, position, reference_position (ticks, 3), roll, pitch, yaw), what\n"
+      "--csv writes. Raises EpcError with the CLI's message for a file that cannot be used.");
 
   m.def(
       "explore",
