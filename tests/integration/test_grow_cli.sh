@@ -73,6 +73,16 @@ print("table entries", sizes)
 PY
 pass "grown from an artifact under a limit: $evicted evicted, every table within 6, validates"
 
+# 2b. The compute-latency model: commands 30 ms late (3 periods) still fly, deterministically.
+run late simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 4 --grow \
+  --latency 0.03
+expect_rc late 0 "epc simulate --grow --latency 0.03"
+grep -qF "compute latency   0.0300 s" "$W/late.out" || fail "no latency line"
+run late2 simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 4 --grow \
+  --latency 0.03
+cmp -s "$W/late.out" "$W/late2.out" || fail "a fixed latency must be deterministic"
+pass "a fixed compute latency flies and is deterministic"
+
 # 3. epc report --grow --from-empty on the CI evaluation set: the artifact gives the problem and
 # the plant; report.json says what grew, its coverage is the tick logs' and the second-half
 # figure is recounted from them; the grown database validates.
@@ -124,6 +134,9 @@ expect_err bad_order "--order 'sideways'" "--order sideways"
 run bad_dir simulate "$CFG" --grow --duration 1 --save-grown "$W/missing/out.h5"
 expect_rc bad_dir 2 "--save-grown into a missing folder"
 expect_err bad_dir "--save-grown" "--save-grown into a missing folder"
+run latency_no_db simulate "$CFG" --latency 0.03 --duration 1
+expect_rc latency_no_db 2 "--latency under the exact MPC"
+expect_err latency_no_db "--latency" "--latency under the exact MPC"
 run report_no_grow report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
   -o "$W/r2" --from-empty
 expect_rc report_no_grow 2 "epc report --from-empty without --grow"

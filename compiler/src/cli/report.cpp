@@ -50,6 +50,7 @@ struct ReportOptions {
   long max_controllers = 0;
   double add_latency = 0.0;
   std::string save_grown;
+  double latency = 0.0, latency_scale = 0.0;  // the compute-latency model (replay.hpp)
 };
 ReportOptions g_report;
 
@@ -312,6 +313,7 @@ int run_report(const ReportOptions& o) {
     ro.query = r == 0 ? query : query2;
     ro.threads = o.threads;
     ro.explain_misses = !o.grow;
+    ro.latency = LatencyModel{o.latency, o.latency_scale};
     if (o.grow) {
       // Alg. 1: misses fly the intermediate soft QP (eq. 2.37) while the worker adds the
       // controller; the report then describes the grown database.
@@ -486,6 +488,13 @@ void register_report(CLI::App& app) {
                   "next tick)")
       ->check(FiniteNumber(0, 3600, false));
   sub->add_option("--save-grown", g_report.save_grown, "--grow: write the grown database here");
+  sub->add_option("--latency", g_report.latency,
+                  "Compute latency [s]: each command reaches the plant this long after its tick "
+                  "(rounded to the control period)")
+      ->check(FiniteNumber(0, 10, false));
+  sub->add_option("--latency-scale", g_report.latency_scale,
+                  "Add this factor times the measured time of each tick's query to the latency")
+      ->check(FiniteNumber(0, 1e9, false));
   sub->add_option("--threads", g_report.threads,
                   "Replay threads (1 keeps the latency figures undisturbed)")
       ->check(IntegerIn(1, 1024));

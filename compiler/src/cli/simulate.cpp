@@ -41,6 +41,7 @@ struct SimulateOptions {
   double add_latency = 0.0;
   std::string save_grown;
   std::string order = "last-use";
+  double latency = 0.0, latency_scale = 0.0;  // the compute-latency model (replay.hpp)
 };
 SimulateOptions g_sim;
 
@@ -91,6 +92,7 @@ int run_grow(const SimulateOptions& o, compiler::BuildConfig& cfg,
   ro.flight = flight;
   ro.seed = o.seed;
   ro.query = query;
+  ro.latency = LatencyModel{o.latency, o.latency_scale};
   GrowthOptions g;
   g.max_controllers = static_cast<std::size_t>(o.max_controllers);
   g.add_latency = o.add_latency;
@@ -191,6 +193,15 @@ int run_simulate(const SimulateOptions& o) {
           : ("length " + std::to_string(o.length) + " m").c_str(),
       o.duration, 1.0 / plants->period());
   std::printf("  plant             %s\n", plants->describe().c_str());
+  if (o.latency > 0.0 || o.latency_scale > 0.0) {
+    if (o.database.empty() && !o.grow) {
+      std::fprintf(stderr,
+                   "epc simulate: --latency and --latency-scale need --database or --grow\n");
+      return 2;
+    }
+    std::printf("  compute latency   %.4f s + %.4g x the measured tick, to the nearest period\n",
+                o.latency, o.latency_scale);
+  }
   TrajectorySource src;
   src.count = 1;
   src.make = [traj](int) -> std::unique_ptr<Trajectory> {
@@ -237,6 +248,7 @@ int run_simulate(const SimulateOptions& o) {
   EvaluationOptions eo;
   eo.flight = flight;
   eo.seed = o.seed;
+  eo.latency = LatencyModel{o.latency, o.latency_scale};
   const EvaluationResult r = evaluate_database(*db, src, *plants, eo);
   std::printf("  queries           %ld   from the database %ld (%.3f%%)   fallback %ld\n",
               r.queries, r.hits, 100.0 * r.coverage(), r.fallbacks);
@@ -283,6 +295,13 @@ void register_simulate(CLI::App& app) {
   sub->add_option("--order", g_sim.order, "--grow: query order, last-use (Alg. 1), markov or scan")
       ->capture_default_str();
   sub->add_option("--save-grown", g_sim.save_grown, "--grow: write the grown database here");
+  sub->add_option("--latency", g_sim.latency,
+                  "Compute latency [s]: each command reaches the plant this long after its tick "
+                  "(rounded to the control period)")
+      ->check(FiniteNumber(0, 10, false));
+  sub->add_option("--latency-scale", g_sim.latency_scale,
+                  "Add this factor times the measured time of each tick's query to the latency")
+      ->check(FiniteNumber(0, 1e9, false));
   sub->callback([] { set_command([] { return run_simulate(g_sim); }); });
 }
 

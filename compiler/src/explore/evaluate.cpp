@@ -57,6 +57,7 @@ EvaluationResult evaluate_database(const Database& db, const TrajectorySource& s
   ro.seed = options.seed;
   ro.query = options.query;
   ro.threads = options.threads;
+  ro.latency = options.latency;
   std::vector<TrajectoryLog> flown = replay(db, source, plants, ro);
   EvaluationResult out = evaluation_of(flown);
   if (logs) *logs = std::move(flown);

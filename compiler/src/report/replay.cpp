@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <memory>
 
 #include <stdexcept>
@@ -93,6 +94,18 @@ TrajectoryLog fly(const Database& db, Querier& querier, const Trajectory& traj, 
   log.controller.assign(nb, {});
   KickSchedule kicks(o.flight, stream);
   Vec3 dp, dv;
+  // The compute-latency model (ReplayOptions::latency): commands on their way to the plant,
+  // and the one it holds. Off, every command is applied at its own tick as before.
+  const bool delayed = o.latency.enabled();
+  struct InFlight {
+    long tick = 0, ready = 0;
+    Vec command, plan;
+    bool whole_plan = false;
+    ReferenceSample ref;
+  };
+  std::deque<InFlight> in_flight;
+  InFlight held;
+  bool holding = false;
   for (long k = 0; k < ticks; ++k) {
     const double t = static_cast<double>(k) * period;
     if (kicks.due(t, dp, dv)) plant.kick(dp, dv);
@@ -120,8 +133,42 @@ TrajectoryLog fly(const Database& db, Querier& querier, const Trajectory& traj, 
     log.reference.push_back(ref.p);
     log.reference_acceleration.push_back(ref.a.norm());
     log.command.push_back(u.head<3>());
+    // The plan of a hit: the stored controller's whole input sequence.
+    const bool whole_plan = plant_plan && r.status == QueryStatus::kDatabase;
+    if (delayed) {
+      // This tick's command reaches the plant after its compute time, rounded to the nearest
+      // control period; until a newer one arrives the plant holds the last that did (before
+      // the first, the first: the controller was running before the flight began).
+      const double compute_s = o.latency.fixed_s + o.latency.scale * 1e-6 * log.latency_us.back();
+      const long delay = std::lround(compute_s / period);
+      InFlight c;
+      c.tick = k;
+      c.ready = k + delay;
+      c.command = u;
+      if (whole_plan) c.plan = ws.plan();
+      c.whole_plan = whole_plan;
+      c.ref = ref;
+      in_flight.push_back(std::move(c));
+      if (!holding) held = in_flight.front();
+      holding = true;
+      // Commands can arrive out of order (a fast tick after a slow one): a command older than
+      // the one held is dropped when it arrives.
+      for (auto it = in_flight.begin(); it != in_flight.end();) {
+        if (it->ready <= k) {
+          if (it->tick >= held.tick) held = *it;
+          it = in_flight.erase(it);
+        } else {
+          ++it;
+        }
+      }
+      log.delay_ticks.push_back(static_cast<int>(delay));
+    } else {
+      log.delay_ticks.push_back(0);
+    }
+    const Vec& applied = delayed ? held.command : u;
+    log.applied.push_back(applied.head<3>());
     log.violation.push_back(std::max(p.Gx.empty() ? 0.0 : excess(p.Gx[0], p.gx[0], truth),
-                                     p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], u)));
+                                     p.Gu.empty() ? 0.0 : excess(p.Gu[0], p.gu[0], applied)));
     const BoundUse velocity = analysis->velocity_use(log.velocity.back());
     const BoundUse acceleration = analysis->acceleration_use(ref.a);
     log.velocity_ratio.push_back(velocity.ratio);
@@ -142,9 +189,11 @@ TrajectoryLog fly(const Database& db, Querier& querier, const Trajectory& traj, 
             m.blocks.push_back(analysis->nearest(static_cast<int>(b), th));
       log.misses.push_back(std::move(m));
     }
-    // The plan of a hit: the stored controller's whole input sequence.
-    const bool whole_plan = plant_plan && r.status == QueryStatus::kDatabase;
-    plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
+    if (delayed)
+      plant.apply(PlantCommand{held.whole_plan ? ConstVecRef(held.plan) : ConstVecRef(held.command),
+                               p.dt, &held.ref});
+    else
+      plant.apply(PlantCommand{whole_plan ? ConstVecRef(ws.plan()) : ConstVecRef(u), p.dt, &ref});
     querier.after_tick(period);
   }
   return log;
@@ -152,8 +201,18 @@ TrajectoryLog fly(const Database& db, Querier& querier, const Trajectory& traj, 
 
 }  // namespace
 
+namespace {
+void check_latency(const LatencyModel& l) {
+  if (!(l.fixed_s >= 0.0) || !std::isfinite(l.fixed_s))
+    throw std::invalid_argument("latency: fixed_s: expected a finite time >= 0 s");
+  if (!(l.scale >= 0.0) || !std::isfinite(l.scale))
+    throw std::invalid_argument("latency: scale: expected a finite factor >= 0");
+}
+}  // namespace
+
 std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& source,
                                   const PlantFactory& plants, const ReplayOptions& options) {
+  check_latency(options.latency);
   const int n = source.count;
   const MissAnalysis analysis(db, options.query.tolerances);
   std::vector<TrajectoryLog> logs(static_cast<std::size_t>(n));
@@ -178,6 +237,7 @@ GrowthReplay replay_growing(DatabaseData initial, const TrajectorySource& source
     throw std::invalid_argument("growth: sync_period: expected a finite time > 0 s");
   if (options.explain_misses)
     throw std::invalid_argument("growth: miss explanations need a frozen database");
+  check_latency(options.latency);
   LearningOptions lo;
   lo.max_table_entries = growth.max_controllers;
   lo.eviction = growth.eviction;

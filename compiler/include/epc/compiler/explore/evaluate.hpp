@@ -45,6 +45,7 @@ struct EvaluationOptions {
   std::uint64_t seed = 0;  ///< flight streams (start offsets, estimate noise)
   QueryOptions query;
   int threads = 1;
+  LatencyModel latency;  ///< the compute-latency model (replay.hpp); off by default
 };
 
 /// A confidence interval of the tick-weighted coverage that treats trajectories, not ticks,

@@ -28,6 +28,11 @@ struct TrajectoryLog {
   std::vector<double> latency_us;            ///< wall time of the query call
   std::vector<std::vector<int>> controller;  ///< [block][tick], -1 = fallback
   std::vector<Vec3> position, reference, velocity, command;
+  /// The command the plant held over the tick (ReplayOptions::latency): `command` of an earlier
+  /// tick when compute time delays it, `command` itself without the latency model.
+  std::vector<Vec3> applied;
+  /// Control periods between the tick and the arrival of its command (0 without the model).
+  std::vector<int> delay_ticks;
   std::vector<double> reference_acceleration;  ///< |a_ref| [m/s^2]
   /// Largest excess over the first-step constraint rows (the true state against the state
   /// rows, the applied command against the input rows), 0 when every row holds.
@@ -42,8 +47,22 @@ struct TrajectoryLog {
   std::size_t ticks() const { return t.size(); }
 };
 
+/// The compute-latency model of a simulated flight (docs/growth.md, "Compute latency"): tick
+/// k's command reaches the plant `fixed_s + scale * (measured wall time of tick k's query and
+/// command)` after the tick, rounded to the nearest control period; until then the plant holds
+/// the newest command that has arrived. The defaults (0, 0) turn it off: every command acts at
+/// its own tick, as a computer far faster than the loop would. `scale` stands for a slower
+/// flight computer (the report's TX2 against this machine); with scale > 0 the flight depends
+/// on the timing of the run, with fixed_s alone it is deterministic.
+struct LatencyModel {
+  double fixed_s = 0.0;
+  double scale = 0.0;
+  bool enabled() const { return fixed_s > 0.0 || scale > 0.0; }
+};
+
 struct ReplayOptions {
   FlightOptions flight;
+  LatencyModel latency;
   std::uint64_t seed = 0;
   QueryOptions query;
   int threads = 1;  ///< latency is measured per call: 1 keeps the timings undisturbed
