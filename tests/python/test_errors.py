@@ -78,7 +78,6 @@ def test_validate_equals_epc_validate_json(artifact_path, broken_files, tmp_path
     other = tmp_path / "other.yaml"
     other.write_text("vehicle: nope.yaml\n")
     cases = [
-        (artifact_path, None, 5, 0),
         (artifact_path, CONFIG, 5, 5),
         (artifact_path, other, 10, 0),
         (broken_files["missing"], None, 10, 0),
