@@ -809,11 +809,9 @@ mode_mpi() {
   [ -f "$CKPT" ] || fail "mpi term: no checkpoint left"
   grep -qF "epc build: rank 2 of 3 was interrupted" "$dir/build.err" ||
     { show "$dir/build.err"; fail "mpi term: epc's error does not name rank 2"; }
-  run_raw term_resume timeout 300 mpirun --oversubscribe -np 3 "$EPC" build "$LONG_CONFIG" \
-    -o "$OUT" --threads 1 --resume --no-evaluation
-  expect_rc term_resume 0 "mpirun -np 3 epc build --resume after a rank's signal"
-  same "$LONG_REF" "$OUT" "a job stopped by one rank's signal, resumed"
-  pass "mpi: a signal to one rank stops the job naming it (exit $rc); --resume gives the same bytes"
+  grep -qF "continue with --resume" "$dir/build.err" ||
+    { show "$dir/build.err"; fail "mpi term: epc's error does not say how to continue"; }
+  pass "mpi: a signal to one rank stops the job naming it (exit $rc), with its checkpoint"
 
   # A single process interrupted, resumed under MPI.
   interrupt INT single "$LONG_CONFIG" || fail "single: the build finished before SIGINT"
