@@ -1,6 +1,7 @@
 // The Python module `epc` (docs/python.md): artifacts loaded by epc::io, their databases'
-// arrays as read-only numpy views, the runtime's query (one tick or a batch of parameters),
-// flights through the compiler library (what `epc simulate` flies), `epc inspect`'s
+// arrays as read-only numpy views, the runtime's query (one tick or a batch of parameters) and
+// parameter formers, and through the compiler library the exploration of `epc build`, the
+// flights of `epc simulate` and `epc experiment`, the replay of `epc report`, `epc inspect`'s
 // description and `epc validate`'s report. Every function reuses the library the CLI calls;
 // the messages of the exceptions are the ones the CLI prints after its "epc <command>: ".
 #include <pybind11/numpy.h>
