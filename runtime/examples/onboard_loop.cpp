@@ -1,11 +1,12 @@
 // A minimal onboard control loop: load a controller database from an artifact, then run
 // the query at a fixed rate against a simple translational plant, reporting how each
-// tick was answered and the worst tick time.
+// tick was answered and the worst tick time. The reference comes from the runtime's trajectory
+// manager, the parameters from its outer-loop former.
 //
 //   onboard_loop ARTIFACT.h5 [DATABASE] [TICKS]
 //
-// Everything that allocates happens before the loop starts; the loop itself only
-// queries, integrates the plant and sleeps until the next tick.
+// Everything that allocates happens before the loop starts; the loop itself only samples the
+// reference, forms the parameters, queries, integrates the plant and sleeps until the next tick.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 
 #include "epc/control/outer_loop_parameters.hpp"
 #include "epc/db/query.hpp"
+#include "epc/flight/trajectory_manager.hpp"
 #include "epc/io/artifact.hpp"
 
 int main(int argc, char** argv) {
@@ -62,19 +64,29 @@ int main(int argc, char** argv) {
   epc::Mat Bp(6, 3);
   Bp << 0.5 * period * period * epc::Mat::Identity(3, 3), period * epc::Mat::Identity(3, 3);
   epc::Vec x = epc::Vec::Zero(6), xn(6), u0(3);
+  // The reference: from the start, a connector within 2 m/s and 4 m/s^2 per axis to a hold
+  // 1 m above it (the trajectory manager joins it without a jump).
   const epc::Vec3 target(1.0, -0.5, 1.0);
+  epc::flight::TrajectoryManager reference(8, epc::flight::ConnectorLimits{});
+  reference.reset(0.0, x.head<3>(), 0.0);
+  if (reference.push_hold(0.0, target, 0.0, 0.0) != epc::flight::QueueStatus::kAccepted) return 1;
   int answered[4] = {0, 0, 0, 0};
   double worst_us = 0.0;
 
   auto next = std::chrono::steady_clock::now();
   for (int k = 0; k < ticks; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    // The runtime's former (eq. 2.25-2.30) on the reference: a hold point at `target`.
+    // The runtime's former (eq. 2.25-2.30) on the trajectory manager's reference.
+    reference.advance(k * period);
     epc::outer_loop_parameters(
         p, x, k * period,
-        [&target](double) {
+        [&reference](double t) {
+          epc::StateReference s;
+          reference.sample(t, s);
           epc::TranslationalReference ref;
-          ref.p = target;
+          ref.p = s.p;
+          ref.v = s.v;
+          ref.a = s.flat.a;
           return ref;
         },
         true, th);
