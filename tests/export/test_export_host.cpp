@@ -249,6 +249,20 @@ void replay_built_database(const std::string& label, const std::string& config,
       EXPECT_LE(cmp.max_abs_error_same, 1e-3 * range);
     }
   }
+  // The runtime's default options (budgets, the exact solve on a miss) in double.
+  const QueryOptions defaults;
+  const std::vector<Answer> runtime_defaults = runtime_answers(*db, ticks, defaults);
+  const std::string d = dir + "/double";
+  std::vector<Answer> c;
+  ASSERT_EQ(replay_host(d, ticks, 8, nu, blocks, &c, defaults), "");
+  const Comparison cmp = compare(runtime_defaults, c);
+  print((label + " double export vs runtime, runtime defaults").c_str(), cmp);
+  print_differences(runtime_defaults, c, cmp);
+  EXPECT_EQ(cmp.status_differs, 0);
+  EXPECT_EQ(cmp.controllers_differ, 0);
+  EXPECT_EQ(cmp.counters_differ, 0);
+  EXPECT_EQ(cmp.iterations_differ, 0);
+  EXPECT_LE(cmp.max_abs_error, 1e-12);
 }
 
 // A full-state database (one coupled block per class, no sign symmetry on every table, a
