@@ -238,8 +238,10 @@ QueryOptions query_options(const Database& db, const std::string& order, const s
     q.order = QueryOrder::kMarkov;
   else if (order == "scan")
     q.order = QueryOrder::kImportanceScan;
+  else if (order == "last_use")
+    q.order = QueryOrder::kLastUse;
   else
-    throw py::value_error("order: expected 'markov' or 'scan', got '" + order + "'");
+    throw py::value_error("order: expected 'markov', 'scan' or 'last_use', got '" + order + "'");
   if (form == "compact")
     q.form = LawForm::kCompact;
   else if (form == "eform")
@@ -695,14 +697,16 @@ py::dict report(const std::string& artifact, const std::string& eval_file,
   if (strategy == "markov") {
   } else if (strategy == "scan") {
     query.order = QueryOrder::kImportanceScan;
+  } else if (strategy == "last-use") {
+    query.order = QueryOrder::kLastUse;
   } else if (strategy == "eform") {
     query.form = LawForm::kEForm;
     eform = true;
   } else if (strategy == "uncached") {
     query.form = LawForm::kUncached;
   } else {
-    throw py::value_error("strategy: expected markov, scan, eform or uncached, got '" + strategy +
-                          "'");
+    throw py::value_error("strategy: expected markov, scan, last-use, eform or uncached, got '" +
+                          strategy + "'");
   }
   if (threads < 1) throw py::value_error("threads: expected an integer >= 1");
   FlightOptions flight;
@@ -1197,7 +1201,8 @@ PYBIND11_MODULE(_core, m) {
           py::arg("warm_start") = "nearest", py::arg("candidate_budget") = -1,
           py::arg("cold_budget") = -1, py::arg("max_candidates") = 0,
           "A query workspace (epc::QueryWorkspace) with its options (epc::QueryOptions): order "
-          "'markov' | 'scan', form 'compact' | 'eform' | 'uncached', miss 'solve' | 'soft', "
+          "'markov' | 'scan' | 'last_use', form 'compact' | 'eform' | 'uncached', miss 'solve' | "
+          "'soft', "
           "warm_start 'nearest' | 'most_probable' | 'cold', budgets -1 = the database's, 0 = none. "
           "One per control thread; allocates here, never in query.")
       .def("__repr__", [](const Database& d) {

@@ -174,7 +174,9 @@ def test_out_argument_inputs_and_rejected_parameters(artifact_path):
     a = db.workspace().query_batch(X)
     e = epc.load(artifact_path, eform_cache=True)[0].workspace(form="eform").query_batch(X)
     s2 = db.workspace(order="scan").query_batch(X)
-    hit = (a["status"] == 0) & (e["status"] == 0) & (s2["status"] == 0)
+    s3 = db.workspace(order="last_use").query_batch(X)
+    hit = (a["status"] == 0) & (e["status"] == 0) & (s2["status"] == 0) & (s3["status"] == 0)
     assert hit.mean() > 0.9
     np.testing.assert_allclose(e["u"][hit], a["u"][hit], rtol=0, atol=1e-9)
     np.testing.assert_allclose(s2["u"][hit], a["u"][hit], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s3["u"][hit], a["u"][hit], rtol=0, atol=1e-9)

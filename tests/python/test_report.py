@@ -20,7 +20,8 @@ def untimed(figures):
     return out
 
 
-@pytest.mark.parametrize("options", [{}, {"strategy": "scan"}, {"config": CONFIG}])
+@pytest.mark.parametrize("options", [{}, {"strategy": "scan"}, {"strategy": "last-use"},
+                                     {"config": CONFIG}])
 def test_report_equals_epc_report(artifact_path, tmp_path, options):
     args = ["report", artifact_path, "--eval", EVAL, "-o", tmp_path / "rep", "--no-figures"]
     for k, v in options.items():
