@@ -37,7 +37,9 @@ pass "the grown artifact validates"
 run again simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 8 --grow \
   --save-grown "$W/line2.h5"
 expect_rc again 0 "second growth"
-cmp -s <(grep -v "grown database" "$W/line.out") <(grep -v "grown database" "$W/again.out") ||
+# (the worker's wall time is the one figure that may differ)
+cmp -s <(grep -v "grown database\|worker time" "$W/line.out") \
+  <(grep -v "grown database\|worker time" "$W/again.out") ||
   fail "two growths printed different figures"
 cmp -s "$W/line.h5" "$W/line2.h5" || fail "two growths wrote different artifacts"
 pass "growth is deterministic (output and artifact bytes)"
@@ -80,7 +82,8 @@ expect_rc late 0 "epc simulate --grow --latency 0.03"
 grep -qF "compute latency   0.0300 s" "$W/late.out" || fail "no latency line"
 run late2 simulate "$CFG" --trajectory line --length 3 --segment-time 1.4 --duration 4 --grow \
   --latency 0.03
-cmp -s "$W/late.out" "$W/late2.out" || fail "a fixed latency must be deterministic"
+cmp -s <(grep -v "worker time" "$W/late.out") <(grep -v "worker time" "$W/late2.out") ||
+  fail "a fixed latency must be deterministic"
 pass "a fixed compute latency flies and is deterministic"
 
 # 3. epc report --grow --from-empty on the CI evaluation set: the artifact gives the problem and

@@ -337,6 +337,8 @@ TEST(LearningController, GrowsFromAnEmptyDatabaseAlongARepeatedFlight) {
   EXPECT_EQ(s.controllers_evicted, 0u);
   EXPECT_GE(s.snapshots_published, 1u);
   EXPECT_GE(s.snapshots_adopted, 1u);
+  EXPECT_GT(s.solve_ns, 0u) << "the worker's solves are timed";
+  EXPECT_GT(s.publish_ns, 0u) << "and its snapshots";
   EXPECT_TRUE(lc->last_error().empty()) << lc->last_error();
 
   // The grown database is an artifact's content: it validates and answers on its own.

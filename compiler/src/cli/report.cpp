@@ -3,6 +3,7 @@
 // full-state one; a cascaded artifact's outer database over its inner one) and writes
 // DIR/report.json (schema/report_v1.md), per-tick logs DIR/ticks/*.csv and, through
 // scripts/report_html.py, DIR/report.html with its figures.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -135,20 +136,26 @@ std::string growth_json(const ReportOptions& o, const GrowthReplay& g) {
     half_hits += h;
     if (n > 0) worst_half = std::min(worst_half, static_cast<double>(h) / static_cast<double>(n));
   }
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "{\"from\": \"%s\", \"max_controllers\": %ld, \"add_latency_s\": %.17g, "
-                "\"controllers_added\": %llu, \"controllers_evicted\": %llu, "
-                "\"misses_solved\": %llu, \"solve_failures\": %llu, "
-                "\"second_half_coverage\": %.17g, \"worst_second_half_coverage\": %.17g, "
-                "\"controllers_after\": [",
-                o.from_empty ? "empty" : "artifact", o.max_controllers, o.add_latency,
-                static_cast<unsigned long long>(g.statistics.controllers_added),
-                static_cast<unsigned long long>(g.statistics.controllers_evicted),
-                static_cast<unsigned long long>(g.statistics.misses_solved),
-                static_cast<unsigned long long>(g.statistics.solve_failures),
-                half ? static_cast<double>(half_hits) / static_cast<double>(half) : 0.0,
-                g.logs.empty() ? 0.0 : worst_half);
+  char buf[640];
+  std::snprintf(
+      buf, sizeof buf,
+      "{\"from\": \"%s\", \"max_controllers\": %ld, \"add_latency_s\": %.17g, "
+      "\"controllers_added\": %llu, \"controllers_evicted\": %llu, "
+      "\"misses_solved\": %llu, \"solve_failures\": %llu, "
+      "\"second_half_coverage\": %.17g, \"worst_second_half_coverage\": %.17g, "
+      "\"worker_us_per_miss\": %.6g, \"worker_us_per_snapshot\": %.6g, "
+      "\"controllers_after\": [",
+      o.from_empty ? "empty" : "artifact", o.max_controllers, o.add_latency,
+      static_cast<unsigned long long>(g.statistics.controllers_added),
+      static_cast<unsigned long long>(g.statistics.controllers_evicted),
+      static_cast<unsigned long long>(g.statistics.misses_solved),
+      static_cast<unsigned long long>(g.statistics.solve_failures),
+      half ? static_cast<double>(half_hits) / static_cast<double>(half) : 0.0,
+      g.logs.empty() ? 0.0 : worst_half,
+      1e-3 * static_cast<double>(g.statistics.solve_ns) /
+          static_cast<double>(std::max<std::uint64_t>(1, g.statistics.misses_solved)),
+      1e-3 * static_cast<double>(g.statistics.publish_ns) /
+          static_cast<double>(std::max<std::uint64_t>(1, g.statistics.snapshots_published)));
   std::string s = buf;
   for (std::size_t i = 0; i < g.controllers_after.size(); ++i)
     s += (i ? ", " : "") + std::to_string(g.controllers_after[i]);

@@ -6,6 +6,7 @@
 // (or as --database), misses fly the intermediate soft QP (eq. 2.37) while the worker solves
 // the full QP (eq. 2.30) and adds the controller (compiler::replay_growing); --save-grown
 // writes the result as an artifact.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -125,6 +126,14 @@ int run_grow(const SimulateOptions& o, compiler::BuildConfig& cfg,
               static_cast<unsigned long long>(s.misses_solved),
               static_cast<unsigned long long>(s.solve_failures),
               static_cast<unsigned long long>(s.misses_dropped));
+  const double solves = static_cast<double>(std::max<std::uint64_t>(1, s.misses_solved));
+  const double snaps = static_cast<double>(std::max<std::uint64_t>(1, s.snapshots_published));
+  std::printf(
+      "  worker time       %.1f us per miss (exact QP, fold in)   %.1f us per snapshot "
+      "(%llu)\n",
+      1e-3 * static_cast<double>(s.solve_ns) / solves,
+      1e-3 * static_cast<double>(s.publish_ns) / snaps,
+      static_cast<unsigned long long>(s.snapshots_published));
   std::printf("  tracking rms [m]  %.4f\n", e.tracking_rms);
   std::printf("  max |v| [m/s]     x %.4f  y %.4f  z %.4f\n", e.max_abs_velocity(0),
               e.max_abs_velocity(1), e.max_abs_velocity(2));

@@ -11,6 +11,12 @@ void bump(std::atomic<std::uint64_t>& c, std::uint64_t n = 1) {
   c.store(c.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
 }
 
+std::uint64_t elapsed_ns(std::chrono::steady_clock::time_point since) {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - since)
+          .count());
+}
+
 // Inverse of ParameterLayout::stack.
 void unstack(const ParameterLayout& L, const Vec& theta, const Vec& g, MpcParameters& p) {
   const int nr = L.N * L.nx, nuu = L.N * L.nu;
@@ -242,6 +248,8 @@ LearningStatistics LearningController::statistics() const {
   s.snapshots_published = get(w.snapshots_published);
   s.publish_failures = get(w.publish_failures);
   s.largest_table_published = get(w.largest_table_published);
+  s.solve_ns = get(w.solve_ns);
+  s.publish_ns = get(w.publish_ns);
   return s;
 }
 
@@ -313,6 +321,7 @@ bool LearningController::fold_misses(Worker& w) {
     });
     if (!popped) break;
     any = true;
+    const auto t0 = std::chrono::steady_clock::now();
     unstack(L, m.theta, m.g, w.params);
     w.builder.mpc().linear_term(w.params, w.h);
     w.builder.mpc().bounds(w.params, w.gamma);
@@ -323,6 +332,7 @@ bool LearningController::fold_misses(Worker& w) {
     if (st != QpStatus::kOptimal) {
       bump(worker_counters_.solve_failures);
       w.warm.clear();
+      bump(worker_counters_.solve_ns, elapsed_ns(t0));
       continue;
     }
     const IndexSpan active = w.solver.active_set();
@@ -350,6 +360,7 @@ bool LearningController::fold_misses(Worker& w) {
         w.builder.add_transition(blocks[b].table, from, w.oriented[b]);
     }
     if (stale) bump(worker_counters_.stale_records);
+    bump(worker_counters_.solve_ns, elapsed_ns(t0));
   }
   return any;
 }
@@ -377,6 +388,7 @@ bool LearningController::fold_transitions(Worker& w) {
 }
 
 bool LearningController::publish(Worker& w) {
+  const auto t0 = std::chrono::steady_clock::now();
   if (options_.max_table_entries > 0) {
     const std::size_t evicted = w.builder.evict_to(options_.max_table_entries);
     if (evicted > 0) {
@@ -392,6 +404,7 @@ bool LearningController::publish(Worker& w) {
       Database::create(w.builder.finish(), &err, options_.database);
   if (!db) {
     bump(worker_counters_.publish_failures);
+    bump(worker_counters_.publish_ns, elapsed_ns(t0));
     std::lock_guard<std::mutex> lock(mutex_);
     last_error_ = err;
     return false;
@@ -409,6 +422,7 @@ bool LearningController::publish(Worker& w) {
     published_ = std::move(db);
   }
   // A snapshot the control thread has not taken yet is superseded; it is still ours to free.
+  bump(worker_counters_.publish_ns, elapsed_ns(t0));
   delete pending_.exchange(snap.release(), std::memory_order_acq_rel);
   bump(worker_counters_.snapshots_published);
   return true;

@@ -158,6 +158,11 @@ struct LearningStatistics {
   std::uint64_t snapshots_published = 0;
   std::uint64_t publish_failures = 0;  ///< Database::create rejected a build (see last_error)
   std::uint64_t largest_table_published = 0;  ///< most entries of one table in any snapshot
+  /// Wall time [ns] of the worker's exact solves of the misses and of folding them in (Alg. 1
+  /// line 18, the report's "PE add" without the hand-over), and of building the snapshots
+  /// (eviction, finish(), Database::create, the workspace).
+  std::uint64_t solve_ns = 0;
+  std::uint64_t publish_ns = 0;
 };
 
 /// The control thread's view of a database that grows online (learning mode, see the top of
@@ -255,7 +260,7 @@ class LearningController {
   struct alignas(64) WorkerCounters {
     std::atomic<std::uint64_t> misses_solved{0}, solve_failures{0}, stale_records{0},
         controllers_added{0}, controllers_evicted{0}, snapshots_published{0}, publish_failures{0},
-        largest_table_published{0};
+        largest_table_published{0}, solve_ns{0}, publish_ns{0};
   };
 
   static MissRecord miss_prototype(std::size_t blocks, const ParameterLayout& layout);
