@@ -140,9 +140,13 @@ expect_err bad_dir "--save-grown" "--save-grown into a missing folder"
 run latency_no_db simulate "$CFG" --latency 0.03 --duration 1
 expect_rc latency_no_db 2 "--latency under the exact MPC"
 expect_err latency_no_db "--latency" "--latency under the exact MPC"
+run report_eform report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
+  -o "$W/r3" --grow --strategy eform
+expect_rc report_eform 2 "epc report --grow --strategy eform"
+expect_err report_eform "eform" "epc report --grow --strategy eform"
 run report_no_grow report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
   -o "$W/r2" --from-empty
 expect_rc report_no_grow 2 "epc report --from-empty without --grow"
 expect_err report_no_grow "need --grow" "epc report --from-empty without --grow"
-no_output "$W/bad.h5" "$W/missing" "$W/r2"
+no_output "$W/bad.h5" "$W/missing" "$W/r2" "$W/r3"
 pass "bad growth options exit 2 naming the option, writing nothing"

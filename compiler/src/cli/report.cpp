@@ -194,6 +194,13 @@ int run_report(const ReportOptions& o) {
                  o.compare_strategy.c_str());
     return 2;
   }
+  if (o.grow && (query.form == LawForm::kEForm || query2.form == LawForm::kEForm)) {
+    // The snapshots a growth publishes carry no E-matrix cache (DatabaseOptions::eform_cache).
+    std::fprintf(stderr,
+                 "epc report: --grow: strategy eform is not available while growing (markov, "
+                 "scan, last-use or uncached)\n");
+    return 2;
+  }
   // The report folder before the replay: a file of its name, a missing parent folder or an
   // input in its place would otherwise be found after all the flights.
   if (const std::string bad = io::check_output_path(
