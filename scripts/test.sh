@@ -36,3 +36,13 @@ cmake --build build/tsan -j "$jobs" --target test_threads test_learning
 TSAN_OPTIONS=halt_on_error=1 \
   ctest --test-dir build/tsan -L threads --output-on-failure -j "$jobs"
 echo "== ThreadSanitizer stage: $((SECONDS - tsan_start)) s"
+
+echo "== The runtime alone (EPC_BUILD_COMPILER=OFF) and its own tests"
+# What a vehicle's build sees: the runtime, its io and snapshot libraries and the tests that
+# need nothing of the compiler (tests/CMakeLists.txt selects them by their includes).
+runtime_start=$SECONDS
+configure build/runtime-only -DCMAKE_BUILD_TYPE=Release -DEPC_BUILD_COMPILER=OFF \
+  -DEPC_BUILD_BENCHMARKS=OFF -DEPC_WITH_MPI=OFF
+cmake --build build/runtime-only -j "$jobs"
+ctest --test-dir build/runtime-only --output-on-failure -j "$jobs"
+echo "== Runtime-only stage: $((SECONDS - runtime_start)) s"
