@@ -118,6 +118,10 @@ RankSession::RankSession() {
 }
 
 RankSession::~RankSession() {
+  // A job one of whose ranks failed (died, was killed or interrupted) ends here, all of it:
+  // rank 0 has printed the error and written the checkpoint, and the other ranks, still in a
+  // flight or gone, would keep MPI_Finalize waiting.
+  if (rank_ == 0 && size_ > 1 && !failure_.empty()) PMPI_Abort(MPI_COMM_WORLD, 1);
   if (rank_ == 0) release_workers();
   PMPI_Finalize();
 }
