@@ -24,10 +24,11 @@ endif()
 # test config. One entry per mode, each well under two minutes even in a sanitizer build;
 # they share no files (each mode cleans and uses build_cli/MODE).
 if(TARGET epc)
-  foreach(mode IN ITEMS determinism interrupt shards errors references grow mpi)
+  foreach(mode IN ITEMS determinism interrupt shards errors references grow mpi mpi_faults)
     string(SUBSTRING ${mode} 0 1 first)
     string(TOUPPER ${first} first)
     string(SUBSTRING ${mode} 1 -1 rest)
+    string(REPLACE "_f" "F" rest ${rest})  # mpi_faults -> MpiFaults
     add_test(NAME Integration.BuildCli.${first}${rest}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_build_cli.sh $<TARGET_FILE:epc>
         ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/build_cli ${mode})
@@ -36,7 +37,8 @@ if(TARGET epc)
   endforeach()
   # OpenMPI keeps its runtime's allocations to the end of the process: a leak report there
   # says nothing about epc (the other sanitizer checks stay on).
-  set_tests_properties(Integration.BuildCli.Mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+  set_tests_properties(Integration.BuildCli.Mpi Integration.BuildCli.MpiFaults PROPERTIES
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
 endif()
 
 # epc report end to end: the JSON against an independent recount from the tick logs, CSV and
@@ -112,7 +114,8 @@ endif()
 # The slowest tests start first, so that `ctest -j` packs the short ones around them: a fresh
 # clone has no timing history for CTest to schedule by, and under the sanitizers these few take
 # 30-90 s each.
-foreach(t Integration.BuildCli.Interrupt Integration.Experiment Integration.Report
+foreach(t Integration.BuildCli.Mpi Integration.BuildCli.MpiFaults
+    Integration.BuildCli.Interrupt Integration.Experiment Integration.Report
     Integration.BuildCli.Determinism Integration.RobustLearning Integration.BuildCli.Errors
     Integration.BuildCli.Shards)
   if(TEST ${t})

@@ -726,7 +726,15 @@ mode_mpi() {
     done
   done
   pass "mpi: a refining, evaluated build (replays and restart flights on the ranks) is byte-identical under -np 2 and -np 3"
+}
 
+# MPI jobs that fail or resume (a mode of its own: under the sanitizers the two halves of the
+# MPI checks each take minutes, and CTest runs them side by side).
+mode_mpi_faults() {
+  make_dir mpi_faults
+  command -v mpirun >/dev/null || fail "mpirun not found (scripts/setup.sh installs openmpi-bin)"
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  export OMPI_MCA_rmaps_base_oversubscribe=1
   # A worker rank killed: the job fails, the last checkpoint remains, a single process
   # resumes it to the uninterrupted bytes.
   long_config
@@ -839,6 +847,7 @@ for mode in "${MODES[@]}"; do
     references) mode_references ;;
     grow) mode_grow ;;
     mpi) mode_mpi ;;
+    mpi_faults) mode_mpi_faults ;;
     all)
       rm -rf "$WORK"
       mode_determinism
@@ -848,6 +857,7 @@ for mode in "${MODES[@]}"; do
       mode_references
       mode_grow
       mode_mpi
+      mode_mpi_faults
       ;;
     *) fail "unknown mode '$mode'" ;;
   esac
