@@ -289,8 +289,7 @@ ReferenceSample CsvTrajectory::sample(double t) const {
   double out[(SmoothingSpline::kMaxOrder + 1) * 3];
   SmoothingSpline::Basis basis;
   fit_->position[0]->basis(x, basis);
-  auto eval = [&](const std::optional<SmoothingSpline>* splines, int last, double* dst,
-                  int width) {
+  auto eval = [&](const std::optional<SmoothingSpline>* splines, int last, double* dst, int width) {
     for (int d = last; d >= 0;) {
       int base = d;
       while (!splines[base]) --base;

@@ -113,7 +113,7 @@ void SmoothingSpline::basis(double t, Basis& out) const {
   out.m = m;
   // Cox-de Boor (The NURBS Book, A2.2), keeping every level. On uniform knots the
   // denominator of level j is j h.
-  double (*N)[kP + 1] = out.N;
+  double(*N)[kP + 1] = out.N;
   double left[kP + 1], right[kP + 1];
   N[0][0] = 1;
   for (int j = 1; j <= kP; ++j) {

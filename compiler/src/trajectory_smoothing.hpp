@@ -66,7 +66,6 @@ class SmoothingSpline {
   }
 
  private:
-
   double t0_ = 0, t1_ = 0, h_ = 1;
   double inv_span_[kDegree + 1] = {};  ///< 1 / (j h): every knot span of j intervals
   int segments_ = 1;
