@@ -54,7 +54,8 @@ endif()
 
 # ---- install / exported package ------------------------------------------------
 include(CMakePackageConfigHelpers)
-install(EXPORT epcTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
+# Each component installs its own export set (runtime/CMakeLists.txt); epcConfig.cmake loads
+# the requested ones with their dependencies.
 configure_package_config_file(cmake/epcConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/epcConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)

@@ -22,8 +22,8 @@ set(EPC_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "The interpreter 
 find_package(pybind11 CONFIG REQUIRED)
 
 # The extension links the static compiler library into a shared object: position-independent
-# code for it (epc_runtime, epc_io, epc_files and epc_snapshot have it already). Only in trees
-# that build the module; the generated arithmetic is the same.
+# code for it (the runtime components, epc_io, epc_files and epc_snapshot have it already).
+# Only in trees that build the module; the generated arithmetic is the same.
 set_target_properties(epc_compiler PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 set(EPC_PYTHON_PACKAGE_DIR ${CMAKE_BINARY_DIR}/python/epc)

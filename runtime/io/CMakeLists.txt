@@ -1,5 +1,5 @@
 # epc::io — writes and loads controller-database artifacts (HDF5). A separate target so
-# that a vehicle can embed the core (epc::runtime, Eigen only) without HDF5.
+# that a vehicle can embed the core (epc::core, Eigen only) without HDF5.
 find_package(HDF5 REQUIRED COMPONENTS C)
 # The generator needs the standard library only; Debian's interpreter is preferred because
 # it also has h5py and numpy, which the tests' independent reader uses.
@@ -41,14 +41,19 @@ target_include_directories(epc_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${EPC_SCHEMA_OUT})
-target_link_libraries(epc_io PUBLIC epc::runtime epc::files PRIVATE HDF5::HDF5
+target_link_libraries(epc_io PUBLIC epc::core epc::files PRIVATE HDF5::HDF5
   $<BUILD_INTERFACE:epc_warnings>)
 target_compile_features(epc_io PUBLIC cxx_std_17)
 target_compile_definitions(epc_io PRIVATE EPC_IO_VERSION="${PROJECT_VERSION}")
 
-install(TARGETS epc_files epc_io EXPORT epcTargets
+install(TARGETS epc_files EXPORT epcFilesTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT epcFilesTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
+install(TARGETS epc_io EXPORT epcIoTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT epcIoTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
 install(DIRECTORY include/epc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${EPC_SCHEMA_JSON} DESTINATION ${CMAKE_INSTALL_DATADIR}/epc/schema)
 

@@ -1,5 +1,5 @@
 # epc::snapshot — learner snapshots (Boost.Serialization): a learned model written at the end
-# of a flight and loaded for the next one. A separate target so that the core (epc::runtime)
+# of a flight and loaded for the next one. A separate target so that the core (epc::core)
 # stays Eigen-only.
 find_package(Boost REQUIRED COMPONENTS serialization)
 
@@ -11,11 +11,12 @@ target_include_directories(epc_snapshot PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(epc_snapshot PUBLIC epc::runtime epc::files PRIVATE Boost::serialization
+target_link_libraries(epc_snapshot PUBLIC epc::learn epc::files PRIVATE Boost::serialization
   $<BUILD_INTERFACE:epc_warnings>)
 target_compile_features(epc_snapshot PUBLIC cxx_std_17)
 
-install(TARGETS epc_snapshot EXPORT epcTargets
+install(TARGETS epc_snapshot EXPORT epcSnapshotTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(EXPORT epcSnapshotTargets NAMESPACE epc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/epc)
 install(DIRECTORY include/epc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,8 +1,21 @@
-# A minimal out-of-tree consumer of the installed epc package: a check of the core
-# runtime (epc::runtime only) and the onboard loop example (epc::runtime + epc::io).
+# A minimal out-of-tree consumer of the installed epc package: a check of the core runtime
+# and the onboard loop example (epc::runtime + epc::io). With EPC_CORE_ONLY it asks for the
+# core component alone (Eigen only: no HDF5, Boost or Threads may reach its link line).
 cmake_minimum_required(VERSION 3.16)
 project(epc_consumer CXX)
 set(CMAKE_CXX_STANDARD 17)
+option(EPC_CORE_ONLY "find_package(epc COMPONENTS core) and the core check alone" OFF)
+if(EPC_CORE_ONLY)
+  find_package(epc CONFIG REQUIRED COMPONENTS core)
+  add_executable(epc_consumer main.cpp)
+  target_link_libraries(epc_consumer PRIVATE epc::core)
+  foreach(other growth io snapshot)
+    if(TARGET epc::${other})
+      message(FATAL_ERROR "COMPONENTS core loaded epc::${other} too")
+    endif()
+  endforeach()
+  return()
+endif()
 find_package(epc CONFIG REQUIRED)
 add_executable(epc_consumer main.cpp)
 target_link_libraries(epc_consumer PRIVATE epc::runtime)
