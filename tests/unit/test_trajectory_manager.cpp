@@ -217,5 +217,34 @@ TEST(TrajectoryManager, StepsJumpAndEverythingElseJoins) {
   EXPECT_GT(steps, 30);
 }
 
+// Interrupting a reference: after truncate(now) the queue ends where the reference is at
+// `now`, and the next push joins it there with continuous position, velocity and acceleration;
+// before `now` nothing changed.
+TEST(TrajectoryManager, TruncateInterruptsWithoutAJump) {
+  std::mt19937_64 rng(31);
+  ConnectorLimits lim;
+  for (int trial = 0; trial < 20; ++trial) {
+    TrajectoryManager m = random_queue(rng, lim, false);
+    std::uniform_real_distribution<double> U(0.0, 1.0);
+    const double now = m.start(1) + U(rng) * (m.end(m.size() - 1) - m.start(1));
+    StateReference before[50];
+    for (int k = 0; k < 50; ++k) m.sample(now * k / 50.0, before[k]);
+    const StateReference cut = at(m, now);
+    m.truncate(now);
+    EXPECT_DOUBLE_EQ(m.end_time(), now);
+    ASSERT_EQ(m.push_hold(now, Vec3(0.5, -0.5, 1.0), 0.0, 0.0), QueueStatus::kAccepted);
+    for (int k = 0; k < 50; ++k) {
+      const StateReference r = at(m, now * k / 50.0);
+      EXPECT_EQ(r.p, before[k].p);
+      EXPECT_EQ(r.v, before[k].v);
+    }
+    const StateReference joined = at(m, now + 1e-9);
+    EXPECT_LT((joined.p - cut.p).norm(), 1e-7) << trial;
+    EXPECT_LT((joined.v - cut.v).norm(), 1e-6) << trial;
+    EXPECT_LT((joined.flat.a - cut.flat.a).norm(), 1e-5) << trial;
+    EXPECT_EQ(at(m, m.end(m.size() - 2) + 1.0).p, Vec3(0.5, -0.5, 1.0));
+  }
+}
+
 }  // namespace
 }  // namespace epc::flight

@@ -288,6 +288,14 @@ QueueStatus TrajectoryManager::push_step(double now, const Vec3& p, double yaw, 
   return QueueStatus::kAccepted;
 }
 
+void TrajectoryManager::truncate(double now) {
+  if (!std::isfinite(now)) return;
+  while (count_ > 1 && back().t0 > now) --count_;
+  Segment& last = back();
+  const double cut = std::max(0.0, now - last.t0);
+  if (cut < last.duration) last.duration = cut;  // an open hold too (duration +inf)
+}
+
 void TrajectoryManager::advance(double now) {
   while (count_ > 1 && at(0).t0 + at(0).duration < now) {
     head_ = (head_ + 1) % static_cast<int>(ring_.size());

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "epc/control/full_state_parameters.hpp"
+#include "epc/control/reference_source.hpp"
 #include "epc/types.hpp"
 
 namespace epc::flight {
@@ -56,7 +57,7 @@ struct PolynomialPiece {
   double duration = 0.0;
 };
 
-class TrajectoryManager {
+class TrajectoryManager final : public ReferenceSource {
  public:
   static constexpr int kDegree = 7;
 
@@ -74,10 +75,15 @@ class TrajectoryManager {
   /// A hold at p that starts without a connector (a step input).
   QueueStatus push_step(double now, const Vec3& p, double yaw, double duration);
 
+  /// Cuts the queue at `now`: the segment live at `now` ends there and the later ones are
+  /// dropped, so that the next push joins the reference where it is at `now` (position,
+  /// velocity, acceleration) instead of after the queued segments: how a new mode interrupts
+  /// the reference it flies without a jump.
+  void truncate(double now);
   /// Retires segments that ended before `now` (keeps at least one).
   void advance(double now);
   /// The reference at t (clamped to the oldest live segment's start).
-  void sample(double t, StateReference& out) const;
+  void sample(double t, StateReference& out) const override;
 
   int size() const { return count_; }
   int capacity() const { return static_cast<int>(ring_.size()); }

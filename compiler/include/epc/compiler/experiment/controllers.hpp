@@ -6,8 +6,10 @@
 //     checked against the exact MPC on every tick;
 //   - PdController: the cascaded PD baseline, position PD on the outer loop over the
 //     simulator's attitude PD.
-// Each forms its command from the state estimate and the reference, and keeps statistics of
-// what it did (solves, hits, fallbacks, compute time per tick).
+// Each is the runtime's onboard controller (epc/flight/*_controller.hpp) on the sampled
+// Trajectory, so that what the experiments fly is what flies onboard; this layer adds what a
+// simulation records: statistics of what each tick did (solves, hits, fallbacks, compute
+// time per tick), the plan for plants that fly whole plans, and the exact check of EPC.
 #include <memory>
 #include <string>
 #include <vector>
@@ -17,8 +19,9 @@
 #include "epc/compiler/trajectory.hpp"
 #include "epc/db/database.hpp"
 #include "epc/db/query.hpp"
-#include "epc/mpc/condensed.hpp"
-#include "epc/qp/dual_active_set.hpp"
+#include "epc/flight/epc_controller.hpp"
+#include "epc/flight/mpc_controller.hpp"
+#include "epc/flight/pd_controller.hpp"
 
 namespace epc::compiler {
 
@@ -37,7 +40,10 @@ struct ControllerStats {
 
 class TrackingController {
  public:
-  virtual ~TrackingController() = default;
+  TrackingController();
+  virtual ~TrackingController();
+  TrackingController(const TrackingController&) = delete;
+  TrackingController& operator=(const TrackingController&) = delete;
   /// The model of the plant it flies: "outer_loop" (acceleration commands to the cascaded
   /// rigid body) or "full_state" (wrench commands).
   virtual const std::string& model() const = 0;
@@ -51,15 +57,19 @@ class TrackingController {
   virtual bool attitude_feedforward() const { return false; }
   /// Robust tightening and learned models (TickAdjustments), applied by the QP controllers to
   /// the parameters of every tick after they are formed; the PD ignores them.
-  void set_adjustments(std::unique_ptr<TickAdjustments> adjustments) {
-    adjust_ = std::move(adjustments);
-  }
+  void set_adjustments(std::unique_ptr<TickAdjustments> adjustments);
   TickAdjustments* adjustments() { return adjust_.get(); }
 
   ControllerStats stats;
 
  protected:
+  /// The runtime controller this one flies, for the adjustments (null: none applied).
+  virtual flight::Controller* onboard() { return nullptr; }
+
+ private:
+  class Hook;
   std::unique_ptr<TickAdjustments> adjust_;
+  std::unique_ptr<Hook> hook_;  // adjust_ as the runtime controller's ParameterAdjustment
 };
 
 /// The exact linear MPC of `data` (problem, model, vehicle, fallback; tables ignored).
@@ -67,9 +77,9 @@ class TrackingController {
 class MpcController final : public TrackingController {
  public:
   MpcController(DatabaseData data, const FeedforwardSwitch& feedforward);
-  const std::string& model() const override { return data_.model; }
-  int input_size() const override { return data_.problem.nu; }
-  double plan_dt() const override { return data_.problem.dt; }
+  const std::string& model() const override { return mpc_.data().model; }
+  int input_size() const override { return mpc_.input_size(); }
+  double plan_dt() const override { return mpc_.plan_dt(); }
   int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) override;
   /// The same tick with c~, gx and gu taken from `adjusted` (the parameters another
   /// controller flew, adjustments included) after forming: the exact MPC of exactly that QP.
@@ -77,24 +87,20 @@ class MpcController final : public TrackingController {
                  const MpcParameters& adjusted);
   bool attitude_feedforward() const override { return feedforward_.state; }
   /// The parameters of the last command().
-  const MpcParameters& parameters() const { return theta_; }
+  const MpcParameters& parameters() const { return mpc_.parameters(); }
   /// Forms the next tick's parameters about this operating thrust (full-state model), so that
   /// a comparison flies the same parameters as the controller it checks.
   void set_operating_thrust(double vertical_thrust) {
-    former_.set_operating_thrust(vertical_thrust);
+    mpc_.former().set_operating_thrust(vertical_thrust);
   }
 
+ protected:
+  flight::Controller* onboard() override { return &mpc_; }
+
  private:
-  DatabaseData data_;
   FeedforwardSwitch feedforward_;
-  std::unique_ptr<CondensedMpc> mpc_;
-  std::unique_ptr<DualActiveSetQp> solver_;
-  std::unique_ptr<Database> empty_;
-  std::unique_ptr<QueryWorkspace> fallback_;
-  TickParameters former_;
-  MpcParameters theta_;
-  Vec h_, gamma_, u_;
-  std::vector<int> warm_;
+  flight::MpcController mpc_;
+  Vec u_;
 
   int solve_formed(Vec& plan);
 };
@@ -111,16 +117,16 @@ class EpcController final : public TrackingController {
   int command(const Vec& x, const Trajectory& traj, double t, Vec& plan) override;
   bool attitude_feedforward() const override { return feedforward_.state; }
   /// Query order (Markov by default; kImportanceScan: the report's regular EPC).
-  void set_order(QueryOrder order) { query_.order = order; }
+  void set_order(QueryOrder order) { epc_.set_order(order); }
+
+ protected:
+  flight::Controller* onboard() override { return &epc_; }
 
  private:
   std::shared_ptr<const Database> db_;
   FeedforwardSwitch feedforward_;
-  QueryWorkspace ws_;
-  QueryOptions query_;
+  flight::EpcController epc_;
   bool plant_plan_ = false;  // the plant flies whole plans
-  TickParameters former_;
-  MpcParameters theta_;
   Vec u_, plan_exact_;
   std::unique_ptr<MpcController> exact_;
 };
@@ -138,8 +144,8 @@ class PdController final : public TrackingController {
 
  private:
   std::string model_ = "outer_loop";
-  Vec3 kp_, kd_;
   FeedforwardSwitch feedforward_;
+  flight::PdController pd_;
 };
 
 }  // namespace epc::compiler
