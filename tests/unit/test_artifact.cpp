@@ -465,8 +465,7 @@ TEST(Artifact, EmptyTablesStatisticsAndStringsRoundTrip) {
   TempDir dir;
   std::mt19937 rng(7);
   DatabaseData db = make_database(rng, "empty-ish", outer_loop_problem());
-  db.model.clear();
-  db.vehicle_name.clear();
+  db.vehicle_name.clear();  // the model must name a known one (Database::create, the loader)
   db.statistics.clear();
   for (ControllerTableData& t : db.tables) {
     const ControllerTableData fresh;
@@ -929,8 +928,13 @@ TEST_F(DamagedArtifact, MissingDatasetGroupOrAttribute) {
       {"/databases/outer/problem/dt (attribute unit): \"ms\", expected \"s\""});
   expect_rejected([](hid_t f) { H5Adelete(f, "epc_schema_version"); },
                   {"/ (attribute epc_schema_version): missing; expected \"1.<minor>\""});
+  // An unknown model is refused by name; a known but different one by the problem hash.
   expect_rejected([](hid_t f) { set_string_attribute(f, "/databases/outer", "model", "x"); },
-                  {"/databases/outer (attribute problem_hash)", "the stored model"});
+                  {"/databases/outer: attribute model is 'x', expected outer_loop, inner_loop or "
+                   "full_state"});
+  expect_rejected(
+      [](hid_t f) { set_string_attribute(f, "/databases/outer", "model", "inner_loop"); },
+      {"/databases/outer (attribute problem_hash)", "the stored model"});
 }
 
 TEST_F(DamagedArtifact, SchemaVersions) {

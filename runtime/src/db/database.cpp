@@ -1,6 +1,5 @@
 #include "epc/db/database.hpp"
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -10,6 +9,7 @@
 #include <tuple>
 
 #include "epc/db/problem_hash.hpp"
+#include "epc/db/table_checks.hpp"
 #include "epc/mpc/limits.hpp"
 
 namespace epc {
@@ -19,20 +19,6 @@ std::string table_error(std::size_t t, const char* field, const std::string& wha
   std::ostringstream os;
   os << "tables[" << t << "]." << field << ": " << what;
   return os.str();
-}
-
-bool all_finite(const std::vector<double>& v) {
-  for (double x : v)
-    if (!std::isfinite(x)) return false;
-  return true;
-}
-
-// Offsets must start at 0, never decrease and end at `total`.
-bool offsets_ok(const std::vector<int64_t>& off, std::size_t total) {
-  if (off.empty() || off.front() != 0) return false;
-  for (std::size_t i = 1; i < off.size(); ++i)
-    if (off[i] < off[i - 1]) return false;
-  return static_cast<std::size_t>(off.back()) == total;
 }
 
 MpcProblem truncate(const MpcProblem& p, int Nf) {
@@ -194,119 +180,15 @@ void record_candidate_budgets(DatabaseData& data) {
   }
 }
 
+std::string check_model_name(const std::string& model) {
+  if (model == "outer_loop" || model == "inner_loop" || model == "full_state") return {};
+  return "model: '" + model + "', expected outer_loop, inner_loop or full_state";
+}
+
 Vec hover_input_for(const std::string& model, const VehicleParams& vehicle, int nu) {
   Vec u = Vec::Zero(nu);
   if (model == "full_state" && nu > 0) u(0) = vehicle.mass * vehicle.gravity;
   return u;
-}
-
-std::string validate_tables(const DatabaseData& data, const BlockStructure& blocks,
-                            const ParameterLayout& layout) {
-  if (data.tables.size() != blocks.tables.size()) {
-    std::ostringstream os;
-    os << "tables: the problem decomposes into " << blocks.tables.size()
-       << " block classes, the database has " << data.tables.size() << " tables";
-    return os.str();
-  }
-  const std::size_t ts = static_cast<std::size_t>(layout.theta_size());
-  const std::size_t gs = static_cast<std::size_t>(layout.bound_size());
-  for (std::size_t t = 0; t < data.tables.size(); ++t) {
-    const ControllerTableData& tb = data.tables[t];
-    const BlockStructure::Block& rep =
-        blocks.blocks[static_cast<std::size_t>(blocks.tables[t].representative)];
-    if (tb.table_rows != static_cast<int>(rep.rows.size()))
-      return table_error(t, "table_rows", "expected " + std::to_string(rep.rows.size()));
-    if (tb.table_vars != static_cast<int>(rep.vars.size()))
-      return table_error(t, "table_vars", "expected " + std::to_string(rep.vars.size()));
-    const std::vector<int>& mirror = blocks.tables[t].mirror;
-    if (tb.mirror.size() != mirror.size() ||
-        !std::equal(mirror.begin(), mirror.end(), tb.mirror.begin()))
-      return table_error(t, "mirror", "differs from the problem's sign symmetry");
-    if (!offsets_ok(tb.active_offsets, tb.active_rows.size()))
-      return table_error(t, "active_offsets", "expected offsets from 0 to the size of active_rows");
-    const std::size_t E = tb.active_offsets.size() - 1;
-    if (tb.matrix_offsets.size() != E + 1 || tb.matrix_offsets.front() != 0)
-      return table_error(t, "matrix_offsets", "expected E + 1 offsets from 0");
-    for (std::size_t e = 0; e < E; ++e) {
-      const int64_t na = tb.active_offsets[e + 1] - tb.active_offsets[e];
-      if (na > tb.table_vars)
-        return table_error(t, "active_rows",
-                           "entry " + std::to_string(e) + " has more rows than variables");
-      if (tb.matrix_offsets[e + 1] - tb.matrix_offsets[e] != na * na)
-        return table_error(t, "matrix_offsets", "entry " + std::to_string(e) + " is not na^2 long");
-      std::vector<char> seen(static_cast<std::size_t>(tb.table_rows), 0);
-      for (int64_t i = tb.active_offsets[e]; i < tb.active_offsets[e + 1]; ++i) {
-        const int32_t r = tb.active_rows[static_cast<std::size_t>(i)];
-        if (r < 0 || r >= tb.table_rows || seen[static_cast<std::size_t>(r)])
-          return table_error(
-              t, "active_rows",
-              "entry " + std::to_string(e) + ": rows must be distinct in [0, table_rows)");
-        seen[static_cast<std::size_t>(r)] = 1;
-      }
-    }
-    if (static_cast<std::size_t>(tb.matrix_offsets.back()) != tb.matrices.size())
-      return table_error(t, "matrices", "size disagrees with matrix_offsets");
-    if (!all_finite(tb.matrices)) return table_error(t, "matrices", "non-finite value");
-    // M_a must be symmetric positive definite for the check to mean anything: it is
-    // (Gamma_a H^-1 Gamma_a')^-1 of independent rows, and a negated, indefinite or zero one
-    // turns the multiplier sign test upside down.
-    for (std::size_t e = 0; e < E; ++e) {
-      const auto na = static_cast<Index>(tb.active_offsets[e + 1] - tb.active_offsets[e]);
-      if (na == 0) continue;
-      const Eigen::Map<const Mat> M(tb.matrices.data() + tb.matrix_offsets[e], na, na);
-      if ((M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1 + M.cwiseAbs().maxCoeff()))
-        return table_error(t, "matrices", "entry " + std::to_string(e) + " is not symmetric");
-      if (Eigen::LLT<Mat>(M).info() != Eigen::Success)
-        return table_error(t, "matrices",
-                           "entry " + std::to_string(e) +
-                               " is not positive definite, expected M_a = (Gamma_a H^-1 "
-                               "Gamma_a')^-1 of linearly independent rows");
-    }
-    if (tb.witness_theta.size() != E * ts)
-      return table_error(t, "witness_theta", "expected E x " + std::to_string(ts));
-    if (tb.witness_bounds.size() != E * gs)
-      return table_error(t, "witness_bounds", "expected E x " + std::to_string(gs));
-    if (!all_finite(tb.witness_theta) || !all_finite(tb.witness_bounds))
-      return table_error(t, "witness_theta", "non-finite value");
-    if (tb.witness_block.size() != E || tb.witness_mirrored.size() != E)
-      return table_error(t, "witness_block", "expected E entries");
-    for (std::size_t e = 0; e < E; ++e) {
-      const int32_t b = tb.witness_block[e];
-      if (b < 0 || b >= static_cast<int32_t>(blocks.blocks.size()) ||
-          blocks.blocks[static_cast<std::size_t>(b)].table != static_cast<int>(t))
-        return table_error(t, "witness_block",
-                           "entry " + std::to_string(e) + " names no block of this table");
-      if (tb.witness_mirrored[e] != 0 && (tb.witness_mirrored[e] != 1 || !tb.symmetric()))
-        return table_error(t, "witness_mirrored", "expected 0, or 1 on a symmetric table");
-    }
-    const std::size_t O = static_cast<std::size_t>(tb.oriented());
-    if (tb.visits.size() != O || tb.importance.size() != O)
-      return table_error(t, "visits",
-                         "expected one entry per oriented controller (" + std::to_string(O) + ")");
-    if (!all_finite(tb.importance)) return table_error(t, "importance", "non-finite value");
-    if (tb.phi_from.size() != tb.phi_to.size() || tb.phi_from.size() != tb.phi_count.size())
-      return table_error(t, "phi_from", "phi_from, phi_to and phi_count differ in length");
-    for (std::size_t i = 0; i < tb.phi_from.size(); ++i) {
-      if (tb.phi_from[i] < 0 || static_cast<std::size_t>(tb.phi_from[i]) >= O || tb.phi_to[i] < 0 ||
-          static_cast<std::size_t>(tb.phi_to[i]) >= O || tb.phi_count[i] <= 0)
-        return table_error(t, "phi_from", "transition " + std::to_string(i) + " out of range");
-    }
-    if (!offsets_ok(tb.omega_offsets, tb.omega.size()) || tb.omega_offsets.size() != O + 1)
-      return table_error(t, "omega_offsets", "expected O + 1 offsets from 0 to the size of omega");
-    for (int32_t o : tb.omega)
-      if (o < 0 || static_cast<std::size_t>(o) >= O)
-        return table_error(t, "omega", "id out of range");
-    if (tb.candidate_budget < 0 || tb.cold_budget < 0)
-      return table_error(t, "candidate_budget", "expected a count >= 0 (0: not recorded)");
-    if (tb.cold_order.size() != O) return table_error(t, "cold_order", "expected O entries");
-    std::vector<char> seen(O, 0);
-    for (int32_t o : tb.cold_order) {
-      if (o < 0 || static_cast<std::size_t>(o) >= O || seen[static_cast<std::size_t>(o)])
-        return table_error(t, "cold_order", "expected a permutation of 0..O-1");
-      seen[static_cast<std::size_t>(o)] = 1;
-    }
-  }
-  return {};
 }
 
 std::unique_ptr<Database> Database::create(DatabaseData data, std::string* error,
@@ -332,7 +214,9 @@ std::string check_parameter_limits(const ParameterLimits& l) {
 
 std::string Database::build(const DatabaseOptions& options) {
   const MpcProblem& p = data_.problem;
-  std::string err = p.validate();
+  std::string err = check_model_name(data_.model);
+  if (!err.empty()) return err;
+  err = p.validate();
   if (!err.empty()) return "problem: " + err;
   err = data_.vehicle.validate();
   if (!err.empty()) return "vehicle: " + err;

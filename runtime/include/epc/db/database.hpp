@@ -14,6 +14,7 @@
 #include "epc/control/parametric_qp.hpp"
 #include "epc/db/blocks.hpp"
 #include "epc/db/database_data.hpp"
+#include "epc/db/table_checks.hpp"
 #include "epc/mpc/condensed.hpp"
 
 namespace epc {
@@ -173,14 +174,13 @@ class Database {
 /// would reject every tick); otherwise "limits.<field>: ..." naming the first bad one.
 std::string check_parameter_limits(const ParameterLimits& limits);
 
-/// Empty if the tables of `data` are consistent with `blocks` (sizes, offsets, row ranges,
-/// mirrors, Phi/Omega ids, cold order a permutation, finite values); otherwise a message
-/// naming the table and field. Allocates.
-std::string validate_tables(const DatabaseData& data, const BlockStructure& blocks,
-                            const ParameterLayout& layout);
+/// Empty if `model` names a model the runtime knows ("outer_loop", "inner_loop",
+/// "full_state"), otherwise "model: '<name>', expected ...". Database::create and the loader
+/// refuse any other name: the hover input (the safe command) depends on it.
+std::string check_model_name(const std::string& model);
 
-/// The hover input of a model by name ("outer_loop" and "inner_loop": zero; "full_state":
-/// [m g, 0, 0, 0]); zero of size nu for an unknown name. Allocates.
+/// The hover input of a known model by name ("outer_loop" and "inner_loop": zero;
+/// "full_state": [m g, 0, 0, 0]). Allocates.
 Vec hover_input_for(const std::string& model, const VehicleParams& vehicle, int nu);
 
 }  // namespace epc

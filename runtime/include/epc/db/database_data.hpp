@@ -96,7 +96,7 @@ struct ParameterLimits {
 
 struct DatabaseData {
   std::string name = "default";
-  std::string model;  ///< "outer_loop", "inner_loop", "full_state"
+  std::string model = "outer_loop";  ///< "outer_loop", "inner_loop" or "full_state"
   std::string vehicle_name;
   VehicleParams vehicle;
   MpcProblem problem;  ///< the MPC it was built for (must validate)
