@@ -246,5 +246,50 @@ TEST(TrajectoryManager, TruncateInterruptsWithoutAJump) {
   }
 }
 
+// A waypoint list: each point reached at rest by a connector within the limits and held for
+// its dwell; a list with a point no connector reaches, or one that does not fit, leaves the
+// queue as it was.
+TEST(TrajectoryManager, WaypointsAreReachedAtRestAndHeldForTheirDwell) {
+  ConnectorLimits lim;
+  lim.max_speed = 1.0;
+  TrajectoryManager m(16, lim);
+  m.reset(0.0, Vec3(0, 0, 1), 0.0);
+  const Waypoint w[] = {
+      {Vec3(1, 0, 1), 0.5, 2.0}, {Vec3(1, 1, 1.5), 1.0, 0.0}, {Vec3(0, 1, 1), -0.5, 1.0}};
+  ASSERT_EQ(m.push_waypoints(1.0, w, 3), QueueStatus::kAccepted);
+  // hold (closed at 1.0), then per waypoint a connector and a hold
+  ASSERT_EQ(m.size(), 7);
+  for (int i = 0; i < 3; ++i) {
+    const int hold = 2 + 2 * i;
+    EXPECT_EQ(m.kind(hold - 1), SegmentKind::kConnector);
+    EXPECT_EQ(m.kind(hold), SegmentKind::kHold);
+    const StateReference r = at(m, m.start(hold));
+    EXPECT_LT((r.p - w[i].p).norm(), 1e-12) << i;
+    EXPECT_LT(r.v.norm(), 1e-12) << i;
+    EXPECT_NEAR(r.flat.yaw, w[i].yaw, 1e-12);
+    EXPECT_NEAR(m.end(hold) - m.start(hold), w[i].dwell, 1e-12) << i;  // 0: passed at rest
+    // the connector keeps the speed limit
+    for (int k = 0; k <= 200; ++k) {
+      const double t = m.start(hold - 1) + (m.end(hold - 1) - m.start(hold - 1)) * k / 200.0;
+      EXPECT_LE(at(m, t).v.cwiseAbs().maxCoeff(), lim.max_speed * (1 + 1e-9));
+    }
+  }
+  EXPECT_DOUBLE_EQ(m.end_time(), m.start(6) + 1.0);  // the last dwell closes the queue
+  // All or none.
+  const int size = m.size();
+  const double end = m.end_time();
+  const Waypoint bad[] = {{Vec3(2, 2, 2), 0.0, 0.0}, {Vec3(1e9, 0, 1), 0.0, 0.0}};
+  EXPECT_EQ(m.push_waypoints(1.0, bad, 2), QueueStatus::kUnreachable);
+  EXPECT_EQ(m.size(), size);
+  EXPECT_EQ(m.end_time(), end);
+  EXPECT_EQ(at(m, end + 5.0).p, w[2].p);
+  Waypoint many[5];
+  EXPECT_EQ(m.push_waypoints(1.0, many, 5), QueueStatus::kFull);
+  Waypoint negative[1];
+  negative[0].dwell = -1.0;
+  EXPECT_EQ(m.push_waypoints(1.0, negative, 1), QueueStatus::kInvalid);
+  EXPECT_EQ(m.size(), size);
+}
+
 }  // namespace
 }  // namespace epc::flight

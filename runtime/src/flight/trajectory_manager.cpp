@@ -273,6 +273,28 @@ QueueStatus TrajectoryManager::push_polynomial(double now, const PolynomialPiece
   return QueueStatus::kAccepted;
 }
 
+QueueStatus TrajectoryManager::push_waypoints(double now, const Waypoint* points, int count) {
+  if (count < 0 || (count > 0 && points == nullptr)) return QueueStatus::kInvalid;
+  for (int i = 0; i < count; ++i)
+    if (!std::isfinite(points[i].dwell) || points[i].dwell < 0) return QueueStatus::kInvalid;
+  if (capacity() - count_ < 2 * count) return QueueStatus::kFull;
+  // Each waypoint closes the open hold the one before left, so only the queue's last segment
+  // before the list and its length need restoring if one fails.
+  const Segment saved = at(count_ - 1);
+  const int size = count_;
+  for (int i = 0; i < count; ++i) {
+    const Waypoint& w = points[i];
+    // A dwell of 0 leaves the hold open: the next waypoint's push closes it at its start.
+    const QueueStatus s = push_hold(now, w.p, w.yaw, w.dwell);
+    if (s != QueueStatus::kAccepted) {
+      count_ = size;
+      back() = saved;
+      return s;
+    }
+  }
+  return QueueStatus::kAccepted;
+}
+
 QueueStatus TrajectoryManager::push_step(double now, const Vec3& p, double yaw, double duration) {
   if (!std::isfinite(now) || !finite3(p) || !std::isfinite(yaw) || std::isnan(duration) ||
       duration < 0)

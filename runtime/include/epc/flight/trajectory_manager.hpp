@@ -50,6 +50,13 @@ enum class QueueStatus : std::uint8_t {
 };
 const char* to_string(QueueStatus s);
 
+/// A point to fly to, its yaw and how long to stay there.
+struct Waypoint {
+  Vec3 p = Vec3::Zero();
+  double yaw = 0.0;
+  double dwell = 0.0;  ///< [s]
+};
+
 /// A caller's piece: channel i (px, py, pz, yaw) = sum_k coefficients[i][k] tau^k, tau in
 /// [0, duration] seconds.
 struct PolynomialPiece {
@@ -72,6 +79,10 @@ class TrajectoryManager final : public ReferenceSource {
   /// max(now, its start). A connector from the queue's end state comes first.
   QueueStatus push_hold(double now, const Vec3& p, double yaw, double duration);
   QueueStatus push_polynomial(double now, const PolynomialPiece& piece);
+  /// A list of waypoints, each reached by a connector and held for its dwell (0: passed
+  /// through at rest, the next connector starting at once). All of them are queued or none
+  /// (the status of the first that does not fit or cannot be reached).
+  QueueStatus push_waypoints(double now, const Waypoint* points, int count);
   /// A hold at p that starts without a connector (a step input).
   QueueStatus push_step(double now, const Vec3& p, double yaw, double duration);
 
