@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs what is needed, then builds and runs the whole suite twice,
 # in Release and under AddressSanitizer + UndefinedBehaviorSanitizer, through CTest; then
-# the tests of concurrent code (CTest label `threads`) once more under ThreadSanitizer.
+# the tests of concurrent code (CTest label `threads`) once more under ThreadSanitizer; then
+# the runtime alone with its own tests, assertions on.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -37,12 +38,14 @@ TSAN_OPTIONS=halt_on_error=1 \
   ctest --test-dir build/tsan -L threads --output-on-failure -j "$jobs"
 echo "== ThreadSanitizer stage: $((SECONDS - tsan_start)) s"
 
-echo "== The runtime alone (EPC_BUILD_COMPILER=OFF) and its own tests"
+echo "== The runtime alone (EPC_BUILD_COMPILER=OFF) and its own tests, assertions on"
 # What a vehicle's build sees: the runtime, its io and snapshot libraries and the tests that
-# need nothing of the compiler (tests/CMakeLists.txt selects them by their includes).
+# need nothing of the compiler (tests/CMakeLists.txt selects them by their includes). Built
+# at -O2 without NDEBUG, the one configuration in which assert() and Eigen's own checks
+# (sizes, indices, aliasing) run: every other stage compiles them out.
 runtime_start=$SECONDS
-configure build/runtime-only -DCMAKE_BUILD_TYPE=Release -DEPC_BUILD_COMPILER=OFF \
-  -DEPC_BUILD_BENCHMARKS=OFF -DEPC_WITH_MPI=OFF
+configure build/runtime-only -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2" \
+  -DEPC_BUILD_COMPILER=OFF -DEPC_BUILD_BENCHMARKS=OFF -DEPC_WITH_MPI=OFF
 cmake --build build/runtime-only -j "$jobs"
 ctest --test-dir build/runtime-only --output-on-failure -j "$jobs"
 echo "== Runtime-only stage: $((SECONDS - runtime_start)) s"
