@@ -1,21 +1,22 @@
-// A minimal onboard control loop: load a controller database from an artifact, then run
-// the query at a fixed rate against a simple translational plant, reporting how each
-// tick was answered and the worst tick time. The reference comes from the runtime's trajectory
-// manager, the parameters from its outer-loop former.
+// A minimal onboard control loop with the runtime's flight stack (report chapter 5, fig. 5.1):
+// load a controller database from an artifact, put it behind the EPC controller, and let the
+// motion manager fly a translational plant from the ground: a takeoff event to a point 1 m up,
+// answered by the manager, whose trajectory manager joins the hover point with a connector
+// within its limits. Reports how each tick was answered, the modes flown and the worst tick.
 //
 //   onboard_loop ARTIFACT.h5 [DATABASE] [TICKS]
 //
-// Everything that allocates happens before the loop starts; the loop itself only samples the
-// reference, forms the parameters, queries, integrates the plant and sleeps until the next tick.
+// Everything that allocates happens before the loop starts; each tick the manager checks the
+// estimate, handles events, samples the reference, forms the parameters and queries the
+// database; the loop integrates the plant and sleeps until the next tick.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <thread>
 
-#include "epc/control/outer_loop_parameters.hpp"
-#include "epc/db/query.hpp"
-#include "epc/flight/trajectory_manager.hpp"
+#include "epc/flight/epc_controller.hpp"
+#include "epc/flight/motion_manager.hpp"
 #include "epc/io/artifact.hpp"
 
 int main(int argc, char** argv) {
@@ -48,63 +49,62 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "onboard_loop: %s: %s\n", path.c_str(), error.c_str());
     return 1;
   }
-  const epc::MpcProblem& p = db->data().problem;
   if (db->data().model != "outer_loop") {
     std::fprintf(stderr, "onboard_loop: this example flies outer-loop databases only\n");
     return 1;
   }
 
-  // Preallocated state: workspace, parameters, plant (the model's own discretization at
-  // the 100 Hz control period), and a hover reference 1 m above the start.
-  epc::QueryWorkspace ws(*db);
-  epc::MpcParameters th = epc::MpcParameters::nominal(p);
+  // Preallocated state: the controller (its workspace and parameter former), the motion
+  // manager (its trajectory manager, queues and log) and the plant, the model's own
+  // discretization at the 100 Hz control period, on the ground at the origin.
+  epc::flight::EpcController controller(*db, epc::FeedforwardSwitch{});
+  epc::flight::MotionConfig config;  // ground at z = 0, connectors within 2 m/s and 4 m/s^2
+  epc::flight::MotionManager manager(config, controller, epc::Vec::Zero(3));
   const double period = 0.01;
   epc::Mat Ap = epc::Mat::Identity(6, 6);
   Ap.topRightCorner(3, 3) = period * epc::Mat::Identity(3, 3);
   epc::Mat Bp(6, 3);
   Bp << 0.5 * period * period * epc::Mat::Identity(3, 3), period * epc::Mat::Identity(3, 3);
   epc::Vec x = epc::Vec::Zero(6), xn(6), u0(3);
-  // The reference: from the start, a connector within 2 m/s and 4 m/s^2 per axis to a hold
-  // 1 m above it (the trajectory manager joins it without a jump).
-  const epc::Vec3 target(1.0, -0.5, 1.0);
-  epc::flight::TrajectoryManager reference(8, epc::flight::ConnectorLimits{});
-  reference.reset(0.0, x.head<3>(), 0.0);
-  if (reference.push_hold(0.0, target, 0.0, 0.0) != epc::flight::QueueStatus::kAccepted) return 1;
-  int answered[4] = {0, 0, 0, 0};
+  // A planner's event: take off to a point 1 m up and hover there.
+  epc::flight::MotionEvent takeoff;
+  takeoff.kind = epc::flight::EventKind::kTakeoff;
+  takeoff.target = epc::Vec3(1.0, -0.5, 1.0);
+  manager.post(takeoff);
+  int answered[4] = {0, 0, 0, 0};  // optimal, fallback, last resort, failed
   double worst_us = 0.0;
 
   auto next = std::chrono::steady_clock::now();
   for (int k = 0; k < ticks; ++k) {
+    const double t = k * period;
     const auto t0 = std::chrono::steady_clock::now();
-    // The runtime's former (eq. 2.25-2.30) on the trajectory manager's reference.
-    reference.advance(k * period);
-    epc::outer_loop_parameters(
-        p, x, k * period,
-        [&reference](double t) {
-          epc::StateReference s;
-          reference.sample(t, s);
-          epc::TranslationalReference ref;
-          ref.p = s.p;
-          ref.v = s.v;
-          ref.a = s.flat.a;
-          return ref;
-        },
-        true, th);
-    const epc::QueryResult r = ws.query(th, epc::QueryOptions{}, u0);
+    const epc::flight::MotionOutput out = manager.tick(t, x, t, u0);  // the estimate: x at t
     const auto t1 = std::chrono::steady_clock::now();
     worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(t1 - t0).count());
-    ++answered[static_cast<int>(r.status)];
+    if (out.motors) ++answered[static_cast<int>(out.tick.outcome)];
     xn.noalias() = Ap * x;
     xn.noalias() += Bp * u0;
     x = xn;
     next += std::chrono::microseconds(static_cast<long>(period * 1e6));
     std::this_thread::sleep_until(next);
   }
+  epc::flight::EventAnswer answer;
+  while (manager.poll_answer(answer))
+    std::printf("onboard_loop: %s event %s%s\n", epc::flight::to_string(answer.kind),
+                answer.accepted ? "accepted" : "refused: ", answer.accepted ? "" : answer.reason);
+  for (int i = 0; i < manager.transitions(); ++i) {
+    const epc::flight::Transition& tr = manager.transition(i);
+    std::printf("onboard_loop: %.2f s %s -> %s (%s)\n", tr.time, epc::flight::to_string(tr.from),
+                epc::flight::to_string(tr.to), epc::flight::to_string(tr.cause));
+  }
   std::printf(
-      "onboard_loop: %d ticks at %.0f Hz: %d from the database, %d fallback, %d last resort, "
-      "%d rejected; worst tick %.1f us; final position [%.3f %.3f %.3f]\n",
-      ticks, 1.0 / period, answered[0], answered[1], answered[2], answered[3], worst_us, x(0), x(1),
-      x(2));
-  const bool arrived = (x.head<3>() - target).norm() < 0.05;
-  return arrived && answered[3] == 0 ? 0 : 1;
+      "onboard_loop: %d ticks at %.0f Hz: %d optimal, %d fallback, %d last resort, %d failed; "
+      "worst tick %.1f us; mode %s; final position [%.3f %.3f %.3f]\n",
+      ticks, 1.0 / period, answered[0], answered[1], answered[2], answered[3], worst_us,
+      epc::flight::to_string(manager.mode()), x(0), x(1), x(2));
+  const bool arrived = (x.head<3>() - takeoff.target).norm() < 0.05;
+  return arrived && manager.mode() == epc::flight::Mode::kHover && answered[2] == 0 &&
+                 answered[3] == 0
+             ? 0
+             : 1;
 }
