@@ -746,7 +746,9 @@ TEST(ArtifactSchema, IndependentPythonReaderAgrees) {
   for (const std::string& candidate : {std::string("/usr/bin/python3"), std::string(EPC_PYTHON3)})
     if (python.empty() && run_command("'" + candidate + "' -c 'import h5py, numpy'", &out) == 0)
       python = candidate;
-  if (python.empty()) GTEST_SKIP() << "no python3 with h5py and numpy";
+  // scripts/setup.sh installs python3-h5py and python3-numpy: missing, the test fails.
+  ASSERT_FALSE(python.empty()) << "no python3 with h5py and numpy (/usr/bin/python3 or "
+                               << EPC_PYTHON3 << "); run scripts/setup.sh";
   TempDir dir;
   const std::vector<DatabaseData> dbs = two_databases();
   std::string error;
