@@ -97,25 +97,109 @@ void plan_panel(const double* __restrict uu, const double* __restrict W, Index l
 }
 
 // U = U_unc - W_a lambda_a (n), in panels of up to 12 rows.
-void plan_update(const double* uu, const double* W, Index n, const int* active,
-                 const double* lam, int na, double* U) {
+void plan_update(const double* uu, const double* W, Index n, const int* active, const double* lam,
+                 int na, double* U) {
   for (Index r0 = 0; r0 < n; r0 += 12) {
     const double* u = uu + r0;
     const double* w = W + r0;
     double* out = U + r0;
     switch (std::min<Index>(12, n - r0)) {
-      case 1: plan_panel<1>(u, w, n, active, lam, na, out); break;
-      case 2: plan_panel<2>(u, w, n, active, lam, na, out); break;
-      case 3: plan_panel<3>(u, w, n, active, lam, na, out); break;
-      case 4: plan_panel<4>(u, w, n, active, lam, na, out); break;
-      case 5: plan_panel<5>(u, w, n, active, lam, na, out); break;
-      case 6: plan_panel<6>(u, w, n, active, lam, na, out); break;
-      case 7: plan_panel<7>(u, w, n, active, lam, na, out); break;
-      case 8: plan_panel<8>(u, w, n, active, lam, na, out); break;
-      case 9: plan_panel<9>(u, w, n, active, lam, na, out); break;
-      case 10: plan_panel<10>(u, w, n, active, lam, na, out); break;
-      case 11: plan_panel<11>(u, w, n, active, lam, na, out); break;
-      default: plan_panel<12>(u, w, n, active, lam, na, out); break;
+      case 1:
+        plan_panel<1>(u, w, n, active, lam, na, out);
+        break;
+      case 2:
+        plan_panel<2>(u, w, n, active, lam, na, out);
+        break;
+      case 3:
+        plan_panel<3>(u, w, n, active, lam, na, out);
+        break;
+      case 4:
+        plan_panel<4>(u, w, n, active, lam, na, out);
+        break;
+      case 5:
+        plan_panel<5>(u, w, n, active, lam, na, out);
+        break;
+      case 6:
+        plan_panel<6>(u, w, n, active, lam, na, out);
+        break;
+      case 7:
+        plan_panel<7>(u, w, n, active, lam, na, out);
+        break;
+      case 8:
+        plan_panel<8>(u, w, n, active, lam, na, out);
+        break;
+      case 9:
+        plan_panel<9>(u, w, n, active, lam, na, out);
+        break;
+      case 10:
+        plan_panel<10>(u, w, n, active, lam, na, out);
+        break;
+      case 11:
+        plan_panel<11>(u, w, n, active, lam, na, out);
+        break;
+      default:
+        plan_panel<12>(u, w, n, active, lam, na, out);
+        break;
+    }
+  }
+}
+
+// Rows [0, R) of lambda_a = M_a s_a: lambda_i = 0 + s_0 M(i,0) + s_1 M(i,1) + ... in that order
+// (the column loop's operations), the R sums held in registers over all columns.
+template <int R>
+void multiplier_panel(const double* __restrict M, Index ldm, const double* __restrict sa, int na,
+                      double* __restrict lam) {
+  double acc[R] = {};
+  for (int j = 0; j < na; ++j) {
+    const double t = sa[j];
+    const double* __restrict col = M + j * ldm;
+    for (int r = 0; r < R; ++r) acc[r] += t * col[r];
+  }
+  for (int r = 0; r < R; ++r) lam[r] = acc[r];
+}
+
+// lambda_a (na) = M_a s_a, M_a column-major with leading dimension ldm, in panels of up to 12.
+void multiplier_update(const double* M, Index ldm, const double* sa, int na, double* lam) {
+  for (int r0 = 0; r0 < na; r0 += 12) {
+    const double* m = M + r0;
+    double* out = lam + r0;
+    switch (std::min(12, na - r0)) {
+      case 1:
+        multiplier_panel<1>(m, ldm, sa, na, out);
+        break;
+      case 2:
+        multiplier_panel<2>(m, ldm, sa, na, out);
+        break;
+      case 3:
+        multiplier_panel<3>(m, ldm, sa, na, out);
+        break;
+      case 4:
+        multiplier_panel<4>(m, ldm, sa, na, out);
+        break;
+      case 5:
+        multiplier_panel<5>(m, ldm, sa, na, out);
+        break;
+      case 6:
+        multiplier_panel<6>(m, ldm, sa, na, out);
+        break;
+      case 7:
+        multiplier_panel<7>(m, ldm, sa, na, out);
+        break;
+      case 8:
+        multiplier_panel<8>(m, ldm, sa, na, out);
+        break;
+      case 9:
+        multiplier_panel<9>(m, ldm, sa, na, out);
+        break;
+      case 10:
+        multiplier_panel<10>(m, ldm, sa, na, out);
+        break;
+      case 11:
+        multiplier_panel<11>(m, ldm, sa, na, out);
+        break;
+      default:
+        multiplier_panel<12>(m, ldm, sa, na, out);
+        break;
     }
   }
 }
@@ -134,12 +218,7 @@ LawCheck compact_check_on(const ParametricQp& qp, IndexSpan active, const double
   const double* sa = ws.s_a.data();
   double* lam = ws.lambda.data();
   // lambda_a = M_a s_a, then dual feasibility (NaN fails the comparison).
-  for (int i = 0; i < na; ++i) lam[i] = 0.0;
-  for (int j = 0; j < na; ++j) {
-    const double t = sa[j];
-    const double* col = Mc + j * ldm;
-    for (int i = 0; i < na; ++i) lam[i] += t * col[i];
-  }
+  multiplier_update(Mc, ldm, sa, na, lam);
   for (int i = 0; i < na; ++i) {
     out.worst = std::max(out.worst, -lam[i]);
     if (!(lam[i] >= -tol.dual)) return out;

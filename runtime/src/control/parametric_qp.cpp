@@ -1,5 +1,7 @@
 #include "epc/control/parametric_qp.hpp"
 
+#include "control/lanes.hpp"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <limits>
@@ -244,6 +246,18 @@ void ParametricQp::build_lazy_structure() {
       sweep_col0_.push_back(sweep_col_[static_cast<std::size_t>(r.begin)]);
       sweep_val0_.push_back(sweep_val_[static_cast<std::size_t>(r.begin)]);
     }
+  sweep_segments_.clear();
+  if (sweep_single_)
+    for (int e = 0; e < ne; ++e) {
+      const int base = sweep_[static_cast<std::size_t>(e)].base;
+      const int kind = base < 0 ? kFree : base == e - 1 ? kChain : kGeneral;
+      if (sweep_segments_.empty() || sweep_segments_.back().kind != kind ||
+          sweep_segments_.back().chunk_end)
+        sweep_segments_.push_back(SweepSegment{e, e, kind, false});
+      SweepSegment& g = sweep_segments_.back();
+      g.end = e + 1;
+      g.chunk_end = g.end % kSweepChunk == 0 || g.end == ne;
+    }
 }
 
 void ParametricQp::pack_k() {
@@ -307,27 +321,30 @@ void ParametricQp::unconstrained(LawWorkspace& ws) const {
 
 namespace {
 
-// One panel of U_unc = K theta_b: W accumulators (registers) over all columns; row r sums
-// t_0 K(r,0) + t_1 K(r,1) + ... in that order, as the column loop of unconstrained() does.
-// Two columns per iteration (the second added after the first, per row).
+// One panel of U_unc = K theta_b: W accumulators (W / 2 two-lane registers) over all columns;
+// row r sums t_0 K(r,0) + t_1 K(r,1) + ... in that order, as the column loop of unconstrained()
+// does. Two columns per iteration (the second added after the first, per row).
 template <int W>
 void panel_product(const double* __restrict k, const int* __restrict cols, Index nc,
                    const double* __restrict theta, int rows, double* __restrict out) {
-  double acc[W] = {};
+  using lanes::Lane2;
+  constexpr int L = W / 2;
+  Lane2 acc[L];
+  for (int r = 0; r < L; ++r) acc[r] = lanes::splat2(0.0);
   Index j = 0;
   for (; j + 1 < nc; j += 2, k += 2 * W) {
-    const double t0 = theta[cols[j]], t1 = theta[cols[j + 1]];
-    for (int r = 0; r < W; ++r) acc[r] += t0 * k[r];
-    for (int r = 0; r < W; ++r) acc[r] += t1 * k[W + r];
+    const Lane2 t0 = lanes::splat2(theta[cols[j]]), t1 = lanes::splat2(theta[cols[j + 1]]);
+    for (int r = 0; r < L; ++r) acc[r] += t0 * lanes::load2(k + 2 * r);
+    for (int r = 0; r < L; ++r) acc[r] += t1 * lanes::load2(k + W + 2 * r);
   }
   if (j < nc) {
-    const double t = theta[cols[j]];
-    for (int r = 0; r < W; ++r) acc[r] += t * k[r];
+    const Lane2 t = lanes::splat2(theta[cols[j]]);
+    for (int r = 0; r < L; ++r) acc[r] += t * lanes::load2(k + 2 * r);
   }
   if (rows == W) {
-    for (int r = 0; r < W; ++r) out[r] = acc[r];
+    for (int r = 0; r < L; ++r) lanes::store2(out + 2 * r, acc[r]);
   } else {
-    for (int r = 0; r < rows; ++r) out[r] = acc[r];
+    for (int r = 0; r < rows; ++r) out[r] = acc[r / 2][r % 2];
   }
 }
 
@@ -422,7 +439,7 @@ double ParametricQp::slack(int i, const LawWorkspace& ws) const {
 // y[0] = 0 and entry e lands in y[e + 1] (the base of an entry without one is y[0]).
 bool ParametricQp::primal_feasible(IndexSpan active, double tol, LawWorkspace& ws,
                                    double& worst) const {
-  constexpr int kChunk = 8;
+  constexpr int kChunk = kSweepChunk;
   // b is written (mask, restore) and read (judge) through different pointers: no restrict.
   double* b = ws.bounds.data();
   double* held = ws.held.data();
@@ -444,16 +461,21 @@ bool ParametricQp::primal_feasible(IndexSpan active, double tol, LawWorkspace& w
     const int* __restrict base = sweep_base1_.data();
     const int* __restrict col = sweep_col0_.data();
     const double* __restrict val = sweep_val0_.data();
-    for (int e0 = 0; e0 < ne && ok; e0 += kChunk) {
-      const int e1 = std::min(ne, e0 + kChunk);
-      for (int e = e0; e < e1; ++e) {
-        const double acc = y[base[e]] + val[e] * U[col[e]];
+    // prev: the sum of the entry before (y[e]), bitwise what a reload of y would give; a chain
+    // segment keeps it in a register.
+    double prev = 0.0;
+    for (const SweepSegment& g : sweep_segments_) {
+      for (int e = g.begin; e < g.end; ++e) {
+        const double t = val[e] * U[col[e]];
+        const double acc = g.kind == kFree ? 0.0 + t : g.kind == kChain ? prev + t : y[base[e]] + t;
         y[e + 1] = acc;
+        prev = acc;
         const double v1 = acc - br[e], v2 = -acc - bp[e];
         const double vm = v1 > v2 ? v1 : v2;
         w = vm > w ? vm : w;
         ok = ok & (v1 <= tol) & (v2 <= tol);
       }
+      if (g.chunk_end && !ok) break;
     }
   } else {
     const int* __restrict col = sweep_col_.data();

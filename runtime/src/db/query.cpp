@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "control/lanes.hpp"
+
 namespace epc {
 
 const char* to_string(QueryStatus s) {
@@ -22,57 +24,90 @@ const char* to_string(QueryStatus s) {
 }
 
 namespace {
-// Copies src (n) to dst and adds (x k) * 0 of every entry into two accumulators: that is 0
-// when x k is finite and NaN when it overflows or x is not finite, and a NaN survives the
-// sums. With k = DBL_MAX / limit, x k overflows exactly when |x| exceeds the field's magnitude
-// limit (up to one rounding); k = 0 (no limit) still catches inf and NaN. The stacking, the
-// finiteness check and the magnitude check in one pass with one multiply more per entry.
+using lanes::Lane2;
+using lanes::load2;
+using lanes::store2;
+
+// The finiteness and magnitude verdict of the stacking: copy_finite adds (x k) * 0 of every
+// entry into one of four two-lane accumulators: that is 0 when x k is finite and NaN when it
+// overflows or x is not finite, and a NaN survives the sums. With k = DBL_MAX / limit, x k
+// overflows exactly when |x| exceeds the field's magnitude limit (up to one rounding); k = 0
+// (no limit) still catches inf and NaN. Every term is +-0 or NaN, so the verdict (the total is
+// zero) does not depend on how the terms are grouped: eight lanes keep the adds off one
+// dependency chain.
+struct FiniteAcc {
+  Lane2 a[4] = {};
+  bool finite() const {
+    const Lane2 s = (a[0] + a[1]) + (a[2] + a[3]);
+    return s[0] + s[1] == 0.0;
+  }
+};
+
+// Copies src (n) to dst, accumulating the verdict: the stacking, the finiteness check and the
+// magnitude check in one pass with two multiplies and an add per pair of entries.
 inline void copy_finite(const double* __restrict src, double* __restrict dst, Index n, double k,
-                        double& acc0, double& acc1) {
-  double a0 = acc0, a1 = acc1;  // locals: kept in one register pair
+                        FiniteAcc& acc) {
+  const Lane2 kk = {k, k}, zero = {0.0, 0.0};
+  Lane2 a0 = acc.a[0], a1 = acc.a[1], a2 = acc.a[2], a3 = acc.a[3];
   Index i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const Lane2 x0 = load2(src + i), x1 = load2(src + i + 2), x2 = load2(src + i + 4),
+                x3 = load2(src + i + 6);
+    store2(dst + i, x0);
+    store2(dst + i + 2, x1);
+    store2(dst + i + 4, x2);
+    store2(dst + i + 6, x3);
+    a0 += (x0 * kk) * zero;
+    a1 += (x1 * kk) * zero;
+    a2 += (x2 * kk) * zero;
+    a3 += (x3 * kk) * zero;
+  }
   for (; i + 2 <= n; i += 2) {
-    const double x0 = src[i], x1 = src[i + 1];
-    dst[i] = x0;
-    dst[i + 1] = x1;
-    a0 += (x0 * k) * 0.0;
-    a1 += (x1 * k) * 0.0;
+    const Lane2 x = load2(src + i);
+    store2(dst + i, x);
+    a0 += (x * kk) * zero;
   }
   if (i < n) {
     dst[i] = src[i];
-    a0 += (src[i] * k) * 0.0;
+    a1[0] += (src[i] * k) * 0.0;
   }
-  acc0 = a0;
-  acc1 = a1;
+  acc.a[0] = a0;
+  acc.a[1] = a1;
+  acc.a[2] = a2;
+  acc.a[3] = a3;
 }
 
 // copy_finite for the input bounds, which run-time callers may only tighten: dst receives
 // min(x, nominal) and the return value is the sum of x - dst, positive exactly when a bound was
-// looser than the nominal one (the count is taken off this path, only then).
+// looser than the nominal one (the count is taken off this path, only then). The terms are
+// non-negative (a NaN fails the verdict first), so the sign of their sum does not depend on
+// the grouping either.
 inline double copy_tightened(const double* __restrict src, const double* __restrict nominal,
-                             double* __restrict dst, Index n, double k, double& acc0,
-                             double& acc1) {
-  double a0 = acc0, a1 = acc1, s0 = 0.0, s1 = 0.0;
+                             double* __restrict dst, Index n, double k, FiniteAcc& acc) {
+  const Lane2 kk = {k, k}, zero = {0.0, 0.0};
+  Lane2 a0 = acc.a[0], a1 = acc.a[1], s0 = zero, s1 = zero;
   Index i = 0;
-  for (; i + 2 <= n; i += 2) {
-    const double x0 = src[i], x1 = src[i + 1];
-    const double y0 = std::min(x0, nominal[i]), y1 = std::min(x1, nominal[i + 1]);
-    dst[i] = y0;
-    dst[i + 1] = y1;
-    a0 += (x0 * k) * 0.0;
-    a1 += (x1 * k) * 0.0;
+  for (; i + 4 <= n; i += 4) {
+    const Lane2 x0 = load2(src + i), x1 = load2(src + i + 2);
+    const Lane2 m0 = load2(nominal + i), m1 = load2(nominal + i + 2);
+    const Lane2 y0 = lanes::min2(x0, m0), y1 = lanes::min2(x1, m1);
+    store2(dst + i, y0);
+    store2(dst + i + 2, y1);
+    a0 += (x0 * kk) * zero;
+    a1 += (x1 * kk) * zero;
     s0 += x0 - y0;
     s1 += x1 - y1;
   }
-  if (i < n) {
+  double s = (s0[0] + s0[1]) + (s1[0] + s1[1]);
+  for (; i < n; ++i) {
     const double y = std::min(src[i], nominal[i]);
     dst[i] = y;
-    a0 += (src[i] * k) * 0.0;
-    s0 += src[i] - y;
+    a0[0] += (src[i] * k) * 0.0;
+    s += src[i] - y;
   }
-  acc0 = a0;
-  acc1 = a1;
-  return s0 + s1;
+  acc.a[0] = a0;
+  acc.a[1] = a1;
+  return s;
 }
 
 // The scale of copy_finite for a magnitude limit.
@@ -364,18 +399,18 @@ QueryResult QueryWorkspace::query(const MpcParameters& p, const QueryOptions& op
   if (!bad) {
     // theta = [r; c; uref], g = [gx; gu] (ParameterLayout::stack), checked as copied.
     const Index nr = L.N * L.nx;
-    double acc0 = 0.0, acc1 = 0.0;
+    FiniteAcc acc;
     double* th = theta_.data();
     const double* k = limit_scale_;
-    copy_finite(p.r.data(), th, nr, k[0], acc0, acc1);
-    copy_finite(p.c.data(), th + nr, L.nx, k[1], acc0, acc1);
-    copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, k[2], acc0, acc1);
-    copy_finite(p.gx.data(), g_.data(), L.mx, k[3], acc0, acc1);
+    copy_finite(p.r.data(), th, nr, k[0], acc);
+    copy_finite(p.c.data(), th + nr, L.nx, k[1], acc);
+    copy_finite(p.uref.data(), th + nr + L.nx, L.N * L.nu, k[2], acc);
+    copy_finite(p.gx.data(), g_.data(), L.mx, k[3], acc);
     // Run-time input bounds may only tighten the nominal ones (robust margins do): a looser
     // one would let a command leave the vehicle's input box, so it is replaced and counted.
     const double looser =
-        copy_tightened(p.gu.data(), gu_nominal_.data(), g_.data() + L.mx, L.mu, k[4], acc0, acc1);
-    if (!(acc0 + acc1 == 0.0)) {
+        copy_tightened(p.gu.data(), gu_nominal_.data(), g_.data() + L.mx, L.mu, k[4], acc);
+    if (!acc.finite()) {
       bad = db.mpc().check_parameters(p);
       if (!bad) bad = beyond_limits(db.data().limits, p);
     }

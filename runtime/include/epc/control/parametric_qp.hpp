@@ -125,7 +125,8 @@ class ParametricQp {
   std::vector<int> gtheta_cols_;  // columns of theta_b that Gtheta reads
   Mat Gtheta_nz_;                 // m x |gtheta_cols_|
 
-  static constexpr int kPanel = 12;  // 6 SSE2 accumulators
+  static constexpr int kPanel = 12;      // 6 SSE2 accumulators
+  static constexpr int kSweepChunk = 8;  // entries of the primal sweep between verdicts
   void build_lazy_structure();
   void pack_k();
   double bound_at(int i, const double* theta, const double* g) const {
@@ -173,6 +174,15 @@ class ParametricQp {
   bool sweep_single_ = false;
   std::vector<int> sweep_base1_, sweep_col0_;
   std::vector<double> sweep_val0_;
+  // The single-term sweep in segments of consecutive entries of one kind, none across a chunk
+  // boundary: kFree (no base: 0 + t), kChain (the base is the entry before: its sum stays in a
+  // register instead of a store and a reload), kGeneral (any other base, read from y).
+  enum SegmentKind : int { kFree = 0, kChain = 1, kGeneral = 2 };
+  struct SweepSegment {
+    int begin, end, kind;
+    bool chunk_end;  // the last segment of its chunk: the verdict is looked at after it
+  };
+  std::vector<SweepSegment> sweep_segments_;
 };
 
 /// Tolerances of the parametric KKT check. A row outside the active set is accepted
@@ -197,7 +207,7 @@ struct LawWorkspace {
   Vec gamma;    ///< m
   Vec s;        ///< m
   Vec v;        ///< m, Gamma U - gamma of the last E-form or uncached check
-  Vec y;        ///< m + 1: 0, then the row products Gamma_i U of the last primal sweep (by sweep entry)
+  Vec y;  ///< m + 1: 0, then the row products Gamma_i U of the last primal sweep (by sweep entry)
   Vec bounds;   ///< 2m, gamma by sweep slot (ParametricQp::unconstrained_optimum, gather)
   Vec held;     ///< n, bounds of the active rows while primal_feasible() masks them
   Vec lambda;   ///< up to n active multipliers
