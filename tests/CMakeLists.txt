@@ -75,6 +75,14 @@ endforeach()
 
 add_subdirectory(integration)
 add_subdirectory(adversarial)
+# The include layering of docs/architecture.md over compiler/ and runtime/: fails on an include
+# from a lower layer to a higher one (tests/architecture/check_layers.py). Sources only, so in
+# every configuration.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Architecture.IncludeLayers
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py
+    ${PROJECT_SOURCE_DIR})
+set_tests_properties(Architecture.IncludeLayers PROPERTIES LABELS architecture TIMEOUT 60)
 if(TARGET epc_compiler)
   add_subdirectory(export)
 endif()

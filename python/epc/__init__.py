@@ -12,6 +12,7 @@
     flight = epc.simulate("datasets/configs/default.yaml", database=db)
     rep = epc.report("outer.h5", "datasets/evaluation/heldout.yaml")  # epc report's replay
     epc.validate("outer.h5")                   # `epc validate --json` as a dict
+    epc.build("datasets/configs/ci_small.yaml", "db.h5")  # `epc build`, the same bytes
 
 A parameter vector stacks the MPC parameters of one tick as [r, c, uref, gx, gu]
 (Database.parameter_slices); docs/python.md describes every call.
@@ -28,9 +29,11 @@ from ._core import (
     Reference,
     Table,
     Workspace,
+    build,
     experiment,
     explore,
     load,
+    merge,
     report,
     simulate,
     validate,
@@ -46,9 +49,11 @@ __all__ = [
     "Reference",
     "Table",
     "Workspace",
+    "build",
     "experiment",
     "explore",
     "load",
+    "merge",
     "report",
     "simulate",
     "validate",

@@ -11,9 +11,11 @@ from ._core import Reference as Reference
 from ._core import QueryStatus as QueryStatus
 from ._core import Table as Table
 from ._core import Workspace as Workspace
+from ._core import build as build
 from ._core import experiment as experiment
 from ._core import explore as explore
 from ._core import load as load
+from ._core import merge as merge
 from ._core import report as report
 from ._core import simulate as simulate
 from ._core import validate as validate

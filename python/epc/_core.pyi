@@ -1,7 +1,7 @@
 """Type stubs of the extension epc._core (python/src/module.cpp)."""
 import enum
 import os
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -236,9 +236,25 @@ def simulate(
     reference: Union[None, PathLike, Reference] = None,
 ) -> Dict[str, Any]: ...
 def experiment(file: PathLike, databases: Dict[str, str] = ...) -> Dict[str, Any]: ...
+def build(
+    config: PathLike,
+    output: PathLike,
+    threads: int = 0,
+    seed: int = 0,
+    shard: str = "0/1",
+    name: str = "",
+    references: Sequence[PathLike] = ...,
+    grow_from: Optional[PathLike] = None,
+    resume: bool = False,
+    checkpoint: Optional[PathLike] = None,
+    evaluate: bool = True,
+) -> Dict[str, Any]: ...
 def explore(
     config: PathLike, seed: int = 0, threads: int = 1, output: Optional[PathLike] = None
 ) -> Database: ...
+def merge(
+    inputs: Sequence[PathLike], output: PathLike, max_per_table: int = 0
+) -> Dict[str, Any]: ...
 def report(
     artifact: PathLike,
     eval: PathLike,

@@ -22,19 +22,22 @@
 #include <utility>
 #include <vector>
 
+#include "epc/compiler/actuators.hpp"
+#include "epc/compiler/build/build.hpp"
+#include "epc/compiler/build/merge.hpp"
 #include "epc/compiler/config_error.hpp"
 #include "epc/compiler/experiment/experiment.hpp"
 #include "epc/compiler/explore/build_config.hpp"
+#include "epc/compiler/explore/cascaded_plants.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/explore/flight.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/compiler/explore/tick_parameters.hpp"
-#include "epc/compiler/report/cascaded_plants.hpp"
+#include "epc/compiler/random_stream.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/compiler/report/markov_json.hpp"
 #include "epc/compiler/report/miss_summary.hpp"
-#include "epc/compiler/report/replay.hpp"
-#include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/compiler/validate/artifact.hpp"
 #include "epc/compiler/validate/inspect.hpp"
@@ -677,6 +680,86 @@ std::shared_ptr<Database> explore(const std::string& config, std::uint64_t seed,
   std::unique_ptr<Database> db = Database::create(std::move(data), &error);
   if (!db) throw Error(config + ": " + error);
   return db;
+}
+
+// ---- builds ---------------------------------------------------------------------------
+
+py::dict size_point_dict(const compiler::SizePoint& p) {
+  py::dict d;
+  d["per_table"] = p.per_table;
+  d["controllers"] = p.controllers;
+  d["bytes"] = p.bytes;
+  d["coverage"] = p.coverage();
+  return d;
+}
+
+/// `epc build` through compiler::build_databases(), the call the CLI makes: the same artifact
+/// bytes, the same errors (the CLI's message after its "epc build: ").
+py::dict build(compiler::BuildOptions o) {
+  compiler::BuildResult r;
+  {
+    py::gil_scoped_release release;
+    r = compiler::build_databases(o);
+  }
+  if (r.exit_code != 0) throw Error(r.error);
+  py::dict d;
+  d["output"] = r.output;
+  d["name"] = r.database.name;
+  d["stop_reason"] = r.stop_reason;
+  py::list controllers;
+  for (const ControllerTableData& t : r.database.tables) controllers.append(t.entries());
+  d["controllers"] = controllers;
+  d["trajectories"] = r.figures.trajectories;
+  d["ticks"] = r.figures.ticks;
+  d["explore_seconds"] = r.figures.explore_seconds;
+  d["refine_seconds"] = r.figures.refine_seconds;
+  d["total_seconds"] = r.figures.total_seconds;
+  d["threads"] = r.figures.threads;
+  py::dict statistics;
+  for (const auto& s : r.databases.front().statistics) statistics[py::str(s.first)] = s.second;
+  d["statistics"] = statistics;
+  d["inner"] = r.has_inner ? py::object(py::str(r.inner.database.name)) : py::object(py::none());
+  d["evaluated"] = r.evaluated;
+  if (r.evaluated) {
+    py::dict e;
+    e["file"] = r.evaluation_file;
+    e["coverage"] = r.evaluation.coverage();
+    e["coverage_ci"] = py::make_tuple(r.interval.low, r.interval.high);
+    e["trajectories"] = r.interval.trajectories;
+    e["queries"] = r.evaluation.queries;
+    e["hits"] = r.evaluation.hits;
+    e["fallbacks"] = r.evaluation.fallbacks;
+    e["set"] = r.evaluation_set;
+    e["shared"] = r.shared;
+    py::list curve;
+    for (const compiler::SizePoint& p : r.size_curve) curve.append(size_point_dict(p));
+    e["size_curve"] = curve;
+    d["evaluation"] = e;
+  } else {
+    d["evaluation"] = py::none();
+  }
+  return d;
+}
+
+/// `epc merge` through compiler::merge_databases(), the call the CLI makes.
+py::dict merge(const compiler::MergeOptions& o) {
+  compiler::MergeResult r;
+  {
+    py::gil_scoped_release release;
+    r = compiler::merge_databases(o);
+  }
+  if (r.exit_code != 0) throw Error(r.error);
+  py::dict d;
+  d["output"] = o.output;
+  d["inputs"] = r.inputs;
+  py::dict controllers;
+  for (const DatabaseData& db : r.databases) {
+    long n = 0;
+    for (const ControllerTableData& t : db.tables) n += static_cast<long>(t.entries());
+    controllers[py::str(db.name)] = n;
+  }
+  d["controllers"] = controllers;
+  return d;
 }
 
 // ---- reports --------------------------------------------------------------------------
@@ -1489,6 +1572,62 @@ PYBIND11_MODULE(_core, m) {
       "CLI's epc build puts those together); for a config without refinement, max_bytes and\n"
       "inner problem the tables equal epc build's. Raises EpcError for a config that does not "
       "load.");
+
+  m.def(
+      "build",
+      [](const py::object& config, const py::object& output, int threads, std::uint64_t seed,
+         const std::string& shard, const std::string& name, const std::vector<py::object>& refs,
+         const py::object& grow, bool resume, const py::object& checkpoint, bool evaluate) {
+        if (threads < 0) throw py::value_error("threads: expected an integer >= 0");
+        compiler::BuildOptions o;
+        o.config = py::str(config).cast<std::string>();
+        o.output = py::str(output).cast<std::string>();
+        o.threads = threads;
+        o.seed = seed;
+        o.shard = shard;
+        o.name = name;
+        for (const py::object& f : refs) o.references.push_back(py::str(f).cast<std::string>());
+        if (!grow.is_none()) o.from = py::str(grow).cast<std::string>();
+        o.resume = resume;
+        if (!checkpoint.is_none()) o.checkpoint = py::str(checkpoint).cast<std::string>();
+        o.evaluate = evaluate;
+        return build(std::move(o));
+      },
+      py::arg("config"), py::arg("output"), py::arg("threads") = 0, py::arg("seed") = 0,
+      py::arg("shard") = "0/1", py::arg("name") = "",
+      py::arg("references") = std::vector<py::object>{}, py::arg("grow_from") = py::none(),
+      py::arg("resume") = false, py::arg("checkpoint") = py::none(), py::arg("evaluate") = true,
+      "`epc build CONFIG -o OUTPUT [--threads T] [--seed S] [--shard I/N] [--name N]\n"
+      "[--add-references F ...] [--from A] [--resume] [--checkpoint C] [--no-evaluation]`\n"
+      "through epc::compiler::build_databases(), the call the CLI makes: exploration (with\n"
+      "checkpoints), refinement, byte budget, a cascaded build's inner loop, the artifact, the\n"
+      "held-out evaluation and its size curve. The artifact has the bytes `epc build` writes for\n"
+      "the same arguments (created_utc from SOURCE_DATE_EPOCH when set; threads 0: every core).\n"
+      "Returns a dict: output, name, stop_reason, controllers (per table), trajectories, ticks,\n"
+      "explore_seconds, refine_seconds, total_seconds, threads, statistics (the outer\n"
+      "database's, as written), inner (the inner database's name or None), evaluated and\n"
+      "evaluation (file, coverage, coverage_ci, trajectories, queries, hits, fallbacks, set,\n"
+      "shared, size_curve; None without evaluation). Raises EpcError with the CLI's message\n"
+      "(after its 'epc build: ' or 'epc: ') for input it refuses. Runs without the GIL; it is\n"
+      "not interrupted by Ctrl-C (an interrupted CLI build resumes with resume=True).");
+
+  m.def(
+      "merge",
+      [](const std::vector<py::object>& inputs, const py::object& output, int max_per_table) {
+        if (max_per_table < 0) throw py::value_error("max_per_table: expected an integer >= 0");
+        compiler::MergeOptions o;
+        for (const py::object& f : inputs) o.inputs.push_back(py::str(f).cast<std::string>());
+        o.output = py::str(output).cast<std::string>();
+        o.max_per_table = max_per_table;
+        return merge(o);
+      },
+      py::arg("inputs"), py::arg("output"), py::arg("max_per_table") = 0,
+      "`epc merge INPUTS... -o OUTPUT [--max-per-table K]` through\n"
+      "epc::compiler::merge_databases(), the call the CLI makes: the union of databases of the\n"
+      "same problem (matched by name), entries deduplicated by active set, visits and Phi\n"
+      "summed, Omega and the cold order recomputed; the artifact has `epc merge`'s bytes.\n"
+      "Returns a dict: output, inputs, controllers (per database name). Raises EpcError with\n"
+      "the CLI's message (after its 'epc merge: ') for inputs that cannot be merged.");
 
   m.def(
       "report",

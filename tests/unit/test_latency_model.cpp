@@ -9,7 +9,7 @@
 #include <memory>
 
 #include "epc/compiler/explore/plant.hpp"
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/db/builder.hpp"
 #include "support/flights.hpp"
 

@@ -1,4 +1,4 @@
-// Miss explanations of `epc report` (compiler/include/epc/compiler/report/miss_analysis.hpp):
+// Miss explanations of `epc report` (compiler/include/epc/compiler/explore/miss_analysis.hpp):
 // the nearest stored controller of a block that missed, its failed rows and their names,
 // checked against cases where the failing row is known, against the runtime's own law
 // (CompactLaw) and the dense QP matrices, against the query's verdicts on a flight, and the
@@ -11,10 +11,10 @@
 #include <set>
 
 #include "epc/compiler/closed_loop.hpp"
-#include "epc/compiler/report/cascaded_plants.hpp"
-#include "epc/compiler/report/miss_analysis.hpp"
+#include "epc/compiler/explore/cascaded_plants.hpp"
+#include "epc/compiler/explore/miss_analysis.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/compiler/report/miss_summary.hpp"
-#include "epc/compiler/report/replay.hpp"
 #include "epc/control/affine_law.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/db/query.hpp"

@@ -13,8 +13,8 @@
 
 #include <Eigen/Geometry>
 
+#include "epc/compiler/actuators.hpp"
 #include "epc/compiler/config.hpp"
-#include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/sim/mixer.hpp"
 #include "epc/compiler/sim/noise.hpp"
 #include "epc/compiler/sim/simulator.hpp"

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "epc/compiler/json.hpp"
 #include "epc/compiler/validate/inspect.hpp"
-#include "epc/compiler/validate/json.hpp"
 #include "epc/io/artifact.hpp"
 
 namespace epc::cli {

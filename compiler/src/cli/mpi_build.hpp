@@ -15,9 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "epc/compiler/explore/evaluate.hpp"
-#include "epc/compiler/explore/exploration.hpp"
-#include "epc/compiler/explore/refinement.hpp"
+#include "epc/compiler/build/build.hpp"
 
 namespace epc::cli {
 
@@ -28,32 +26,33 @@ bool launched_as_ranks();
 /// Whether this program was built with MPI (EPC_WITH_MPI).
 bool built_with_mpi();
 
-/// The replay sets of a cluster build, the same on every rank (ReplaySet).
-enum ReplaySetId : int { kValidationSet = 0, kEvaluationSet = 1 };
+using compiler::ReplaySetId;
 
 /// The job's communicator for the duration of a build: MPI_Init on construction,
-/// MPI_Finalize on destruction. Only with built_with_mpi().
-class RankSession {
+/// MPI_Finalize on destruction. Only with built_with_mpi(). compiler::build_databases() uses
+/// it through compiler::BuildRanks.
+class RankSession : public compiler::BuildRanks {
  public:
   RankSession();
-  ~RankSession();
+  ~RankSession() override;
   RankSession(const RankSession&) = delete;
   RankSession& operator=(const RankSession&) = delete;
-  int rank() const { return rank_; }
-  int size() const { return size_; }
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
 
   /// Rank 0: a batch flier that spreads each batch over ranks 1..size-1, `chunk` items at a
   /// time per request. Per-rank figures accumulate in busy_seconds / bytes.
   /// A rank that fails (interrupted, or its results do not decode) sets `cancel`: the build
   /// then stops as on a signal.
-  compiler::BatchFlier coordinator(const DatabaseData& base, int chunk, std::atomic<bool>* cancel);
+  compiler::BatchFlier coordinator(const DatabaseData& base, int chunk,
+                                   std::atomic<bool>* cancel) override;
   /// Rank 0: the same for the refinement's restart flights.
   compiler::RestartBatchFlier restart_coordinator(const DatabaseData& base, int chunk,
-                                                  std::atomic<bool>* cancel);
+                                                  std::atomic<bool>* cancel) override;
   /// Rank 0: replays of the set `set` (of `count` trajectories) under the database given to
   /// each call, spread over the ranks `chunk` trajectories at a time.
   compiler::RemoteReplay replay_coordinator(ReplaySetId set, int count, int chunk,
-                                            std::atomic<bool>* cancel);
+                                            std::atomic<bool>* cancel) override;
   /// Rank 0: tells every other rank that the build is over.
   void release_workers();
   /// Rank 0, once the build stops early (a signal, a failed rank): asks every other rank to
@@ -61,13 +60,16 @@ class RankSession {
   /// ranks, naming them ("rank 2 of 3 stopped answering: ...", "rank 1 of 3 was
   /// interrupted"), or "" when every rank answered and none failed; with `signalled_here`
   /// (a signal reached rank 0 too: the whole job's) only ranks that did not answer count.
-  std::string account_for_ranks(bool signalled_here, double grace_s = 0.5);
+  std::string account_for_ranks(bool signalled_here, double grace_s);
+  std::string account_for_ranks(bool signalled_here) override {
+    return account_for_ranks(signalled_here, 0.5);
+  }
   /// Ranks 1..size-1: fly what rank 0 sends (trajectories of `ex`, restart flights of
   /// `restarts` when the build refines, replays of `sets[id]` where given) until it releases
   /// them, on `threads` threads.
   int serve(const compiler::Exploration& ex, const compiler::RestartFlier* restarts,
             const std::vector<const compiler::ReplaySet*>& sets, const DatabaseData& base,
-            int threads, const std::atomic<bool>* cancel);
+            int threads, const std::atomic<bool>* cancel) override;
 
   /// Per rank (index = rank): seconds spent flying and bytes of experience and replay figures
   /// sent, as rank 0 saw them (rank 0 itself flies nothing).

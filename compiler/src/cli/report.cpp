@@ -13,12 +13,13 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "epc/compiler/actuators.hpp"
 #include "epc/compiler/explore/build_config.hpp"
-#include "epc/compiler/report/cascaded_plants.hpp"
+#include "epc/compiler/explore/cascaded_plants.hpp"
+#include "epc/compiler/explore/replay.hpp"
+#include "epc/compiler/random_stream.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/compiler/report/miss_summary.hpp"
-#include "epc/compiler/report/replay.hpp"
-#include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/db/builder.hpp"
 #include "epc/db/problem_hash.hpp"

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "epc/compiler/report/cascaded_plants.hpp"
+#include "epc/compiler/explore/cascaded_plants.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/db/database.hpp"
 

@@ -4,21 +4,14 @@
 #include <string>
 #include <vector>
 
+#include "epc/compiler/build/build.hpp"
 #include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/table_budget.hpp"
 #include "epc/db/database_data.hpp"
 
 namespace epc::cli {
 
-struct BuildFigures {
-  int trajectories = 0;  ///< flown by this process (not counting a resumed part)
-  long ticks = 0;
-  double explore_seconds = 0, total_seconds = 0;
-  int threads = 1;
-  double refine_seconds = 0;  ///< 0: no refinement
-  std::string from;           ///< the artifact grown (--from), or empty
-  std::string validation;     ///< the refinement's validation set, or empty
-};
+using compiler::BuildFigures;
 
 void print_build_summary(std::FILE* out, const std::string& artifact, const DatabaseData& data,
                          const std::string& stop_reason, const BuildFigures& figures);

@@ -9,8 +9,8 @@
 #include <string>
 
 #include "commands.hpp"
+#include "epc/compiler/json.hpp"
 #include "epc/compiler/validate/artifact.hpp"
-#include "epc/compiler/validate/json.hpp"
 #include "options.hpp"
 
 namespace epc::cli {

@@ -1,13 +1,13 @@
 #include "epc/compiler/control/attitude_mpc.hpp"
 
-#include "epc/compiler/explore/flight.hpp"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 #include <utility>
+
+#include "epc/compiler/control/fallback_database.hpp"
 
 namespace epc::compiler {
 namespace {

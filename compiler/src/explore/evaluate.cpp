@@ -6,7 +6,7 @@
 #include <string>
 
 #include "epc/compiler/closed_loop.hpp"
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/compiler/trajectory_family.hpp"
 
 namespace epc::compiler {

@@ -11,26 +11,6 @@
 
 namespace epc::compiler {
 
-namespace {
-constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15ull;
-}  // namespace
-
-std::uint64_t mix_stream(std::uint64_t seed, std::uint64_t i) {
-  std::uint64_t z = seed + kGolden * (i + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-
-std::uint64_t stream_offset(std::uint64_t seed, std::uint64_t first) {
-  return seed + kGolden * first;  // modulo 2^64, as in mix_stream
-}
-
-double uniform01(std::uint64_t& state) {
-  state = mix_stream(state, 0);
-  return static_cast<double>(state >> 11) * 0x1.0p-53;
-}
-
 void initial_state(const Trajectory& traj, const FlightOptions& options, std::uint64_t stream,
                    Vec3& p, Vec3& v) {
   if (options.has_start) {
@@ -81,19 +61,6 @@ ExperienceFlier::ExperienceFlier(const DatabaseData& base)
   if (!solver_.setup(mpc_->H(), mpc_->Gamma()))
     throw std::invalid_argument("exploration: the condensed QP of the problem is not convex");
   empty_db_ = fallback_database(base_, "exploration");
-}
-
-std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std::string& who) {
-  DatabaseData empty = base;
-  empty.tables.clear();
-  {
-    DatabaseBuilder b(empty);
-    empty = b.finish();
-  }
-  std::string error;
-  std::unique_ptr<Database> db = Database::create(std::move(empty), &error);
-  if (!db) throw std::invalid_argument(who + ": " + error);
-  return db;
 }
 
 FlightExperience ExperienceFlier::fly(const Trajectory& traj, Plant& plant,

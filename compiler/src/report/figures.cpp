@@ -141,18 +141,6 @@ ReportFigures figures_of(const std::vector<TrajectoryLog>& logs, const std::stri
   return a.finish(name);
 }
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  if (v == std::floor(v) && std::abs(v) < 1e15) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.0f", v);
-    return buf;
-  }
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 std::string to_json(const ReportFigures& f, int indent) {
   const std::string p = pad(indent + 2);
   std::ostringstream o;

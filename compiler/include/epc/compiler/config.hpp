@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "epc/compiler/actuators.hpp"
 #include "epc/compiler/config_error.hpp"
-#include "epc/compiler/sim/actuators.hpp"
 #include "epc/control/full_state_parameters.hpp"
 #include "epc/db/database_data.hpp"
 #include "epc/dynamics/model.hpp"

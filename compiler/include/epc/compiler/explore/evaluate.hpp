@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "epc/compiler/explore/exploration.hpp"
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/db/query.hpp"
 
 namespace epc::compiler {

@@ -12,8 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "epc/compiler/control/fallback_database.hpp"
 #include "epc/compiler/explore/plant.hpp"
 #include "epc/compiler/explore/tick_parameters.hpp"
+#include "epc/compiler/random_stream.hpp"
 #include "epc/compiler/trajectory.hpp"
 #include "epc/db/database.hpp"
 #include "epc/db/query.hpp"
@@ -105,20 +107,5 @@ class ExperienceFlier {
   DualActiveSetQp solver_;
   std::unique_ptr<Database> empty_db_;  // the fallback for ticks whose QP fails
 };
-
-/// A database of `base`'s problem with no controllers: its query is the runtime's
-/// soft-constrained fallback (eq. 2.36-2.37), which flies the ticks an exact QP could not
-/// solve. Throws std::invalid_argument, prefixed by `who`, when the problem does not load.
-/// Allocates.
-std::unique_ptr<Database> fallback_database(const DatabaseData& base, const std::string& who);
-
-/// splitmix64: the stream of the i-th flight from the build seed.
-std::uint64_t mix_stream(std::uint64_t seed, std::uint64_t i);
-/// The seed whose streams 0, 1, 2, ... are `seed`'s streams first, first + 1, ...:
-/// mix_stream(stream_offset(seed, first), k) == mix_stream(seed, first + k), so a slice of a
-/// set flies as it would within the whole set.
-std::uint64_t stream_offset(std::uint64_t seed, std::uint64_t first);
-/// Uniform in [0, 1) from a splitmix64 state (advances it). Bitwise reproducible.
-double uniform01(std::uint64_t& state);
 
 }  // namespace epc::compiler

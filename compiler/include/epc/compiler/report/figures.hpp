@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "epc/compiler/report/replay.hpp"
-#include "epc/compiler/validate/json.hpp"
+#include "epc/compiler/explore/replay.hpp"
+#include "epc/compiler/json.hpp"
 
 namespace epc::compiler {
 
@@ -48,9 +48,6 @@ constexpr double kViolationTolerance = 1e-6;
 ReportFigures figures_of(const TrajectoryLog& log);
 ReportFigures figures_of(const std::vector<TrajectoryLog>& logs, const std::string& name);
 
-/// A JSON number: integers exactly, others with 17 significant digits; NaN/Inf as null.
-/// (Strings: json_quote of validate/json.hpp.)
-std::string json_number(double v);
 /// The figures as a JSON object.
 std::string to_json(const ReportFigures& f, int indent);
 

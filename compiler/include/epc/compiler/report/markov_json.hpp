@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/replay.hpp"
 #include "epc/db/database.hpp"
 
 namespace epc::compiler {

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "epc/compiler/report/miss_analysis.hpp"
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/miss_analysis.hpp"
+#include "epc/compiler/explore/replay.hpp"
 
 namespace epc::compiler {
 

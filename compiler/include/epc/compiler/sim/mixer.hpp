@@ -1,7 +1,7 @@
 #pragma once
 // Control allocation: commanded wrench -> per-rotor thrusts within their limits -> realised
 // wrench.
-#include "epc/compiler/sim/actuators.hpp"
+#include "epc/compiler/actuators.hpp"
 
 namespace epc::compiler {
 

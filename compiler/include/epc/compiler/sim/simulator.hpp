@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "epc/compiler/actuators.hpp"
 #include "epc/compiler/config.hpp"
-#include "epc/compiler/sim/actuators.hpp"
 #include "epc/compiler/sim/attitude_controller.hpp"
 #include "epc/compiler/sim/estimate_uncertainty.hpp"
 #include "epc/compiler/sim/mixer.hpp"

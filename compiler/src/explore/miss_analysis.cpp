@@ -1,4 +1,4 @@
-#include "epc/compiler/report/miss_analysis.hpp"
+#include "epc/compiler/explore/miss_analysis.hpp"
 
 #include <algorithm>
 #include <cmath>

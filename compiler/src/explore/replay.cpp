@@ -1,4 +1,4 @@
-#include "epc/compiler/report/replay.hpp"
+#include "epc/compiler/explore/replay.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "epc/compiler/explore/exploration.hpp"
-#include "epc/compiler/report/miss_analysis.hpp"
+#include "epc/compiler/explore/miss_analysis.hpp"
 #include "epc/db/learning.hpp"
 #include "epc/db/query.hpp"
 

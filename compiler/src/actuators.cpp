@@ -1,4 +1,4 @@
-#include "epc/compiler/sim/actuators.hpp"
+#include "epc/compiler/actuators.hpp"
 
 #include <cmath>
 #include <sstream>

@@ -1,10 +1,22 @@
-// JsonWriter: numbers with enough digits to round-trip a double.
-#include "epc/compiler/validate/json.hpp"
+// JsonWriter and the literals it writes: numbers with enough digits to round-trip a double.
+#include "epc/compiler/json.hpp"
 
 #include <cmath>
 #include <cstdio>
 
 namespace epc::compiler {
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  if (v == std::floor(v) && std::abs(v) < 1e15) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
+  }
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
 
 std::string json_quote(const std::string& s) {
   std::string out = "\"";
@@ -87,9 +99,7 @@ JsonWriter& JsonWriter::value(const std::string& v) {
 JsonWriter& JsonWriter::value(double v) {
   if (!std::isfinite(v)) return null();
   separate();
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  out_ += buf;
+  out_ += json_number(v);
   return *this;
 }
 JsonWriter& JsonWriter::value(long long v) {

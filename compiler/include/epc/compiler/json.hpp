@@ -1,6 +1,9 @@
 #pragma once
-// A minimal streaming JSON writer for the machine-readable output of the CLI: commas and
-// nesting are tracked, strings escaped, non-finite numbers written as null. Allocates.
+// The compiler's one JSON writer, for every machine-readable output (epc validate --json,
+// epc inspect --json, report.json): JsonWriter streams a document with commas and nesting
+// tracked; json_quote and json_number are the literals it writes, for the report's writers
+// that lay their documents out by hand. Strings are escaped, non-finite numbers written as
+// null. Allocates.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,5 +40,9 @@ class JsonWriter {
 
 /// `s` as a JSON string literal, quotes included.
 std::string json_quote(const std::string& s);
+
+/// A JSON number: integers (|v| < 1e15) exactly, others with 17 significant digits (enough to
+/// round-trip a double); NaN and infinities as null.
+std::string json_number(double v);
 
 }  // namespace epc::compiler

@@ -1,4 +1,4 @@
-#include "epc/compiler/report/cascaded_plants.hpp"
+#include "epc/compiler/explore/cascaded_plants.hpp"
 
 #include <cstdio>
 #include <stdexcept>
