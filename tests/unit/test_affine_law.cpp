@@ -517,5 +517,31 @@ TEST(AffineLawBuild, ChecksAndCommandsDoNotAllocate) {
   EXPECT_GE(applied, 50);
 }
 
+// The stacked layout of parametric_qp.hpp, theta = [r; c; uref] and g = [gx; gu], written out by
+// hand for a small layout: stack() puts each member there and unstack() takes it back.
+TEST(ParameterLayout, UnstackIsTheInverseOfStack) {
+  const ParameterLayout l{2, 1, 3, 4, 2};  // nx, nu, N, mx, mu
+  MpcParameters p;
+  p.r = Vec::LinSpaced(6, 1.0, 6.0);
+  p.c = Vec::LinSpaced(2, 10.0, 11.0);
+  p.uref = Vec::LinSpaced(3, 20.0, 22.0);
+  p.gx = Vec::LinSpaced(4, 30.0, 33.0);
+  p.gu = Vec::LinSpaced(2, 40.0, 41.0);
+  Vec theta(l.theta_size()), g(l.bound_size());
+  l.stack(p, theta, g);
+  Vec expected_theta(11), expected_g(6);
+  expected_theta << 1, 2, 3, 4, 5, 6, 10, 11, 20, 21, 22;
+  expected_g << 30, 31, 32, 33, 40, 41;
+  EXPECT_EQ(theta, expected_theta);
+  EXPECT_EQ(g, expected_g);
+  MpcParameters q;
+  l.unstack(expected_theta, expected_g, q);
+  EXPECT_EQ(q.r, p.r);
+  EXPECT_EQ(q.c, p.c);
+  EXPECT_EQ(q.uref, p.uref);
+  EXPECT_EQ(q.gx, p.gx);
+  EXPECT_EQ(q.gu, p.gu);
+}
+
 }  // namespace
 }  // namespace epc

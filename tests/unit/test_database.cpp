@@ -30,19 +30,9 @@ using test::start;
 
 // Training flights: a circle and a back-and-forth line along +x.
 DatabaseData trained(int N = 10) {
-  DatabaseBuilder builder(base_data(N));
-  const MpcProblem& p = builder.finish().problem;
-  const CircleTrajectory circle(2.0, 2.0, 1.0, 20.0);
-  const BackAndForthLine line(Vec3(0, 0, 1), Vec3(4, 0, 0), 1.5, 20.0);
-  for (const auto& run :
-       {fly(p, circle, start(2, 0, 1), 1500), fly(p, line, start(0, 0, 1), 1500)}) {
-    builder.break_chain();
-    for (std::size_t k = 0; k < run.parameters.size(); ++k) {
-      const auto& a = run.active_sets[k];
-      builder.observe(run.parameters[k], IndexSpan{a.data(), static_cast<int>(a.size())});
-    }
-  }
-  return builder.finish();
+  test::CircleAndLine f;
+  f.N = N;
+  return test::circle_and_line_database(f);
 }
 
 struct Fixture {

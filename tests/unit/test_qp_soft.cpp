@@ -18,35 +18,17 @@
 #include "epc/qp/dual_active_set.hpp"
 #include "epc/qp/soft_qp.hpp"
 #include "support/alloc_counter.hpp"
+#include "support/problems.hpp"
 
 namespace epc {
 namespace {
 
 using Rng = std::mt19937;
 
-Mat randn(Rng& rng, int rows, int cols) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  Mat a(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) a(i, j) = nd(rng);
-  return a;
-}
-
-double uniform(Rng& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
-}
-
-int uniform_int(Rng& rng, int lo, int hi) {
-  return std::uniform_int_distribution<int>(lo, hi)(rng);
-}
-
-Mat random_spd(Rng& rng, int n, double cond) {
-  const Mat q = Eigen::HouseholderQR<Mat>(randn(rng, n, n)).householderQ();
-  Vec eig(n);
-  for (int i = 0; i < n; ++i) eig[i] = std::pow(cond, uniform(rng, 0.0, 1.0));
-  Mat h = q * eig.asDiagonal() * q.transpose();
-  return 0.5 * (h + h.transpose());
-}
+using test::randn;
+using test::random_spd;
+using test::uniform;
+using test::uniform_int;
 
 double rel_diff(double a, double b) {
   return std::abs(a - b) / std::max(1.0, std::abs(b));

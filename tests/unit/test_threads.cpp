@@ -34,19 +34,8 @@ using test::start;
 
 // Trained on a circle and a line along x (as the database tests do).
 std::unique_ptr<Database> trained_database() {
-  DatabaseBuilder builder(base_data());
-  const MpcProblem p = builder.finish().problem;
-  for (const auto& run :
-       {fly(p, CircleTrajectory(2.0, 2.0, 1.0, 20.0), start(2, 0, 1), 1500),
-        fly(p, BackAndForthLine(Vec3(0, 0, 1), Vec3(4, 0, 0), 1.5, 20.0), start(0, 0, 1), 1500)}) {
-    builder.break_chain();
-    for (std::size_t k = 0; k < run.parameters.size(); ++k) {
-      const auto& a = run.active_sets[k];
-      builder.observe(run.parameters[k], IndexSpan{a.data(), static_cast<int>(a.size())});
-    }
-  }
   std::string err;
-  auto db = Database::create(builder.finish(), &err);
+  auto db = Database::create(test::circle_and_line_database(), &err);
   EXPECT_TRUE(db) << err;
   return db;
 }

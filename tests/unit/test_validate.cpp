@@ -36,19 +36,14 @@ namespace names = compiler::check_name;
 
 // Closed-loop flights under the exact MPC at a short horizon: a circle and a line.
 DatabaseData small_database() {
-  DatabaseBuilder builder(test::base_data(6));
-  const MpcProblem p = builder.finish().problem;
-  const compiler::CircleTrajectory circle(1.5, 2.0, 1.0, 6.0);
-  const compiler::BackAndForthLine line(Vec3(0, 0, 1), Vec3(3, 0, 0), 1.2, 6.0);
-  for (const auto& run : {test::fly(p, circle, test::start(1.5, 0, 1), 500),
-                          test::fly(p, line, test::start(0, 0, 1), 500)}) {
-    builder.break_chain();
-    for (std::size_t k = 0; k < run.parameters.size(); ++k) {
-      const auto& a = run.active_sets[k];
-      builder.observe(run.parameters[k], IndexSpan{a.data(), static_cast<int>(a.size())});
-    }
-  }
-  DatabaseData d = builder.finish();
+  test::CircleAndLine f;
+  f.N = 6;
+  f.radius = 1.5;
+  f.line_length = 3.0;
+  f.segment_time = 1.2;
+  f.duration = 6.0;
+  f.steps = 500;
+  DatabaseData d = test::circle_and_line_database(f);
   d.name = "outer_loop";
   return d;
 }

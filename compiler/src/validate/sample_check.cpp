@@ -14,21 +14,6 @@
 #include "validate/checks.hpp"
 
 namespace epc::compiler::detail {
-namespace {
-
-MpcParameters unstack(const ParameterLayout& l, const Vec& theta, const Vec& g) {
-  MpcParameters p;
-  const int nr = l.N * l.nx, nuu = l.N * l.nu;
-  p.r = theta.head(nr);
-  p.c = theta.segment(nr, l.nx);
-  p.uref = theta.segment(nr + l.nx, nuu);
-  p.gx = g.head(l.mx);
-  p.gu = g.segment(l.mx, l.mu);
-  return p;
-}
-
-}  // namespace
-
 void check_samples(const Database& db, const ValidateOptions& options, std::uint64_t seed,
                    Tally& tally, long& hits, long& fallbacks) {
   const ParameterLayout& l = db.layout();
@@ -64,7 +49,8 @@ void check_samples(const Database& db, const ValidateOptions& options, std::uint
     const double floor = 1e-3 * std::max(theta.cwiseAbs().maxCoeff(), 1e-3);
     for (Index i = 0; i < theta.size(); ++i)
       theta(i) += options.perturbation * std::max(std::abs(theta(i)), floor) * normal(rng);
-    const MpcParameters p = unstack(l, theta, g);
+    MpcParameters p;
+    l.unstack(theta, g, p);
 
     ws.reset();  // every sample on its own: the answer must not depend on the sample order
     const QueryResult q = ws.query(p, qo, u0);

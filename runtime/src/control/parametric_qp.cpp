@@ -18,6 +18,15 @@ void ParameterLayout::stack(const MpcParameters& p, VecRef theta, VecRef g) cons
   g.segment(mx, mu) = p.gu;
 }
 
+void ParameterLayout::unstack(ConstVecRef theta, ConstVecRef g, MpcParameters& p) const {
+  const int nr = N * nx, nuu = N * nu;
+  p.r = theta.head(nr);
+  p.c = theta.segment(nr, nx);
+  p.uref = theta.segment(nr + nx, nuu);
+  p.gx = g.head(mx);
+  p.gu = g.segment(mx, mu);
+}
+
 ParametricQp::ParametricQp(const CondensedMpc& mpc) {
   vars_.resize(static_cast<std::size_t>(mpc.n()));
   rows_.resize(static_cast<std::size_t>(mpc.m()));

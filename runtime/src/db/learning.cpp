@@ -17,16 +17,6 @@ std::uint64_t elapsed_ns(std::chrono::steady_clock::time_point since) {
           .count());
 }
 
-// Inverse of ParameterLayout::stack.
-void unstack(const ParameterLayout& L, const Vec& theta, const Vec& g, MpcParameters& p) {
-  const int nr = L.N * L.nx, nuu = L.N * L.nu;
-  p.r = theta.head(nr);
-  p.c = theta.segment(nr, L.nx);
-  p.uref = theta.segment(nr + L.nx, nuu);
-  p.gx = g.head(L.mx);
-  p.gu = g.segment(L.mx, L.mu);
-}
-
 }  // namespace
 
 LearningController::MissRecord LearningController::miss_prototype(std::size_t blocks,
@@ -322,7 +312,7 @@ bool LearningController::fold_misses(Worker& w) {
     if (!popped) break;
     any = true;
     const auto t0 = std::chrono::steady_clock::now();
-    unstack(L, m.theta, m.g, w.params);
+    L.unstack(m.theta, m.g, w.params);
     w.builder.mpc().linear_term(w.params, w.h);
     w.builder.mpc().bounds(w.params, w.gamma);
     const IndexSpan warm = options_.warm_start

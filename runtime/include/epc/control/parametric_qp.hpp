@@ -50,6 +50,9 @@ struct ParameterLayout {
   int bound_size() const { return mx + mu; }
   /// Writes theta (theta_size) and g (bound_size). Does not allocate.
   void stack(const MpcParameters& p, VecRef theta, VecRef g) const;
+  /// The inverse of stack(): r, c, uref from theta and gx, gu from g. Allocates only where a
+  /// member of `p` is not already of its size.
+  void unstack(ConstVecRef theta, ConstVecRef g, MpcParameters& p) const;
 };
 
 class ParametricQp {
