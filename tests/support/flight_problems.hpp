@@ -10,6 +10,8 @@
 #include "epc/db/builder.hpp"
 #include "epc/db/database.hpp"
 #include "epc/db/database_data.hpp"
+#include "epc/dynamics/discretize.hpp"
+#include "epc/dynamics/full_state.hpp"
 #include "epc/flight/mpc_controller.hpp"
 #include "epc/flight/trajectory_manager.hpp"
 
@@ -82,6 +84,31 @@ inline std::unique_ptr<Database> grown_database(int flights, unsigned seed, doub
   std::unique_ptr<Database> db = Database::create(builder.finish(), &error);
   if (!db) throw std::runtime_error(error);
   return db;
+}
+
+/// The full-state MPC of datasets/problems/full_state.yaml with a shorter horizon (N = 8 at
+/// dt = 0.025 s): the rigid body linearized about hover at yaw 0, input [F tau] absolute, the
+/// thrust and torque box and the tilt bounds; the default vehicle.
+inline DatabaseData full_state_data() {
+  DatabaseData d;
+  d.name = "full_state";
+  d.model = "full_state";
+  const FullStateModel model(d.vehicle);
+  const DiscreteAffineModel m = discretize(model, Vec::Zero(12), model.hover_input(), 0.025);
+  MpcProblem p = MpcProblem::create(m.A, m.B, 8, 0.025);
+  Vec q(12), r(4), lo(4), hi(4);
+  q << 10, 10, 10, 1, 1, 1, 0.5, 0.5, 2, 0.05, 0.05, 0.2;
+  r << 0.01, 0.5, 0.5, 2;
+  lo << 5.0, -4.0, -4.0, -0.3;
+  hi << 60.0, 4.0, 4.0, 0.3;
+  p.set_weights(q.asDiagonal().toDenseMatrix(), r.asDiagonal().toDenseMatrix());
+  for (int i = 0; i < 4; ++i) p.add_input_box(i, lo(i), hi(i));
+  p.add_state_box(6, -1.3, 1.3);
+  p.add_state_box(7, -1.3, 1.3);
+  d.problem = p;
+  d.fallback.horizon = 4;
+  DatabaseBuilder b(d);
+  return b.finish();
 }
 
 }  // namespace epc::test

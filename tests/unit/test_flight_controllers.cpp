@@ -248,6 +248,67 @@ TEST(FlightControllers, NoControllerAllocatesInATick) {
   EXPECT_GT(epc.counters().fallback, 0);
 }
 
+// The full-state loop (section 2.6.1) through the same controllers: at hover on a hold the
+// command is the hover wrench [m g 0 0 0]; off hover, with state feedforward along the last
+// plan, EPC grown from the exact MPC's ticks answers as the exact MPC; neither allocates in a
+// tick.
+TEST(FlightControllers, FullStateControllersHoverAnswerAsTheExactMpcAndDoNotAllocate) {
+  const DatabaseData d = test::full_state_data();
+  MpcController mpc(d, FeedforwardSwitch{});
+  ASSERT_EQ(mpc.state_size(), 12);
+  ASSERT_EQ(mpc.input_size(), 4);
+  TrajectoryManager ref(8, ConnectorLimits{});
+  ref.reset(0.0, Vec3(0.0, 0.0, 1.0), 0.0);
+  Vec x = Vec::Zero(12), u(4), hover(4);
+  x(2) = 1.0;
+  hover << d.vehicle.mass * d.vehicle.gravity, 0, 0, 0;
+  ASSERT_EQ(mpc.command(x, ref, 0.0, u).outcome, TickOutcome::kOptimal);
+  EXPECT_LT((u - hover).cwiseAbs().maxCoeff(), 1e-9);
+  // Seeded states about a step of the reference: the exact MPC's active sets grow a database.
+  ref.push_step(0.0, Vec3(0.5, -0.3, 1.2), 0.3, 0.0);
+  std::mt19937 rng(21);
+  std::normal_distribution<double> n(0.0, 0.05);
+  std::vector<Vec> states;
+  for (int k = 0; k < 60; ++k) {
+    Vec s = Vec::Zero(12);
+    for (int i = 0; i < 12; ++i) s(i) = n(rng);
+    s(2) += 1.0;
+    states.push_back(s);
+  }
+  DatabaseBuilder builder(d);
+  MpcController grow(d, FeedforwardSwitch{});
+  for (int k = 0; k < 60; ++k) {
+    ASSERT_EQ(grow.command(states[static_cast<std::size_t>(k)], ref, 0.025 * k, u).outcome,
+              TickOutcome::kOptimal);
+    builder.observe(grow.parameters(), grow.active_set());
+  }
+  std::string error;
+  const std::unique_ptr<Database> db = Database::create(builder.finish(), &error);
+  ASSERT_TRUE(db) << error;
+  EpcController epc(*db, FeedforwardSwitch{});
+  MpcController exact(d, FeedforwardSwitch{});
+  Vec u_exact(4);
+  int compared = 0;
+  for (int k = 0; k < 60; ++k) {
+    const Vec& s = states[static_cast<std::size_t>(k)];
+    ASSERT_TRUE(epc.command(s, ref, 0.025 * k, u).ok()) << k;
+    ASSERT_EQ(exact.command(s, ref, 0.025 * k, u_exact).outcome, TickOutcome::kOptimal);
+    EXPECT_LT((u - u_exact).cwiseAbs().maxCoeff(), 1e-8 * (1 + u_exact.norm())) << k;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 60);
+  EXPECT_GT(epc.counters().optimal, 50);
+  if (test::allocation_counter_available()) {
+    test::AllocationCounter count;
+    for (int k = 0; k < 60; ++k) {
+      const Vec& s = states[static_cast<std::size_t>(k)];
+      epc.command(s, ref, 1.5 + 0.025 * k, u);
+      exact.command(s, ref, 1.5 + 0.025 * k, u);
+    }
+    EXPECT_EQ(count.stop(), 0u);
+  }
+}
+
 // What the observer should converge to: c~ += B a_d with the true a_d (chapter 4's model).
 class KnownDisturbance final : public ParameterAdjustment {
  public:
