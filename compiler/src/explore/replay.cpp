@@ -241,6 +241,10 @@ GrowthReplay replay_growing(DatabaseData initial, const TrajectorySource& source
   LearningOptions lo;
   lo.max_table_entries = growth.max_controllers;
   lo.eviction = growth.eviction;
+  lo.anticipation_steps = growth.anticipation_steps;
+  lo.anticipation_substeps = growth.anticipation_substeps;
+  lo.perturbations = growth.perturbations;
+  lo.perturbation_sigma = growth.perturbation_sigma;
   // Every record between two hand-overs fits: one miss or one transition per block and tick.
   const double span = std::max(growth.add_latency, growth.sync_period);
   const auto ticks = static_cast<std::size_t>(std::ceil(span / plants.period())) + 4;

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <deque>
+#include <random>
+
+#include "epc/control/parameter_prediction.hpp"
 
 namespace epc {
 namespace {
@@ -39,6 +42,10 @@ struct LearningController::Worker {
   // `params` is sized from the problem before `initial` moves into the builder.
   Worker(DatabaseData initial, const QpSettings& qp, const MissRecord& prototype)
       : params(MpcParameters::nominal(initial.problem)),
+        next(params),
+        x1(initial.problem.nx),
+        u0(initial.problem.nu),
+        delta(initial.problem.nx),
         builder(std::move(initial), /*keep_tables=*/true),
         solver(builder.mpc().n(), builder.mpc().m(), qp),
         h(builder.mpc().n()),
@@ -71,6 +78,9 @@ struct LearningController::Worker {
   }
 
   MpcParameters params;
+  MpcParameters next;  // anticipated parameters (LearningOptions::anticipation_steps)
+  Vec x1, u0, delta;   // their predicted state step, the plan's first input, an estimate error
+  std::vector<int> miss_warm;
   DatabaseBuilder builder;
   DualActiveSetQp solver;
   Vec h, gamma;
@@ -113,6 +123,18 @@ std::unique_ptr<LearningController> LearningController::create(DatabaseData init
   if (options.eviction != LearningOptions::Eviction::kFewestVisits &&
       options.eviction != LearningOptions::Eviction::kLeastRecentlyUsed)
     return fail("options.eviction: expected kFewestVisits or kLeastRecentlyUsed");
+  if (options.anticipation_steps < 0 || options.anticipation_steps > 100)
+    return fail("options.anticipation_steps: expected 0..100 prediction steps");
+  if (options.anticipation_substeps < 1 || options.anticipation_substeps > 100)
+    return fail("options.anticipation_substeps: expected 1..100 per prediction step");
+  if (options.perturbations < 0 || options.perturbations > 1000)
+    return fail("options.perturbations: expected 0..1000 per miss");
+  if (options.perturbations > 0) {
+    const Vec& sig = options.perturbation_sigma;
+    if (sig.size() != initial.problem.nx || !sig.allFinite() || (sig.array() < 0.0).any())
+      return fail("options.perturbation_sigma: expected nx (" + std::to_string(initial.problem.nx) +
+                  ") finite standard deviations >= 0 for the estimate errors");
+  }
   if (options.publish_interval.count() < 0 || options.idle_wait.count() < 0)
     return fail("options.publish_interval, options.idle_wait: expected >= 0");
 
@@ -234,6 +256,7 @@ LearningStatistics LearningController::statistics() const {
   s.solve_failures = get(w.solve_failures);
   s.stale_records = get(w.stale_records);
   s.controllers_added = get(w.controllers_added);
+  s.anticipated_added = get(w.anticipated_added);
   s.controllers_evicted = get(w.controllers_evicted);
   s.snapshots_published = get(w.snapshots_published);
   s.publish_failures = get(w.publish_failures);
@@ -350,9 +373,65 @@ bool LearningController::fold_misses(Worker& w) {
         w.builder.add_transition(blocks[b].table, from, w.oriented[b]);
     }
     if (stale) bump(worker_counters_.stale_records);
+    anticipate(w, m.time);
     bump(worker_counters_.solve_ns, elapsed_ns(t0));
   }
   return any;
+}
+
+void LearningController::anticipate(Worker& w, std::uint64_t time) {
+  const LearningOptions& o = options_;
+  if (o.anticipation_steps == 0 && o.perturbations == 0) return;
+  const std::vector<BlockStructure::Block>& blocks = w.builder.blocks().blocks;
+  const MpcProblem& problem = w.builder.data().problem;
+  // Solves p (warm from w.warm) and stores its optimal set; false if the QP has no optimum.
+  auto solve_and_store = [&](const MpcParameters& p) {
+    w.builder.mpc().linear_term(p, w.h);
+    w.builder.mpc().bounds(p, w.gamma);
+    if (w.solver.solve(w.h, w.gamma, IndexSpan{w.warm.data(), static_cast<int>(w.warm.size())}) !=
+        QpStatus::kOptimal)
+      return false;
+    const IndexSpan active = w.solver.active_set();
+    // No transitions: the vehicle has not flown these ticks. The entry's last use is the
+    // miss's time, so that among its own kind an anticipated controller nobody needs goes first.
+    w.builder.break_chain();
+    const int added = w.builder.observe(p, active, &w.oriented);
+    if (added > 0) {
+      bump(worker_counters_.controllers_added, static_cast<std::uint64_t>(added));
+      bump(worker_counters_.anticipated_added, static_cast<std::uint64_t>(added));
+      w.structure_changed = true;
+    }
+    if (w.builder.last_use_importance())
+      for (std::size_t b = 0; b < blocks.size(); ++b)
+        if (w.oriented[b] >= 0)
+          w.builder.set_last_use(blocks[b].table, w.oriented[b], static_cast<double>(time));
+    return true;
+  };
+  // The miss's optimum, before the solves below overwrite the solver's.
+  w.u0 = w.solver.solution().head(problem.nu);
+  w.miss_warm = w.warm;
+  // Estimate errors about the miss: seeded by the miss's time, so that a growth is a
+  // function of its flights.
+  std::mt19937_64 rng(time);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int k = 0; k < o.perturbations; ++k) {
+    for (Index i = 0; i < w.delta.size(); ++i) w.delta(i) = o.perturbation_sigma(i) * normal(rng);
+    perturb_parameters(problem, w.params, w.delta, w.next);
+    w.warm = w.miss_warm;
+    solve_and_store(w.next);
+  }
+  // The plan ahead: each step from the optimum of the one before.
+  w.warm = w.miss_warm;
+  const double fraction = 1.0 / o.anticipation_substeps;
+  for (int j = 0; j < o.anticipation_steps * o.anticipation_substeps; ++j) {
+    predict_next_parameters(problem, w.params, w.u0, fraction, w.x1, w.next);
+    std::swap(w.params, w.next);
+    if (!solve_and_store(w.params)) break;
+    const IndexSpan active = w.solver.active_set();
+    w.warm.assign(active.begin(), active.end());
+    w.u0 = w.solver.solution().head(problem.nu);
+  }
+  w.warm = w.miss_warm;  // the next miss starts from this one's set, as without anticipation
 }
 
 bool LearningController::fold_transitions(Worker& w) {

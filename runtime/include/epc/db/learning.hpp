@@ -136,6 +136,20 @@ struct LearningOptions {
   std::chrono::microseconds idle_wait{1000};
   /// Warm-start each of the worker's exact solves from the previous miss's active set.
   bool warm_start = true;
+  /// Anticipation beyond Alg. 1 (0: off, Alg. 1 as the report states it): after a miss the
+  /// worker also solves the QPs of the next `anticipation_steps` prediction steps along the
+  /// miss's optimal plan (epc/control/parameter_prediction.hpp) and stores their active sets
+  /// too, so that a manoeuvre's next sets are in the database before the vehicle first meets
+  /// them. Each step costs one exact solve on the worker; the control thread is unchanged.
+  int anticipation_steps = 0;
+  /// Solves per prediction step along the plan (the step divided evenly; the reference and
+  /// the state interpolated within it), for active sets that change faster than the step.
+  int anticipation_substeps = 1;
+  /// Also after a miss: this many QPs at the miss's parameters with the estimate moved by a
+  /// seeded Gaussian error of standard deviations perturbation_sigma (nx), the neighbourhood
+  /// the next ticks' estimates fall in (epc/control/parameter_prediction.hpp).
+  int perturbations = 0;
+  Vec perturbation_sigma;
   QpSettings qp;             ///< the worker's exact solver
   DatabaseOptions database;  ///< for every published Database
 };
@@ -154,6 +168,7 @@ struct LearningStatistics {
   std::uint64_t solve_failures = 0;       ///< misses whose exact QP was not optimal (infeasible)
   std::uint64_t stale_records = 0;        ///< records of removed controllers or too old epochs
   std::uint64_t controllers_added = 0;    ///< table entries added
+  std::uint64_t anticipated_added = 0;    ///< ... of them from anticipated parameters
   std::uint64_t controllers_evicted = 0;  ///< table entries removed by eviction
   std::uint64_t snapshots_published = 0;
   std::uint64_t publish_failures = 0;  ///< Database::create rejected a build (see last_error)
@@ -259,8 +274,8 @@ class LearningController {
   };
   struct alignas(64) WorkerCounters {
     std::atomic<std::uint64_t> misses_solved{0}, solve_failures{0}, stale_records{0},
-        controllers_added{0}, controllers_evicted{0}, snapshots_published{0}, publish_failures{0},
-        largest_table_published{0}, solve_ns{0}, publish_ns{0};
+        controllers_added{0}, anticipated_added{0}, controllers_evicted{0}, snapshots_published{0},
+        publish_failures{0}, largest_table_published{0}, solve_ns{0}, publish_ns{0};
   };
 
   static MissRecord miss_prototype(std::size_t blocks, const ParameterLayout& layout);
@@ -270,6 +285,7 @@ class LearningController {
   void worker_main();
   void destroy_retired();
   bool fold_misses(Worker& w);
+  void anticipate(Worker& w, std::uint64_t time);
   bool fold_transitions(Worker& w);
   bool publish(Worker& w);
 

@@ -90,6 +90,13 @@ struct GrowthOptions {
   double add_latency = 0.0;
   /// Flight time [s] between hand-overs without a miss (visits and transitions, the order).
   double sync_period = 0.25;
+  /// Anticipation after each miss (LearningOptions: anticipation_steps prediction steps along
+  /// the plan in anticipation_substeps solves each, perturbations estimate errors of
+  /// perturbation_sigma); all 0: Alg. 1 alone.
+  int anticipation_steps = 0;
+  int anticipation_substeps = 1;
+  int perturbations = 0;
+  Vec perturbation_sigma;
 };
 
 struct GrowthReplay {
