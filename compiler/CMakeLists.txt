@@ -56,7 +56,9 @@ endif()
 # One translation unit for the command-line front end (EPC_UNITY_BUILD): every file of it
 # includes the header-only CLI11, whose inline code is otherwise compiled once per file.
 set_target_properties(epc PROPERTIES UNITY_BUILD ${EPC_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 0)
-target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}"
+target_compile_definitions(epc PRIVATE EPC_VERSION_STRING="${PROJECT_VERSION}")
+# The report's figure script (report/report_files.cpp runs it): installed, else the source's.
+target_compile_definitions(epc_compiler PRIVATE
   EPC_SOURCE_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
   EPC_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/epc/scripts")
 install(FILES ${PROJECT_SOURCE_DIR}/scripts/report_html.py

@@ -22,22 +22,19 @@
 #include <utility>
 #include <vector>
 
-#include "epc/compiler/actuators.hpp"
 #include "epc/compiler/build/build.hpp"
 #include "epc/compiler/build/merge.hpp"
 #include "epc/compiler/config_error.hpp"
 #include "epc/compiler/experiment/experiment.hpp"
 #include "epc/compiler/explore/build_config.hpp"
-#include "epc/compiler/explore/cascaded_plants.hpp"
-#include "epc/compiler/explore/evaluate.hpp"
 #include "epc/compiler/explore/exploration.hpp"
 #include "epc/compiler/explore/flight.hpp"
-#include "epc/compiler/explore/replay.hpp"
 #include "epc/compiler/explore/tick_parameters.hpp"
-#include "epc/compiler/random_stream.hpp"
 #include "epc/compiler/report/figures.hpp"
 #include "epc/compiler/report/markov_json.hpp"
 #include "epc/compiler/report/miss_summary.hpp"
+#include "epc/compiler/report/report.hpp"
+#include "epc/compiler/simulate/simulate.hpp"
 #include "epc/compiler/trajectory_csv.hpp"
 #include "epc/compiler/validate/artifact.hpp"
 #include "epc/compiler/validate/inspect.hpp"
@@ -452,158 +449,100 @@ py::dict tick_log(const compiler::TrajectoryLog& log) {
   return o;
 }
 
-/// What `epc simulate` flies (compiler/src/cli/simulate.cpp), on a circle, a back-and-forth
-/// line or a CSV reference, under the exact MPC or a database; the figures it prints, and for
-/// a database flight the tick log.
+/// `epc simulate` through compiler::simulate(), the call the CLI makes, on a circle, a
+/// back-and-forth line or a CSV reference, under the exact MPC or a database; the figures it
+/// prints, and for a database flight the tick log.
 py::dict simulate(const std::string& config, py::object database, const std::string& trajectory,
                   double radius, double speed, double length, double segment_time, double duration,
                   const std::string& plant, std::uint64_t seed, const py::object& reference) {
   using namespace epc::compiler;
-  BuildConfig cfg = load_build_config(config);
-  if (!plant.empty()) {
-    if (plant != "rigid_body" && plant != "double_integrator")
-      throw py::value_error("plant: expected rigid_body or double_integrator");
-    cfg.plant.kind = plant;
-  }
-  const auto plants = make_plants(cfg);
-  std::shared_ptr<Trajectory> traj;
-  std::string described = trajectory;
+  SimulateOptions o;
+  o.config = config;
+  o.trajectory = trajectory;
+  o.radius = radius;
+  o.speed = speed;
+  o.length = length;
+  o.segment_time = segment_time;
+  o.duration = duration;
+  o.plant = plant;
+  o.seed = seed;
   if (py::isinstance<Reference>(reference)) {
     const Reference& r = reference.cast<const Reference&>();
-    traj = r.traj;
-    described = r.name;
+    o.reference = r.traj;
+    o.reference_name = r.name;
   } else if (!reference.is_none() && !py::str(reference).cast<std::string>().empty()) {
-    described = py::str(reference).cast<std::string>();
-    traj = std::make_shared<CsvTrajectory>(CsvTrajectory::load(described));
-  } else if (trajectory == "circle") {
-    traj = std::make_shared<CircleTrajectory>(radius, speed, 1.0, duration);
-  } else if (trajectory == "line") {
-    traj = std::make_shared<BackAndForthLine>(Vec3(0, 0, 1), Vec3(length, 0, 0), segment_time,
-                                              duration);
-  } else {
-    throw py::value_error("trajectory: expected 'circle' or 'line', got '" + trajectory + "'");
+    o.reference_name = py::str(reference).cast<std::string>();
+    o.reference = std::make_shared<CsvTrajectory>(CsvTrajectory::load(o.reference_name));
   }
-  FlightOptions flight;
-  flight.settle_time = 0.0;
-  flight.feedforward = cfg.project.problem.feedforward;
-  py::dict out;
-  out["plant"] = plants->describe();
-  out["rate_hz"] = 1.0 / plants->period();
   if (database.is_none()) {
-    DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
-    FlightExperience f;
-    {
-      py::gil_scoped_release release;
-      ExperienceFlier flier(base);
-      const auto p = plants->make(mix_stream(seed, 0));
-      f = flier.fly(*traj, *p, flight, mix_stream(seed, 0));
-    }
-    long sets = 0;
-    for (const auto& t : f.content.tables) sets += static_cast<long>(t.entries());
+  } else if (py::isinstance<py::str>(database) || py::hasattr(database, "__fspath__")) {
+    o.database = py::str(database).cast<std::string>();
+  } else {
+    o.flown = database.cast<std::shared_ptr<Database>>();
+  }
+  SimulateResult r;
+  {
+    py::gil_scoped_release release;
+    r = compiler::simulate(o);
+  }
+  if (!r.error.empty()) {
+    if (r.usage) throw py::value_error(r.error);
+    throw Error(r.error);
+  }
+  py::dict out;
+  out["plant"] = r.plant;
+  out["rate_hz"] = 1.0 / r.period;
+  if (r.mode == SimulateMode::kExact) {
+    const FlightExperience& f = r.exact;
     out["controller"] = "exact MPC";
     out["ticks"] = f.ticks;
     out["qp_failures"] = f.qp_failures;
     out["qp_iterations"] = f.qp_iterations;
-    out["active_sets"] = sets;
+    out["active_sets"] = r.active_sets;
     out["tracking_rms"] = std::sqrt(f.tracking_sq_sum / static_cast<double>(f.ticks));
     out["max_abs_velocity"] = vec3(f.max_abs_velocity);
     out["saturated_steps"] = f.saturated_steps;
     return out;
   }
-  std::shared_ptr<Database> db;
-  if (py::isinstance<py::str>(database) || py::hasattr(database, "__fspath__")) {
-    const std::string path = py::str(database).cast<std::string>();
-    const io::LoadResult loaded = io::read_artifact(path);
-    if (!loaded.ok) throw Error(loaded.error);
-    std::string error;
-    std::unique_ptr<Database> d = Database::create(loaded.databases.front(), &error);
-    if (!d) throw Error(path + ": " + error);
-    db = std::move(d);
-  } else {
-    db = database.cast<std::shared_ptr<Database>>();
-  }
-  TrajectorySource src;
-  src.count = 1;
-  src.make = [traj](int) -> std::unique_ptr<Trajectory> {
-    struct View final : Trajectory {
-      std::shared_ptr<Trajectory> t;
-      ReferenceSample sample(double s) const override { return t->sample(s); }
-      double duration() const override { return t->duration(); }
-    };
-    auto v = std::make_unique<View>();
-    v->t = traj;
-    return v;
-  };
-  src.describe = [described](int) { return described; };
-  EvaluationOptions eo;
-  eo.flight = flight;
-  eo.seed = seed;
-  std::vector<TrajectoryLog> logs;
-  EvaluationResult r;
-  {
-    py::gil_scoped_release release;
-    r = evaluate_database(*db, src, *plants, eo, &logs);
-  }
+  const EvaluationResult& e = r.evaluation;
   out["controller"] = "database";
-  out["queries"] = r.queries;
-  out["hits"] = r.hits;
-  out["coverage"] = r.coverage();
-  out["fallbacks"] = r.fallbacks;
-  out["last_resort"] = r.last_resort;
-  out["rejected"] = r.rejected;
-  out["mean_candidates"] = r.mean_candidates();
-  out["p99_candidates"] = r.candidates_quantile(0.99);
-  out["tracking_rms"] = r.tracking_rms;
-  out["max_abs_velocity"] = vec3(r.max_abs_velocity);
-  out["log"] = tick_log(logs.front());
+  out["queries"] = e.queries;
+  out["hits"] = e.hits;
+  out["coverage"] = e.coverage();
+  out["fallbacks"] = e.fallbacks;
+  out["last_resort"] = e.last_resort;
+  out["rejected"] = e.rejected;
+  out["mean_candidates"] = e.mean_candidates();
+  out["p99_candidates"] = e.candidates_quantile(0.99);
+  out["tracking_rms"] = e.tracking_rms;
+  out["max_abs_velocity"] = vec3(e.max_abs_velocity);
+  out["log"] = tick_log(r.logs.front());
   return out;
 }
 
 // ---- experiments ----------------------------------------------------------------------
 
-/// What `epc experiment FILE [--database ID=PATH ...]` flies and prints
-/// (compiler/src/cli/experiment.cpp), with every flight's figures and time series.
+/// `epc experiment FILE [--database ID=PATH ...]` through compiler::run_experiment(), the call
+/// the CLI makes, with every flight's figures and time series.
 py::dict experiment(const std::string& file, const std::map<std::string, std::string>& databases) {
   using namespace epc::compiler;
-  ExperimentSpec spec = load_experiment(file);
-  for (const auto& [id, path] : databases) {
-    bool found = false;
-    for (ControllerSpec& c : spec.controllers)
-      if (c.id == id) {
-        if (c.kind != "epc")
-          throw py::value_error("databases: " + id + "=" + path + ": controller '" + id +
-                                "' is kind " + c.kind + ", not epc");
-        c.database = path;
-        found = true;
-      }
-    if (!found) throw py::value_error("databases: " + id + " names no controller of " + file);
-  }
-  // The artifact's first database of the controller's model, as the CLI loads it.
-  const DatabaseLoader load = [](const std::string& path, const std::string& model,
-                                 DatabaseData& out, std::string& error) {
-    io::LoadResult r = io::read_artifact(path);
-    if (!r.ok) {
-      error = r.error;
-      return false;
-    }
-    for (DatabaseData& d : r.databases)
-      if (d.model == model) {
-        out = std::move(d);
-        return true;
-      }
-    error = "no " + model + " database in the artifact";
-    return false;
-  };
-  std::vector<FlightRecord> records;
-  try {
+  ExperimentOptions options;
+  options.file = file;
+  for (const auto& [id, path] : databases) options.databases.push_back(id + "=" + path);
+  ExperimentResult result;
+  {
     py::gil_scoped_release release;
-    records = run_experiment(spec, load);
-  } catch (const std::exception& e) {
-    throw Error(file + ": " + e.what());
+    result = run_experiment(options);
   }
+  if (result.exit_code != 0) {
+    if (result.usage) throw py::value_error(result.error);
+    throw Error(result.error);
+  }
+  const ExperimentSpec& spec = result.spec;
+  const std::vector<FlightRecord>& records = result.records;
   py::dict o;
   o["title"] = spec.title;
-  o["table"] = format_experiment(spec, records);
+  o["table"] = result.table;
   py::list flights;
   for (const FlightRecord& r : records) {
     py::dict f;
@@ -768,118 +707,66 @@ py::object json_value(const std::string& text) {
   return py::module_::import("json").attr("loads")(text);
 }
 
-/// The replay `epc report` flies (compiler/src/cli/report.cpp) and the parts of its run in
-/// report.json that the compiler library computes: summary, markov, misses and the figures of
-/// every trajectory, with every tick log.
+/// The replay of `epc report` through compiler::report_artifact(), the call the CLI makes,
+/// without its files, and the parts of its run in report.json that the compiler library
+/// computes: summary, markov, misses and the figures of every trajectory, with every tick log.
 py::dict report(const std::string& artifact, const std::string& eval_file,
                 const std::string& config, const std::string& strategy, const std::string& name,
                 int threads) {
   using namespace epc::compiler;
   QueryOptions query;
-  bool eform = false;
-  if (strategy == "markov") {
-  } else if (strategy == "scan") {
-    query.order = QueryOrder::kImportanceScan;
-  } else if (strategy == "last-use") {
-    query.order = QueryOrder::kLastUse;
-  } else if (strategy == "eform") {
-    query.form = LawForm::kEForm;
-    eform = true;
-  } else if (strategy == "uncached") {
-    query.form = LawForm::kUncached;
-  } else {
+  if (!parse_report_strategy(strategy, query))
     throw py::value_error("strategy: expected markov, scan, last-use, eform or uncached, got '" +
                           strategy + "'");
-  }
   if (threads < 1) throw py::value_error("threads: expected an integer >= 1");
-  FlightOptions flight;
-  flight.settle_time = 1.0;  // as epc report flies an evaluation set
-  const EvaluationConfig eval = load_evaluation_config(eval_file, flight);
-  const io::LoadResult loaded = io::read_artifact(artifact);
-  if (!loaded.ok) throw Error(loaded.error);
-  const ReportSelection pick = select_report_databases(loaded.databases, name);
-  if (!pick.error.empty()) throw Error(artifact + ": " + pick.error);
-  const DatabaseData& subject = loaded.databases[static_cast<std::size_t>(pick.subject)];
-  std::shared_ptr<const Database> inner;
-  if (pick.inner >= 0) {
-    const DatabaseData& in = loaded.databases[static_cast<std::size_t>(pick.inner)];
-    std::string error;
-    inner = Database::create(in, &error);
-    if (!inner) throw Error(artifact + ": inner database '" + in.name + "': " + error);
-  }
-  DatabaseOptions dopt;
-  dopt.eform_cache = eform;
-  std::string error;
-  std::unique_ptr<Database> db = Database::create(subject, &error, dopt);
-  if (!db) throw Error(artifact + ": " + error);
-  // The plant: the config's vehicle and simulator, or the artifact's vehicle through the plant
-  // the database was explored with.
-  VehicleConfig vehicle;
-  PlantConfig plant;
-  std::string plant_source;
-  if (!config.empty()) {
-    const BuildConfig cfg = load_build_config(config);
-    vehicle = cfg.project.vehicle;
-    plant = cfg.plant;
-    plant_source = "config " + config;
-  } else {
-    vehicle.name = subject.vehicle_name;
-    vehicle.params = subject.vehicle;
-    vehicle.actuators = default_actuators(subject.vehicle);
-    plant = recorded_plant(subject);
-    plant_source = "artifact (vehicle " + subject.vehicle_name + ")";
-  }
-  std::shared_ptr<PlantFactory> plants;
-  try {
-    if (inner)
-      plants = cascaded_plants(plant, vehicle, inner,
-                               inner_database_options(recorded_feedforward(subject)))
-                   .plants;
-    else
-      plants = make_plants(plant, vehicle, subject.model);
-  } catch (const std::invalid_argument& e) {
-    throw Error(plant_source + ": " + e.what());
-  }
-  ReplayOptions ro;
-  ro.flight = eval.flight;
-  ro.flight.feedforward = recorded_feedforward(subject);
-  ro.seed = eval.seed;
-  ro.query = query;
-  ro.threads = threads;
-  ro.explain_misses = true;
-  std::vector<TrajectoryLog> logs;
+  ReportOptions o;
+  o.database = artifact;
+  o.eval = eval_file;
+  o.config = config;
+  o.strategy = strategy;
+  o.name = name;
+  o.threads = threads;
+  o.figures = false;  // no output folder: the runs only
+  ReportResult r;
   std::string summary, markov, misses;
   std::vector<std::string> per;
   {
     py::gil_scoped_release release;
-    logs = replay(*db, interleave(eval.trajectories), *plants, ro);
-    summary = to_json(figures_of(logs, "total"), 0);
-    markov = markov_json(*db, logs, 0);
-    misses = misses_json(MissAnalysis(*db), logs, 0);
-    for (const TrajectoryLog& log : logs) per.push_back(to_json(figures_of(log), 0));
+    r = report_artifact(o);
+    if (r.exit_code == 0) {
+      const ReportRun& run = r.runs.front();
+      summary = to_json(run.total, 0);
+      markov = markov_json(*run.db, run.logs, 0);
+      misses = misses_json(MissAnalysis(*run.db), run.logs, 0);
+      for (const TrajectoryLog& log : run.logs) per.push_back(to_json(figures_of(log), 0));
+    }
   }
-  long controllers = 0;
-  for (const auto& t : subject.tables) controllers += static_cast<long>(t.entries());
-  py::dict o;
-  o["artifact"] = artifact;
-  o["evaluation"] = eval.file;
-  o["plant"] = plants->describe() + " from the " + plant_source;
-  o["strategy"] = strategy;
-  o["database"] = subject.name;
-  o["model"] = subject.model;
-  o["inner_database"] = inner ? py::object(py::str(inner->data().name)) : py::none();
-  o["controllers"] = controllers;
-  o["summary"] = json_value(summary);
-  o["markov"] = json_value(markov);
-  o["misses"] = json_value(misses);
+  if (r.exit_code != 0) {
+    if (r.usage) throw py::value_error(r.error);
+    throw Error(r.error);
+  }
+  const ReportRun& run = r.runs.front();
+  const DatabaseData& subject = run.db->data();
+  py::dict d;
+  d["artifact"] = artifact;
+  d["evaluation"] = r.evaluation;
+  d["plant"] = r.plant;
+  d["strategy"] = strategy;
+  d["database"] = subject.name;
+  d["model"] = subject.model;
+  d["inner_database"] = run.inner ? py::object(py::str(run.inner->data().name)) : py::none();
+  d["controllers"] = run.controllers;
+  d["summary"] = json_value(summary);
+  d["markov"] = json_value(markov);
+  d["misses"] = json_value(misses);
   py::list trajectories, tick_logs;
-  for (std::size_t i = 0; i < logs.size(); ++i) {
+  for (std::size_t i = 0; i < run.logs.size(); ++i) {
     trajectories.append(json_value(per[i]));
-    tick_logs.append(tick_log(logs[i]));
+    tick_logs.append(tick_log(run.logs[i]));
   }
-  o["trajectories"] = trajectories;
-  o["logs"] = tick_logs;
-  return o;
+  d["trajectories"] = trajectories;
+  d["logs"] = tick_logs;
+  return d;
 }
 
 // ---- validation -----------------------------------------------------------------------

@@ -48,6 +48,8 @@ COMPILER_LAYERS = {
     "export": 15,
     "tune": 15,
     "build": 15,
+    "simulate": 15,
+    "mission": 15,
     "cli": 16,
 }
 # The files at the top of compiler/src and compiler/include/epc/compiler, by stem.
@@ -59,6 +61,7 @@ COMPILER_ROOT_FILES = {
     "actuators": "config",
     "json": "config",
     "random_stream": "config",
+    "timestamp": "config",
     "trajectory": "trajectory",
     "trajectory_csv": "trajectory",
     "trajectory_family": "trajectory",

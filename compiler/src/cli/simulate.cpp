@@ -5,109 +5,25 @@
 // table 3.3. With --grow the database grows while it flies (report Alg. 1): it starts empty
 // (or as --database), misses fly the intermediate soft QP (eq. 2.37) while the worker solves
 // the full QP (eq. 2.30) and adds the controller (compiler::replay_growing); --save-grown
-// writes the result as an artifact.
+// writes the result as an artifact. The flight is compiler::simulate()'s; this file parses and
+// prints.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <memory>
 #include <string>
 
 #include "commands.hpp"
-#include "epc/compiler/explore/build_config.hpp"
-#include "epc/compiler/explore/evaluate.hpp"
-#include "epc/compiler/explore/flight.hpp"
-#include "epc/compiler/explore/replay.hpp"
-#include "epc/compiler/random_stream.hpp"
-#include "epc/db/builder.hpp"
-#include "epc/io/artifact.hpp"
+#include "epc/compiler/simulate/simulate.hpp"
 #include "options.hpp"
-#include "timestamp.hpp"
 
 namespace epc::cli {
 namespace {
 
-struct SimulateOptions {
-  std::string config;
-  std::string trajectory = "circle";
-  double radius = 2.0;
-  double speed = 2.5;
-  double length = 4.0;
-  double segment_time = 1.2;
-  double duration = 20.0;
-  std::string plant;  // empty: the config's
-  std::string database;
-  std::uint64_t seed = 0;
-  bool grow = false;
-  long max_controllers = 0;
-  double add_latency = 0.0;
-  std::string save_grown;
-  std::string order = "last-use";
-  double latency = 0.0, latency_scale = 0.0;  // the compute-latency model (replay.hpp)
-};
-SimulateOptions g_sim;
+compiler::SimulateOptions g_sim;
 
-// The ticks of the second half of each flight and how many of them the database answered.
-void second_half(const std::vector<compiler::TrajectoryLog>& logs, long& ticks, long& hits) {
-  ticks = hits = 0;
-  for (const compiler::TrajectoryLog& log : logs)
-    for (std::size_t k = log.ticks() / 2; k < log.ticks(); ++k) {
-      ++ticks;
-      hits += log.status[k] == static_cast<int>(QueryStatus::kDatabase);
-    }
-}
-
-int run_grow(const SimulateOptions& o, compiler::BuildConfig& cfg,
-             const compiler::PlantFactory& plants, const compiler::TrajectorySource& src,
-             const compiler::FlightOptions& flight) {
-  using namespace epc::compiler;
-  QueryOptions query;
-  if (o.order == "last-use")
-    query.order = QueryOrder::kLastUse;
-  else if (o.order == "markov")
-    query.order = QueryOrder::kMarkov;
-  else if (o.order == "scan")
-    query.order = QueryOrder::kImportanceScan;
-  else {
-    std::fprintf(stderr, "epc simulate: --order '%s': expected last-use, markov or scan\n",
-                 o.order.c_str());
-    return 2;
-  }
-  query.miss = MissPolicy::kSoftFallback;  // Alg. 1 line 16: the intermediate control
-  // No Markov budget: a growing database has no settled statistics to derive it from, and past
-  // it a stored controller would go unused (the checks run to the end of the table, Alg. 1).
-  query.candidate_budget = 0;
-  query.cold_budget = 0;
-  DatabaseData initial;
-  if (o.database.empty()) {
-    initial = DatabaseBuilder(database_data(cfg.project.vehicle, cfg.project.problem)).finish();
-    record_plant(cfg.plant, initial);
-  } else {
-    io::LoadResult loaded = io::read_artifact(o.database);
-    if (!loaded.ok) {
-      std::fprintf(stderr, "epc simulate: %s\n", loaded.error.c_str());
-      return 2;
-    }
-    initial = std::move(loaded.databases.front());
-  }
-  ReplayOptions ro;
-  ro.flight = flight;
-  ro.seed = o.seed;
-  ro.query = query;
-  ro.latency = LatencyModel{o.latency, o.latency_scale};
-  GrowthOptions g;
-  g.max_controllers = static_cast<std::size_t>(o.max_controllers);
-  g.add_latency = o.add_latency;
-  GrowthReplay r;
-  try {
-    r = replay_growing(std::move(initial), src, plants, ro, g);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "epc simulate: %s\n", e.what());
-    return 2;
-  }
-  const EvaluationResult e = evaluation_of(r.logs);
-  long half = 0, half_hits = 0;
-  second_half(r.logs, half, half_hits);
+void print_growth(const compiler::SimulateOptions& o, const compiler::SimulateResult& r) {
+  const compiler::EvaluationResult& e = r.evaluation;
+  const long half = r.second_half_ticks, half_hits = r.second_half_hits;
   const LearningStatistics& s = r.statistics;
   std::printf(
       "  growth            from %s, %s order, at most %s entries per table, "
@@ -138,128 +54,23 @@ int run_grow(const SimulateOptions& o, compiler::BuildConfig& cfg,
   std::printf("  tracking rms [m]  %.4f\n", e.tracking_rms);
   std::printf("  max |v| [m/s]     x %.4f  y %.4f  z %.4f\n", e.max_abs_velocity(0),
               e.max_abs_velocity(1), e.max_abs_velocity(2));
-  if (!o.save_grown.empty()) {
-    DatabaseData grown = std::move(r.grown);
-    record_candidate_budgets(grown);
-    std::string error;
-    io::WriteOptions wo;
-    wo.created_utc = fixed_timestamp();
-    if (!io::write_artifact(o.save_grown, {grown}, &error, wo)) {
-      std::fprintf(stderr, "epc simulate: --save-grown %s: %s\n", o.save_grown.c_str(),
-                   error.c_str());
-      return 1;
-    }
-    std::printf("  grown database    %s\n", o.save_grown.c_str());
-  }
-  return 0;
+  if (r.saved) std::printf("  grown database    %s\n", o.save_grown.c_str());
 }
 
-int run_simulate(const SimulateOptions& o) {
-  using namespace epc::compiler;
-  if (!o.grow && (o.max_controllers > 0 || !o.save_grown.empty() || o.add_latency > 0.0)) {
-    std::fprintf(stderr,
-                 "epc simulate: --max-controllers, --add-latency and --save-grown need --grow\n");
-    return 2;
-  }
-  if (!o.save_grown.empty()) {
-    const std::filesystem::path dir = std::filesystem::path(o.save_grown).parent_path();
-    if (!dir.empty() && !std::filesystem::is_directory(dir)) {
-      std::fprintf(stderr, "epc simulate: --save-grown %s: no directory %s\n", o.save_grown.c_str(),
-                   dir.string().c_str());
-      return 2;
-    }
-  }
-  BuildConfig cfg = load_build_config(o.config);
-  if (!o.plant.empty()) {
-    if (o.plant != "rigid_body" && o.plant != "double_integrator") {
-      std::fprintf(stderr, "epc simulate: --plant: expected rigid_body or double_integrator\n");
-      return 2;
-    }
-    cfg.plant.kind = o.plant;
-  }
-  const auto plants = make_plants(cfg);
-  std::shared_ptr<Trajectory> traj;
-  if (o.trajectory == "circle") {
-    traj = std::make_shared<CircleTrajectory>(o.radius, o.speed, 1.0, o.duration);
-  } else if (o.trajectory == "line") {
-    traj = std::make_shared<BackAndForthLine>(Vec3(0, 0, 1), Vec3(o.length, 0, 0), o.segment_time,
-                                              o.duration);
-  } else {
-    std::fprintf(stderr, "epc simulate: --trajectory: expected 'circle' or 'line', got '%s'\n",
-                 o.trajectory.c_str());
-    return 2;
-  }
-  FlightOptions flight;
-  flight.settle_time = 0.0;
-  flight.feedforward = cfg.project.problem.feedforward;
-  std::printf(
-      "epc simulate: %s, %s along a %s (%s), %.1f s at %.0f Hz\n", o.config.c_str(),
-      o.grow               ? "a growing database"
-      : o.database.empty() ? "exact MPC"
-                           : "database",
-      o.trajectory.c_str(),
-      o.trajectory == "circle"
-          ? ("r = " + std::to_string(o.radius) + " m, " + std::to_string(o.speed) + " m/s").c_str()
-          : ("length " + std::to_string(o.length) + " m").c_str(),
-      o.duration, 1.0 / plants->period());
-  std::printf("  plant             %s\n", plants->describe().c_str());
-  if (o.latency > 0.0 || o.latency_scale > 0.0) {
-    if (o.database.empty() && !o.grow) {
-      std::fprintf(stderr,
-                   "epc simulate: --latency and --latency-scale need --database or --grow\n");
-      return 2;
-    }
-    std::printf("  compute latency   %.4f s + %.4g x the measured tick, to the nearest period\n",
-                o.latency, o.latency_scale);
-  }
-  TrajectorySource src;
-  src.count = 1;
-  src.make = [traj](int) -> std::unique_ptr<Trajectory> {
-    // The shared trajectory is immutable; wrap it for the single flight.
-    struct View final : Trajectory {
-      std::shared_ptr<Trajectory> t;
-      ReferenceSample sample(double s) const override { return t->sample(s); }
-      double duration() const override { return t->duration(); }
-    };
-    auto v = std::make_unique<View>();
-    v->t = traj;
-    return v;
-  };
-  src.describe = [o](int) { return o.trajectory; };
-  if (o.grow) return run_grow(o, cfg, *plants, src, flight);
-  if (o.database.empty()) {
-    DatabaseData base = database_data(cfg.project.vehicle, cfg.project.problem);
-    ExperienceFlier flier(base);
-    const auto plant = plants->make(mix_stream(o.seed, 0));
-    const FlightExperience f = flier.fly(*traj, *plant, flight, mix_stream(o.seed, 0));
-    std::printf("  ticks             %ld   QP failures %ld   QP iterations %ld\n", f.ticks,
-                f.qp_failures, f.qp_iterations);
-    long sets = 0;
-    for (const auto& t : f.content.tables) sets += static_cast<long>(t.entries());
-    std::printf("  active sets       %ld distinct (per block, mirrored folded)\n", sets);
-    std::printf("  tracking rms [m]  %.4f\n",
-                std::sqrt(f.tracking_sq_sum / static_cast<double>(f.ticks)));
-    std::printf("  max |v| [m/s]     x %.4f  y %.4f  z %.4f\n", f.max_abs_velocity(0),
-                f.max_abs_velocity(1), f.max_abs_velocity(2));
-    std::printf("  saturated steps   %ld\n", f.saturated_steps);
-    return f.qp_failures == 0 ? 0 : 1;
-  }
-  const io::LoadResult loaded = io::read_artifact(o.database);
-  if (!loaded.ok) {
-    std::fprintf(stderr, "epc simulate: %s\n", loaded.error.c_str());
-    return 2;
-  }
-  std::string error;
-  const auto db = Database::create(loaded.databases.front(), &error);
-  if (!db) {
-    std::fprintf(stderr, "epc simulate: %s: %s\n", o.database.c_str(), error.c_str());
-    return 2;
-  }
-  EvaluationOptions eo;
-  eo.flight = flight;
-  eo.seed = o.seed;
-  eo.latency = LatencyModel{o.latency, o.latency_scale};
-  const EvaluationResult r = evaluate_database(*db, src, *plants, eo);
+void print_exact(const compiler::SimulateResult& r) {
+  const compiler::FlightExperience& f = r.exact;
+  std::printf("  ticks             %ld   QP failures %ld   QP iterations %ld\n", f.ticks,
+              f.qp_failures, f.qp_iterations);
+  std::printf("  active sets       %ld distinct (per block, mirrored folded)\n", r.active_sets);
+  std::printf("  tracking rms [m]  %.4f\n",
+              std::sqrt(f.tracking_sq_sum / static_cast<double>(f.ticks)));
+  std::printf("  max |v| [m/s]     x %.4f  y %.4f  z %.4f\n", f.max_abs_velocity(0),
+              f.max_abs_velocity(1), f.max_abs_velocity(2));
+  std::printf("  saturated steps   %ld\n", f.saturated_steps);
+}
+
+void print_database(const compiler::SimulateResult& s) {
+  const compiler::EvaluationResult& r = s.evaluation;
   std::printf("  queries           %ld   from the database %ld (%.3f%%)   fallback %ld\n",
               r.queries, r.hits, 100.0 * r.coverage(), r.fallbacks);
   std::printf("  candidates/hit    mean %.2f  p99 %.0f\n", r.mean_candidates(),
@@ -267,7 +78,41 @@ int run_simulate(const SimulateOptions& o) {
   std::printf("  tracking rms [m]  %.4f\n", r.tracking_rms);
   std::printf("  max |v| [m/s]     x %.4f  y %.4f  z %.4f\n", r.max_abs_velocity(0),
               r.max_abs_velocity(1), r.max_abs_velocity(2));
-  return 0;
+}
+
+int run_simulate(const compiler::SimulateOptions& o) {
+  using compiler::SimulateMode;
+  const compiler::SimulateResult r = compiler::simulate(o);
+  // What the flight is, once its plant is made: printed also when it is refused after that.
+  if (r.started) {
+    std::printf("epc simulate: %s, %s along a %s (%s), %.1f s at %.0f Hz\n", o.config.c_str(),
+                o.grow               ? "a growing database"
+                : o.database.empty() ? "exact MPC"
+                                     : "database",
+                o.trajectory.c_str(),
+                o.trajectory == "circle" ? ("r = " + std::to_string(o.radius) + " m, " +
+                                            std::to_string(o.speed) + " m/s")
+                                               .c_str()
+                                         : ("length " + std::to_string(o.length) + " m").c_str(),
+                o.duration, 1.0 / r.period);
+    std::printf("  plant             %s\n", r.plant.c_str());
+    const bool latency = o.latency > 0.0 || o.latency_scale > 0.0;
+    if (latency && (o.grow || !o.database.empty()))
+      std::printf("  compute latency   %.4f s + %.4g x the measured tick, to the nearest period\n",
+                  o.latency, o.latency_scale);
+  }
+  // Figures of a flight that was flown (exit 0, or 1: an exact flight with QP failures, a grown
+  // database that could not be written, whose message follows them).
+  if (r.started && r.exit_code != 2) {
+    if (r.mode == SimulateMode::kGrowth)
+      print_growth(o, r);
+    else if (r.mode == SimulateMode::kExact)
+      print_exact(r);
+    else
+      print_database(r);
+  }
+  if (!r.error.empty()) std::fprintf(stderr, "epc simulate: %s\n", r.error.c_str());
+  return r.exit_code;
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "epc/compiler/config.hpp"
 #include "epc/compiler/tune/gain_fit.hpp"
+#include "epc/io/output_file.hpp"
 #include "options.hpp"
 
 namespace epc::cli {

@@ -26,6 +26,7 @@
 #include "epc/compiler/explore/inner_exploration.hpp"
 #include "epc/compiler/explore/refinement.hpp"
 #include "epc/compiler/explore/table_budget.hpp"
+#include "epc/compiler/timestamp.hpp"
 #include "epc/db/database_data.hpp"
 
 namespace epc::compiler {
@@ -156,10 +157,5 @@ struct BuildResult {
 /// ConfigError for a config or a reference log that does not load; every other problem is
 /// in the result. Allocates.
 BuildResult build_databases(const BuildOptions& options);
-
-/// "YYYY-MM-DDTHH:MM:SSZ" of SOURCE_DATE_EPOCH (the reproducible-builds convention: it fixes
-/// an artifact's created_utc, the only time-dependent bytes of the file), or empty (the
-/// current time) when unset or not a non-negative integer.
-std::string fixed_timestamp();
 
 }  // namespace epc::compiler

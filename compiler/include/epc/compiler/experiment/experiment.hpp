@@ -118,4 +118,34 @@ std::vector<FlightRecord> run_experiment(const ExperimentSpec& spec, const Datab
 /// The experiment's tables (tracking and safety; controller work and timing), plain text.
 std::string format_experiment(const ExperimentSpec& spec, const std::vector<FlightRecord>& r);
 
+/// The loader the command line uses: the artifact's first database of the model.
+DatabaseLoader artifact_loader();
+
+/// What `epc experiment FILE [--database ID=PATH ...] [--csv DIR]` does.
+struct ExperimentOptions {
+  std::string file;                    ///< the experiment file
+  std::vector<std::string> databases;  ///< "ID=PATH": the artifact epc controller ID queries
+  std::string csv_dir;                 ///< write each flight's time series here; empty: none
+};
+
+/// The flights of an experiment. `exit_code` is the command line's: 0 flown (and written), 1 a
+/// CSV file could not be written, 2 input that cannot be used; `error` says why (the message
+/// the CLI prints after "epc experiment: "), and `usage` marks a refused option value (an
+/// --database that names no epc controller) rather than a file.
+struct ExperimentResult {
+  int exit_code = 0;
+  std::string error;
+  bool usage = false;
+  ExperimentSpec spec;
+  std::vector<FlightRecord> records;
+  std::string table;  ///< format_experiment(spec, records)
+};
+
+/// Loads `options.file` (creating the CSV folder first, so that a bad one is found before the
+/// flights), points the named epc controllers at their artifacts, flies every flight with
+/// artifact_loader(), formats the tables and writes the CSV files
+/// (`<controller>__<reference>.csv`: t, position, reference position, roll, pitch, yaw).
+/// Allocates.
+ExperimentResult run_experiment(const ExperimentOptions& options);
+
 }  // namespace epc::compiler

@@ -1,4 +1,4 @@
-#include "report_io.hpp"
+#include "epc/compiler/report/report_files.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -12,12 +12,10 @@
 #include "epc/compiler/report/miss_summary.hpp"
 #include "epc/io/output_file.hpp"
 
-namespace epc::cli {
+namespace epc::compiler {
 namespace {
 
 namespace fs = std::filesystem;
-using compiler::json_number;
-using compiler::json_quote;
 
 bool write_file(const fs::path& path, const std::string& text, std::string* error) {
   const std::string e = io::write_output_file(path.string(), text);
@@ -25,7 +23,7 @@ bool write_file(const fs::path& path, const std::string& text, std::string* erro
   return e.empty();
 }
 
-std::string ticks_csv(const compiler::TrajectoryLog& log) {
+std::string ticks_csv(const TrajectoryLog& log) {
   std::ostringstream o;
   o << "t,status,candidates,latency_us";
   for (std::size_t b = 0; b < log.controller.size(); ++b) o << ",controller_" << b;
@@ -49,7 +47,7 @@ std::string ticks_csv(const compiler::TrajectoryLog& log) {
   return o.str();
 }
 
-std::string inner_json(const compiler::InnerLoopCounts& c) {
+std::string inner_json(const InnerLoopCounts& c) {
   std::ostringstream o;
   o << "{\"flights\": " << c.controllers << ", \"queries\": " << c.ticks << ", \"hits\": " << c.hits
     << ", \"coverage\": " << json_number(c.coverage()) << ", \"fallback_calls\": " << c.fallbacks
@@ -71,8 +69,8 @@ std::string inner_loop_json(const RunSummary& r) {
 }
 
 std::string run_misses_json(const RunSummary& r, int indent) {
-  const compiler::MissAnalysis analysis(*r.db);
-  return compiler::misses_json(analysis, *r.logs, indent);
+  const MissAnalysis analysis(*r.db);
+  return misses_json(analysis, *r.logs, indent);
 }
 
 // The build's size figures stored in the artifact (budget.*, size_curve.*): the budget the
@@ -136,7 +134,7 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent,
   const std::string p(static_cast<std::size_t>(indent + 2), ' ');
   std::ostringstream o;
   // summary = the totals plus the database's size.
-  std::string summary = compiler::to_json(r.total, indent + 2);
+  std::string summary = to_json(r.total, indent + 2);
   summary.insert(1, "\n" + p + "  \"controllers\": " + std::to_string(r.controllers) + ",\n" + p +
                         "  \"candidate_budget\": " + budget_json(*r.db) + ",");
   o << "{\n";
@@ -146,14 +144,14 @@ std::string run_json(const RunSummary& r, std::size_t index, int indent,
   o << p << "\"database\": " << json_quote(r.db->data().name) << ",\n";
   o << p << "\"model\": " << json_quote(r.db->data().model) << ",\n";
   o << p << "\"summary\": " << summary << ",\n";
-  o << p << "\"markov\": " << compiler::markov_json(*r.db, *r.logs, indent + 2) << ",\n";
+  o << p << "\"markov\": " << markov_json(*r.db, *r.logs, indent + 2) << ",\n";
   o << p << "\"inner_loop\": " << inner_loop_json(r) << ",\n";
   o << p << "\"misses\": " << misses << ",\n";
   o << p << "\"build_size\": " << size_json(r.db->data()) << ",\n";
   o << p << "\"growth\": " << (r.growth_json.empty() ? "null" : r.growth_json) << ",\n";
   o << p << "\"trajectories\": [";
   for (std::size_t i = 0; i < r.logs->size(); ++i) {
-    std::string t = compiler::to_json(compiler::figures_of((*r.logs)[i]), indent + 4);
+    std::string t = to_json(figures_of((*r.logs)[i]), indent + 4);
     char file[64];
     std::snprintf(file, sizeof file, "ticks/run%zu_%03zu.csv", index, i);
     const std::string inner =
@@ -184,7 +182,7 @@ BudgetSummary budget_summary(const Database& db) {
   return b;
 }
 
-std::string budget_line(const Database& db, const compiler::ReportFigures& total) {
+std::string budget_line(const Database& db, const ReportFigures& total) {
   const BudgetSummary b = budget_summary(db);
   std::ostringstream o;
   o << "budget " << b.per_query << " checks per query (per table";
@@ -291,4 +289,4 @@ bool render_html(const std::string& dir, std::string* error) {
   return true;
 }
 
-}  // namespace epc::cli
+}  // namespace epc::compiler

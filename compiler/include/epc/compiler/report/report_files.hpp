@@ -1,6 +1,6 @@
 #pragma once
-// Output of `epc report`: report.json, the per-tick logs, and report.html made by the
-// figure script (scripts/report_html.py, matplotlib).
+// The files of a report (compiler::report_artifact): report.json, the per-tick logs, and
+// report.html made by the figure script (scripts/report_html.py, matplotlib).
 #include <string>
 #include <vector>
 
@@ -8,19 +8,19 @@
 #include "epc/compiler/report/figures.hpp"
 #include "epc/db/database.hpp"
 
-namespace epc::cli {
+namespace epc::compiler {
 
 struct RunSummary {
   std::string label, artifact, strategy;
   long controllers = 0;
   const Database* db = nullptr;
-  const std::vector<compiler::TrajectoryLog>* logs = nullptr;
-  compiler::ReportFigures total;
+  const std::vector<TrajectoryLog>* logs = nullptr;
+  ReportFigures total;
   /// A cascaded run: the inner-loop database flown as the attitude loop and the counters of
   /// its controllers, in total and per trajectory. nullptr / empty otherwise.
   const Database* inner_db = nullptr;
-  compiler::InnerLoopCounts inner_total;
-  std::vector<compiler::InnerLoopCounts> inner_trajectories;
+  InnerLoopCounts inner_total;
+  std::vector<InnerLoopCounts> inner_trajectories;
   /// A run grown in flight (--grow): report.json's `growth` object; empty for a frozen run.
   std::string growth_json;
 };
@@ -41,7 +41,7 @@ struct BudgetSummary {
 BudgetSummary budget_summary(const Database& db);
 
 /// The terminal's line on the budget and what the ticks that exceeded it cost.
-std::string budget_line(const Database& db, const compiler::ReportFigures& total);
+std::string budget_line(const Database& db, const ReportFigures& total);
 
 /// Writes DIR/report.json and DIR/ticks/run<R>_<NNN>.csv. Returns false with *error.
 bool write_report(const std::string& dir, const ReportContext& ctx, std::string* error);
@@ -49,4 +49,4 @@ bool write_report(const std::string& dir, const ReportContext& ctx, std::string*
 /// Runs the figure script on DIR (needs python3 with matplotlib). Returns false with *error.
 bool render_html(const std::string& dir, std::string* error);
 
-}  // namespace epc::cli
+}  // namespace epc::compiler
