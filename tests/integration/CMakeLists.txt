@@ -111,6 +111,16 @@ if(TARGET epc)
   set_tests_properties(Integration.WindCli PROPERTIES LABELS integration TIMEOUT 120)
 endif()
 
+# epc mission end to end (docs/mission.md): both committed missions under the MPC and EPC,
+# mission.json against the bars of issue 19, the two EPC drivers bitwise equal, a repeat
+# byte-identical, and bad input refused before any flight with nothing written (a few seconds).
+if(TARGET epc)
+  add_test(NAME Integration.MissionCli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mission_cli.sh $<TARGET_FILE:epc>
+      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/mission_cli)
+  set_tests_properties(Integration.MissionCli PROPERTIES LABELS integration TIMEOUT 300)
+endif()
+
 # The slowest tests start first, so that `ctest -j` packs the short ones around them: a fresh
 # clone has no timing history for CTest to schedule by, and under the sanitizers these few take
 # 30-90 s each.

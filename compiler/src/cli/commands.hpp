@@ -26,6 +26,9 @@ void register_tune(CLI::App& app);
 /// `epc wind-field --config FILE.yaml`: the row-of-fans wind field (section 4.3) as CSV.
 void register_wind_field(CLI::App& app);
 
+/// `epc mission MISSION.yaml -o DIR`: fly a whole mission with the onboard flight stack.
+void register_mission(CLI::App& app);
+
 /// Called by a subcommand's parse callback: the work to run once parsing succeeded.
 void set_command(std::function<int()> run);
 

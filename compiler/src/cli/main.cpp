@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   epc::cli::register_experiment(app);
   epc::cli::register_tune(app);
   epc::cli::register_wind_field(app);
+  epc::cli::register_mission(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
