@@ -72,6 +72,11 @@ foreach(src ${EPC_UNIT_TESTS})
     set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
   endif()
 endforeach()
+# Validate.TheCliExitsWithTheVerdict runs the epc binary beside the tests: building the test
+# builds it.
+if(TARGET test_validate AND TARGET epc)
+  add_dependencies(test_validate epc)
+endif()
 
 add_subdirectory(integration)
 add_subdirectory(adversarial)

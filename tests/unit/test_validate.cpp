@@ -450,7 +450,10 @@ TEST_F(Validate, TheCliExitsWithTheVerdict) {
   std::error_code ec;
   const fs::path epc =
       fs::read_symlink("/proc/self/exe", ec).parent_path().parent_path() / "compiler" / "epc";
-  if (ec || !fs::exists(epc)) GTEST_SKIP() << "no epc binary at " << epc;
+  // The test command builds epc with the tests (test_validate depends on it): a missing
+  // binary is a broken build, not a reason to pass.
+  ASSERT_TRUE(!ec && fs::exists(epc))
+      << "no epc binary at " << epc << ": build the epc target (cmake --build ... --target epc)";
   DatabaseData d = *data_;
   const auto [t, e] = entry_with_rows(d, 1);
   ASSERT_GE(t, 0);
