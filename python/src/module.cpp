@@ -1527,9 +1527,11 @@ PYBIND11_MODULE(_core, m) {
       py::arg("artifact"), py::arg("eval"), py::arg("config") = py::none(),
       py::arg("strategy") = "markov", py::arg("name") = "", py::arg("threads") = 1,
       "The replay of `epc report ARTIFACT --eval EVAL [--config CONFIG] [--strategy S] [--name\n"
-      "N] [--threads T]` without its files: the evaluation set (a YAML evaluation config) flown\n"
-      "under the artifact's database (a cascaded artifact's outer database over its inner one)\n"
-      "through the config's plant or the one the artifact records. Returns a dict with the\n"
+      "N] [--threads T]` without its files, through epc::compiler::report_artifact(), the call\n"
+      "the CLI makes: the evaluation set (a YAML evaluation config, one reference CSV or a\n"
+      "folder of CSVs) flown under the artifact's database (a cascaded artifact's outer\n"
+      "database over its inner one) through the config's plant or the one the artifact\n"
+      "records. Returns a dict with the\n"
       "run's 'summary', 'markov', 'misses' and per-trajectory figures ('trajectories') as\n"
       "report.json has them (schema/report_v1.md; the summary without 'controllers', a key of\n"
       "its own here, and 'candidate_budget': see Table.candidate_budget), and 'logs', the tick\n"
