@@ -48,6 +48,23 @@ def test_report_equals_epc_report(artifact_path, tmp_path, options):
     assert r["summary"]["queries"] == sum(len(log["t"]) for log in r["logs"])
 
 
+def test_report_on_csv_sets_equals_epc_report(artifact_path, tmp_path):
+    # One reference CSV and a folder of them are evaluation sets too, as for `--eval`.
+    for i, ev in enumerate([SOURCE / "datasets" / "trajectories" / "synthetic_flight_20hz.csv",
+                            SOURCE / "datasets" / "trajectories"]):
+        out = tmp_path / f"rep{i}"
+        run_cli("report", artifact_path, "--eval", ev, "-o", out, "--no-figures")
+        run = json.loads((out / "report.json").read_text())["runs"][0]
+        r = epc.report(str(artifact_path), str(ev))
+        assert r["evaluation"] == str(ev)
+        summary = dict(run["summary"])
+        assert summary.pop("controllers") == r["controllers"]
+        summary.pop("candidate_budget")
+        assert untimed(r["summary"]) == untimed(summary)
+        assert r["misses"] == run["misses"]
+        assert len(r["logs"]) == len(run["trajectories"])
+
+
 def test_report_errors(artifact_path, tmp_path):
     bad = tmp_path / "bad.h5"
     bad.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 100)
