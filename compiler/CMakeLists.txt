@@ -62,5 +62,6 @@ target_compile_definitions(epc_compiler PRIVATE
   EPC_SOURCE_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts"
   EPC_INSTALLED_SCRIPTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/epc/scripts")
 install(FILES ${PROJECT_SOURCE_DIR}/scripts/report_html.py
+  ${PROJECT_SOURCE_DIR}/scripts/mission_figures.py
   DESTINATION ${CMAKE_INSTALL_DATADIR}/epc/scripts)
 install(TARGETS epc RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -22,10 +22,13 @@ missions="$src/datasets/missions"
 for m in default emergency; do
   run "$m" mission "$missions/$m.yaml" -o "$W/$m"
   expect_rc "$m" 0 "mission $m (MPC)"
-  run "${m}_epc" mission "$missions/$m.yaml" --database "$W/db.h5" -o "$W/${m}_epc"
+  for f in mission.json mission_ticks.csv fig_mission_path.png fig_mission_tracking.png; do
+    [ -s "$W/$m/$f" ] || fail "mission $m wrote no $f"
+  done
+  run "${m}_epc" mission "$missions/$m.yaml" --database "$W/db.h5" --no-figures -o "$W/${m}_epc"
   expect_rc "${m}_epc" 0 "mission $m (EPC, runtime driver)"
   run "${m}_replay" mission "$missions/$m.yaml" --database "$W/db.h5" --epc-driver compiler \
-    -o "$W/${m}_replay"
+    --no-figures -o "$W/${m}_replay"
   expect_rc "${m}_replay" 0 "mission $m (EPC, compiler driver)"
 done
 
@@ -65,6 +68,18 @@ for m in ("default", "emergency"):
         for s in segs:
             if s["mode"] == "hover":
                 assert s["tracking_max"] < 0.03, s
+        # Tracking recounted from the per-tick file, for the segments flown with the motors on.
+        rows = [l.strip().split(",") for l in open("%s/%s/mission_ticks.csv" % (w, m + variant))][1:]
+        assert len(rows) == t["total"], len(rows)
+        k = 0
+        for s in segs:
+            seg = rows[k:k + s["ticks"]]
+            k += s["ticks"]
+            assert all(r[1] == s["mode"] for r in seg), s
+            if s["mode"] in ("takeoff", "hover", "trajectory", "step", "land"):
+                e = [float(r[8]) for r in seg]
+                rms = math.sqrt(sum(x * x for x in e) / len(e))
+                assert abs(rms - s["tracking_rms"]) < 1e-5 and abs(max(e) - s["tracking_max"]) < 1e-5, s
         if m == "default":
             refused = {e["kind"] + "@" + str(e["at"]): e["refusal"] for e in d["events"] if e["accepted"] is False}
             assert refused == {"step@12": "outside the geofence", "trajectory@27": "not in this mode",
@@ -90,10 +105,12 @@ assert modes == all_modes, all_modes - modes
 PY
 pass "both missions fly to the bars, every mode entered, EPC drivers bitwise equal"
 
-run repeat mission "$missions/default.yaml" -o "$W/repeat"
+run repeat mission "$missions/default.yaml" --no-figures -o "$W/repeat"
 expect_rc repeat 0 "repeat"
-cmp -s "$W/default/mission.json" "$W/repeat/mission.json" || fail "a repeat is not byte-identical"
-run repeat_epc mission "$missions/default.yaml" --database "$W/db.h5" -o "$W/repeat_epc"
+for f in mission.json mission_ticks.csv; do
+  cmp -s "$W/default/$f" "$W/repeat/$f" || fail "a repeat's $f is not byte-identical"
+done
+run repeat_epc mission "$missions/default.yaml" --database "$W/db.h5" --no-figures -o "$W/repeat_epc"
 cmp -s "$W/default_epc/mission.json" "$W/repeat_epc/mission.json" ||
   fail "an EPC repeat is not byte-identical"
 pass "repeats byte-identical"

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
@@ -40,6 +41,30 @@ void ground_contact(Plant& plant, bool motors, double ground_z, Vec& truth) {
     plant.kick(Vec3(0.0, 0.0, ground_z - z), Vec3(0.0, 0.0, vz < 0.0 ? -vz : 0.0));
 }
 
+// scripts/mission_figures.py DIR, found as the report's figure script is (EPC_SCRIPTS_DIR, the
+// installed scripts, the source's).
+bool draw_figures(const std::string& dir, std::string& note) {
+  namespace fs = std::filesystem;
+  std::string script;
+  if (const char* v = std::getenv("EPC_SCRIPTS_DIR"))
+    script = std::string(v) + "/mission_figures.py";
+  for (const char* d : {EPC_INSTALLED_SCRIPTS_DIR, EPC_SOURCE_SCRIPTS_DIR})
+    if (script.empty() || !fs::exists(script))
+      if (fs::exists(std::string(d) + "/mission_figures.py"))
+        script = std::string(d) + "/mission_figures.py";
+  if (script.empty() || !fs::exists(script)) {
+    note = "scripts/mission_figures.py not found (set EPC_SCRIPTS_DIR): no figures";
+    return false;
+  }
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " '" + script + "' '" + dir + "'";
+  if (const int rc = std::system(cmd.c_str()); rc != 0) {
+    note = cmd + " exited with status " + std::to_string(rc) + ": no figures";
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 MissionResult run_mission(const MissionOptions& o) {
@@ -59,8 +84,10 @@ MissionResult run_mission(const MissionOptions& o) {
     return refused(2, "-o: " + bad);
   const std::string json_path = (fs::path(o.out_dir) / "mission.json").string();
   if (fs::is_directory(o.out_dir))
-    if (std::string bad = io::check_output_path(json_path, inputs); !bad.empty())
-      return refused(2, "-o: " + bad);
+    for (const char* name : {"mission.json", "mission_ticks.csv"})
+      if (std::string bad = io::check_output_path((fs::path(o.out_dir) / name).string(), inputs);
+          !bad.empty())
+        return refused(2, "-o: " + bad);
 
   // The controller: EPC on the artifact's outer-loop database, or the problem's plain MPC.
   std::unique_ptr<Database> db;
@@ -148,10 +175,12 @@ MissionResult run_mission(const MissionOptions& o) {
   std::error_code ec;
   fs::create_directories(o.out_dir, ec);
   if (ec) return refused(1, o.out_dir + ": " + ec.message());
-  if (std::string bad = io::write_output_file(json_path, r.json); !bad.empty()) {
-    r.exit_code = 1;
-    r.error = bad;
-  }
+  std::string bad = io::write_output_file(json_path, r.json);
+  if (bad.empty())
+    bad = io::write_output_file((fs::path(o.out_dir) / "mission_ticks.csv").string(),
+                                rec.ticks_csv());
+  if (!bad.empty()) return refused(1, bad);
+  if (o.figures) r.figures = draw_figures(o.out_dir, r.note);
   return r;
 }
 

@@ -33,6 +33,8 @@ MissionRecorder::MissionRecorder(const MissionSpec& spec, flight::MotionManager&
   Segment idle;
   idle.mode = Mode::kIdle;
   segments_.push_back(idle);
+  csv_ = "t,mode,x,y,z,x_ref,y_ref,z_ref,error\n";
+  csv_.reserve(static_cast<std::size_t>(spec.duration * 100.0 + 2.0) * 96);
 }
 
 void MissionRecorder::sent(std::size_t event, double t) {
@@ -111,6 +113,11 @@ void MissionRecorder::tick(double t, const flight::MotionOutput& out, const Vec&
     ++blind_;
   else
     ++outcomes_[static_cast<int>(out.tick.outcome)];
+  char row[192];
+  std::snprintf(row, sizeof row, "%.2f,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", t,
+                flight::to_string(seg.mode), truth(0), truth(1), truth(2), ref.p(0), ref.p(1),
+                ref.p(2), (truth.head<3>() - ref.p).norm());
+  csv_ += row;
   for (Index i = 0; i < u.size(); ++i) fnv(digest_, u(i));
   for (Index i = 0; i < truth.size(); ++i) fnv(digest_, truth(i));
 }

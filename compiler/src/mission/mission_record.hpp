@@ -24,6 +24,9 @@ class MissionRecorder {
   std::string json(const MissionOptions& o, const flight::Controller& c,
                    const std::string& plant) const;
   std::string summary() const;
+  /// mission_ticks.csv: per tick the time, mode, true and reference position and their
+  /// distance (what the figures draw).
+  const std::string& ticks_csv() const { return csv_; }
 
  private:
   struct Segment {
@@ -61,6 +64,7 @@ class MissionRecorder {
   Vec3 landing_target_ = Vec3::Zero();
   long ticks_ = 0, motors_off_ = 0, blind_ = 0, outcomes_[4] = {0, 0, 0, 0};
   std::uint64_t digest_ = 1469598103934665603ULL;
+  std::string csv_;
 };
 
 }  // namespace epc::compiler

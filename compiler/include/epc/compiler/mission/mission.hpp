@@ -58,6 +58,9 @@ struct MissionOptions {
   std::string database;  ///< optional artifact: EPC on its outer_loop database, else the MPC
   std::string out_dir;   ///< -o DIR (mission.json)
   EpcDriver driver = EpcDriver::kRuntime;
+  /// Also write mission_ticks.csv's figures (scripts/mission_figures.py, matplotlib): the
+  /// modes over the 3-D path and the tracking error over time.
+  bool figures = true;
 };
 
 struct MissionResult {
@@ -65,10 +68,12 @@ struct MissionResult {
   std::string error;  ///< for exit_code != 0
   std::string json;   ///< mission.json's text
   std::string summary;
+  bool figures = false;  ///< drawn (a missing script or matplotlib is a note, not a failure)
+  std::string note;      ///< why the figures were not drawn
 };
 
 /// Loads, checks (all of it before any flight: exit 2 and nothing written), flies, writes
-/// DIR/mission.json.
+/// DIR/mission.json and DIR/mission_ticks.csv, then the figures.
 MissionResult run_mission(const MissionOptions& options);
 
 }  // namespace epc::compiler
