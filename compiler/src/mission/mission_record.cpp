@@ -1,5 +1,6 @@
 #include "mission_record.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -70,7 +71,8 @@ void MissionRecorder::tick(double t, const flight::MotionOutput& out, const Vec&
   const Mode before = segments_.back().mode;
   const long total = mm_.total_transitions();
   const int fresh = static_cast<int>(total - seen_transitions_);
-  for (int i = mm_.transitions() - fresh; i < mm_.transitions(); ++i) {
+  // A tick makes a few transitions at most; the log ring keeps far more.
+  for (int i = std::max(0, mm_.transitions() - fresh); i < mm_.transitions(); ++i) {
     const flight::Transition& tr = mm_.transition(i);
     segments_.back().end = tr.time;
     Segment s;
