@@ -4,6 +4,7 @@
 # from empty along a back-and-forth line answers the second half of the flight, its artifact
 # passes `epc validate` and is byte-identical when grown again; grown further from it along a
 # circle under a size limit, the least recently used entries go and the result validates;
+# anticipation misses fewer ticks than Alg. 1 alone, deterministically;
 # bad growth options exit 2 before flying and write nothing.
 #   test_grow_cli.sh EPC SOURCE_DIR WORK_DIR
 set -u -o pipefail
@@ -86,6 +87,25 @@ cmp -s <(grep -v "worker time" "$W/late.out") <(grep -v "worker time" "$W/late2.
   fail "a fixed latency must be deterministic"
 pass "a fixed compute latency flies and is deterministic"
 
+# 2c. Anticipation: the same circle from empty with its misses' plans and estimate errors
+# solved ahead misses fewer ticks than Alg. 1 alone, counts what it added, and repeats.
+run alg1 simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow
+expect_rc alg1 0 "epc simulate --grow along the circle"
+run ahead simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow \
+  --anticipate 10 --anticipate-substeps 2 --perturb 4 --perturb-sigma 0.3
+expect_rc ahead 0 "epc simulate --grow --anticipate"
+miss_alg1=$(field "$W/alg1.out" "queries " 8)
+miss_ahead=$(field "$W/ahead.out" "queries " 8)
+[ -n "$miss_alg1" ] && [ -n "$miss_ahead" ] && [ "$miss_ahead" -lt "$miss_alg1" ] ||
+  fail "anticipation did not miss fewer ticks ($miss_ahead against $miss_alg1)"
+anticipated=$(field "$W/ahead.out" "anticipation " 12)
+[ -n "$anticipated" ] && [ "$anticipated" -gt 0 ] || fail "no anticipated controller ($anticipated)"
+run ahead2 simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow \
+  --anticipate 10 --anticipate-substeps 2 --perturb 4 --perturb-sigma 0.3
+cmp -s <(grep -v "worker time" "$W/ahead.out") <(grep -v "worker time" "$W/ahead2.out") ||
+  fail "an anticipating growth must be deterministic"
+pass "anticipation: $miss_ahead misses against $miss_alg1, $anticipated controllers added ahead"
+
 # 3. epc report --grow --from-empty on the CI evaluation set: the artifact gives the problem and
 # the plant; report.json says what grew, its coverage is the tick logs' and the second-half
 # figure is recounted from them; the grown database validates.
@@ -144,9 +164,16 @@ run report_eform report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.y
   -o "$W/r3" --grow --strategy eform
 expect_rc report_eform 2 "epc report --grow --strategy eform"
 expect_err report_eform "eform" "epc report --grow --strategy eform"
+run no_grow_ahead simulate "$CFG" --anticipate 3 --duration 1
+expect_rc no_grow_ahead 2 "--anticipate without --grow"
+expect_err no_grow_ahead "need --grow" "--anticipate without --grow"
+run bad_sigma report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" -o "$W/r4" \
+  --grow --perturb 2 --perturb-sigma 1,2
+expect_rc bad_sigma 2 "--perturb-sigma of two values"
+expect_err bad_sigma "--perturb-sigma: expected one standard deviation or 6" "--perturb-sigma 1,2"
 run report_no_grow report "$W/line.h5" --eval "$SRC/datasets/evaluation/ci_small.yaml" \
   -o "$W/r2" --from-empty
 expect_rc report_no_grow 2 "epc report --from-empty without --grow"
 expect_err report_no_grow "need --grow" "epc report --from-empty without --grow"
-no_output "$W/bad.h5" "$W/missing" "$W/r2" "$W/r3"
+no_output "$W/bad.h5" "$W/missing" "$W/r2" "$W/r3" "$W/r4"
 pass "bad growth options exit 2 naming the option, writing nothing"

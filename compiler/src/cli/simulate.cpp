@@ -39,6 +39,12 @@ void print_growth(const compiler::SimulateOptions& o, const compiler::SimulateRe
               r.controllers_after.empty() ? 0L : r.controllers_after.back(),
               static_cast<unsigned long long>(s.controllers_added),
               static_cast<unsigned long long>(s.controllers_evicted));
+  if (o.anticipate > 0 || o.perturb > 0)
+    std::printf(
+        "  anticipation      %d prediction steps (%d solves each), %d estimate errors per miss:"
+        " %llu of the added\n",
+        o.anticipate, o.anticipate_substeps, o.perturb,
+        static_cast<unsigned long long>(s.anticipated_added));
   std::printf("  worker            misses solved %llu   QP failures %llu   dropped %llu\n",
               static_cast<unsigned long long>(s.misses_solved),
               static_cast<unsigned long long>(s.solve_failures),
@@ -150,6 +156,20 @@ void register_simulate(CLI::App& app) {
   sub->add_option("--order", g_sim.order, "--grow: query order, last-use (Alg. 1), markov or scan")
       ->capture_default_str();
   sub->add_option("--save-grown", g_sim.save_grown, "--grow: write the grown database here");
+  sub->add_option("--anticipate", g_sim.anticipate,
+                  "--grow: after each miss also solve this many prediction steps ahead along its "
+                  "plan and store their sets (0: Alg. 1 alone)")
+      ->check(IntegerIn(0, 100));
+  sub->add_option("--anticipate-substeps", g_sim.anticipate_substeps,
+                  "--anticipate: solves per prediction step (the step divided evenly)")
+      ->check(IntegerIn(1, 100));
+  sub->add_option("--perturb", g_sim.perturb,
+                  "--grow: after each miss also solve this many seeded estimate errors about it")
+      ->check(IntegerIn(0, 1000));
+  sub->add_option("--perturb-sigma", g_sim.perturb_sigma,
+                  "--perturb: standard deviations of the estimate errors, one for every state "
+                  "or one per state")
+      ->delimiter(',');
   sub->add_option("--latency", g_sim.latency,
                   "Compute latency [s]: each command reaches the plant this long after its tick "
                   "(rounded to the control period)")

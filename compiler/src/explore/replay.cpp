@@ -228,6 +228,28 @@ std::vector<TrajectoryLog> replay(const Database& db, const TrajectorySource& so
   return logs;
 }
 
+std::string set_anticipation(int steps, int substeps, int perturbations,
+                             const std::vector<double>& sigma, int nx, GrowthOptions& g) {
+  if (steps < 0 || steps > 100) return "--anticipate: expected 0..100 prediction steps";
+  if (substeps < 1 || substeps > 100)
+    return "--anticipate-substeps: expected 1..100 solves per prediction step";
+  if (perturbations < 0 || perturbations > 1000)
+    return "--perturb: expected 0..1000 estimate errors per miss";
+  if (perturbations > 0 && sigma.size() != 1 && sigma.size() != static_cast<std::size_t>(nx))
+    return "--perturb-sigma: expected one standard deviation or " + std::to_string(nx) +
+           " (one per state), got " + std::to_string(sigma.size());
+  for (double v : sigma)
+    if (!std::isfinite(v) || v < 0.0)
+      return "--perturb-sigma: expected finite standard deviations >= 0";
+  g.anticipation_steps = steps;
+  g.anticipation_substeps = substeps;
+  g.perturbations = perturbations;
+  g.perturbation_sigma = Vec::Zero(perturbations > 0 ? nx : 0);
+  for (int i = 0; i < g.perturbation_sigma.size(); ++i)
+    g.perturbation_sigma(i) = sigma.size() == 1 ? sigma[0] : sigma[static_cast<std::size_t>(i)];
+  return {};
+}
+
 GrowthReplay replay_growing(DatabaseData initial, const TrajectorySource& source,
                             const PlantFactory& plants, const ReplayOptions& options,
                             const GrowthOptions& growth) {

@@ -74,7 +74,7 @@ std::string growth_json(const ReportOptions& o, const GrowthReplay& g) {
     half_hits += h;
     if (n > 0) worst_half = std::min(worst_half, static_cast<double>(h) / static_cast<double>(n));
   }
-  char buf[640];
+  char buf[768];
   std::snprintf(
       buf, sizeof buf,
       "{\"from\": \"%s\", \"max_controllers\": %ld, \"add_latency_s\": %.17g, "
@@ -82,6 +82,8 @@ std::string growth_json(const ReportOptions& o, const GrowthReplay& g) {
       "\"misses_solved\": %llu, \"solve_failures\": %llu, "
       "\"second_half_coverage\": %.17g, \"worst_second_half_coverage\": %.17g, "
       "\"worker_us_per_miss\": %.6g, \"worker_us_per_snapshot\": %.6g, "
+      "\"anticipate\": %d, \"anticipate_substeps\": %d, \"perturb\": %d, "
+      "\"anticipated_added\": %llu, "
       "\"controllers_after\": [",
       o.from_empty ? "empty" : "artifact", o.max_controllers, o.add_latency,
       static_cast<unsigned long long>(g.statistics.controllers_added),
@@ -93,7 +95,9 @@ std::string growth_json(const ReportOptions& o, const GrowthReplay& g) {
       1e-3 * static_cast<double>(g.statistics.solve_ns) /
           static_cast<double>(std::max<std::uint64_t>(1, g.statistics.misses_solved)),
       1e-3 * static_cast<double>(g.statistics.publish_ns) /
-          static_cast<double>(std::max<std::uint64_t>(1, g.statistics.snapshots_published)));
+          static_cast<double>(std::max<std::uint64_t>(1, g.statistics.snapshots_published)),
+      o.anticipate, o.anticipate_substeps, o.perturb,
+      static_cast<unsigned long long>(g.statistics.anticipated_added));
   std::string s = buf;
   for (std::size_t i = 0; i < g.controllers_after.size(); ++i)
     s += (i ? ", " : "") + std::to_string(g.controllers_after[i]);
@@ -152,9 +156,11 @@ class Report {
 
   bool check_options() {
     const ReportOptions& o = o_;
-    if (!o.grow &&
-        (o.from_empty || o.max_controllers > 0 || o.add_latency > 0.0 || !o.save_grown.empty()))
-      return fail(2, "--from-empty, --max-controllers, --add-latency and --save-grown need --grow",
+    if (!o.grow && (o.from_empty || o.max_controllers > 0 || o.add_latency > 0.0 ||
+                    !o.save_grown.empty() || o.anticipate > 0 || o.perturb > 0))
+      return fail(2,
+                  "--from-empty, --max-controllers, --add-latency, --save-grown, --anticipate and "
+                  "--perturb need --grow",
                   true);
     if (!o.save_grown.empty())
       if (const std::string bad =
@@ -310,6 +316,10 @@ class Report {
     GrowthOptions g;
     g.max_controllers = static_cast<std::size_t>(o_.max_controllers);
     g.add_latency = o_.add_latency;
+    if (const std::string bad = set_anticipation(o_.anticipate, o_.anticipate_substeps, o_.perturb,
+                                                 o_.perturb_sigma, initial.problem.nx, g);
+        !bad.empty())
+      return fail(2, bad, true);
     GrowthReplay grown;
     try {
       grown = replay_growing(std::move(initial), source, plants, ro, g);

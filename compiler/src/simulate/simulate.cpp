@@ -67,6 +67,10 @@ SimulateResult fly_growing(const SimulateOptions& o, const BuildConfig& cfg,
   GrowthOptions g;
   g.max_controllers = static_cast<std::size_t>(o.max_controllers);
   g.add_latency = o.add_latency;
+  if (const std::string bad = set_anticipation(o.anticipate, o.anticipate_substeps, o.perturb,
+                                               o.perturb_sigma, initial.problem.nx, g);
+      !bad.empty())
+    return simulate_refused(std::move(r), 2, bad, true);
   GrowthReplay grown;
   try {
     grown = replay_growing(std::move(initial), src, plants, ro, g);
@@ -95,9 +99,12 @@ SimulateResult fly_growing(const SimulateOptions& o, const BuildConfig& cfg,
 
 SimulateResult simulate(const SimulateOptions& o) {
   SimulateResult r;
-  if (!o.grow && (o.max_controllers > 0 || !o.save_grown.empty() || o.add_latency > 0.0))
-    return simulate_refused(std::move(r), 2,
-                            "--max-controllers, --add-latency and --save-grown need --grow", true);
+  if (!o.grow && (o.max_controllers > 0 || !o.save_grown.empty() || o.add_latency > 0.0 ||
+                  o.anticipate > 0 || o.perturb > 0))
+    return simulate_refused(
+        std::move(r), 2,
+        "--max-controllers, --add-latency, --save-grown, --anticipate and --perturb need --grow",
+        true);
   if (!o.save_grown.empty()) {
     const std::filesystem::path dir = std::filesystem::path(o.save_grown).parent_path();
     if (!dir.empty() && !std::filesystem::is_directory(dir))

@@ -99,6 +99,13 @@ struct GrowthOptions {
   Vec perturbation_sigma;
 };
 
+/// The anticipation of a command line (--anticipate STEPS, --anticipate-substeps M, --perturb K,
+/// --perturb-sigma S[,S...]) into `g` for a problem of nx states: `sigma` holds one standard
+/// deviation for every state, or nx of them. Empty if they are valid, otherwise what is wrong
+/// (naming the option).
+std::string set_anticipation(int steps, int substeps, int perturbations,
+                             const std::vector<double>& sigma, int nx, GrowthOptions& g);
+
 struct GrowthReplay {
   std::vector<TrajectoryLog> logs;  ///< in trajectory order; controller ids of each tick's snapshot
   DatabaseData grown;               ///< the database after the last flight (an artifact's content)

@@ -39,6 +39,10 @@ struct ReportOptions {
   bool grow = false, from_empty = false;
   long max_controllers = 0;
   double add_latency = 0.0;
+  /// grow: anticipation after each miss beyond Alg. 1 (set_anticipation, replay.hpp): prediction
+  /// steps along the plan, solves per step, estimate errors and their standard deviations.
+  int anticipate = 0, anticipate_substeps = 1, perturb = 0;
+  std::vector<double> perturb_sigma;
   std::string save_grown;
   double latency = 0.0, latency_scale = 0.0;  ///< the compute-latency model (replay.hpp)
   /// Told each note as it comes ("note: <file>: ..."); they are also in the result.

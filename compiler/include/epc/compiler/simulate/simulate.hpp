@@ -36,7 +36,11 @@ struct SimulateOptions {
   bool grow = false;
   long max_controllers = 0;  ///< grow: most entries per table (0: unbounded)
   double add_latency = 0.0;  ///< grow: flight time [s] from a miss until its controller answers
-  std::string save_grown;    ///< grow: write the grown database here
+  /// grow: anticipation after each miss beyond Alg. 1 (set_anticipation, replay.hpp): prediction
+  /// steps along the plan, solves per step, estimate errors and their standard deviations.
+  int anticipate = 0, anticipate_substeps = 1, perturb = 0;
+  std::vector<double> perturb_sigma;
+  std::string save_grown;                     ///< grow: write the grown database here
   std::string order = "last-use";             ///< grow: last-use (Alg. 1), markov or scan
   double latency = 0.0, latency_scale = 0.0;  ///< the compute-latency model (replay.hpp)
 };
