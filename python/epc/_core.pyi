@@ -262,6 +262,17 @@ def report(
     strategy: str = "markov",
     name: str = "",
     threads: int = 1,
+    compare: Optional[PathLike] = None,
+    compare_strategy: Optional[str] = None,
+    grow: bool = False,
+    from_empty: bool = False,
+    max_controllers: int = 0,
+    add_latency: float = 0.0,
+    save_grown: Optional[PathLike] = None,
+    anticipate: int = 0,
+    anticipate_substeps: int = 1,
+    perturb: int = 0,
+    perturb_sigma: Sequence[float] = (),
 ) -> Dict[str, Any]: ...
 def validate(
     path: PathLike, config: Optional[PathLike] = None, samples: int = 200, seed: int = 0

@@ -710,62 +710,101 @@ py::object json_value(const std::string& text) {
 /// The replay of `epc report` through compiler::report_artifact(), the call the CLI makes,
 /// without its files, and the parts of its run in report.json that the compiler library
 /// computes: summary, markov, misses and the figures of every trajectory, with every tick log.
+// What epc.report takes beyond the artifact and the set: the CLI's options of the same names.
+struct PyReportOptions {
+  std::string config, strategy = "markov", name, compare, compare_strategy, save_grown;
+  int threads = 1;
+  bool grow = false, from_empty = false;
+  long max_controllers = 0;
+  double add_latency = 0.0;
+  int anticipate = 0, anticipate_substeps = 1, perturb = 0;
+  std::vector<double> perturb_sigma;
+};
+
 py::dict report(const std::string& artifact, const std::string& eval_file,
-                const std::string& config, const std::string& strategy, const std::string& name,
-                int threads) {
+                const PyReportOptions& p) {
   using namespace epc::compiler;
   QueryOptions query;
-  if (!parse_report_strategy(strategy, query))
+  if (!parse_report_strategy(p.strategy, query))
     throw py::value_error("strategy: expected markov, scan, last-use, eform or uncached, got '" +
-                          strategy + "'");
-  if (threads < 1) throw py::value_error("threads: expected an integer >= 1");
+                          p.strategy + "'");
+  if (p.threads < 1) throw py::value_error("threads: expected an integer >= 1");
+  if (p.max_controllers < 0) throw py::value_error("max_controllers: expected an integer >= 0");
   ReportOptions o;
   o.database = artifact;
   o.eval = eval_file;
-  o.config = config;
-  o.strategy = strategy;
-  o.name = name;
-  o.threads = threads;
+  o.config = p.config;
+  o.strategy = p.strategy;
+  o.name = p.name;
+  o.threads = p.threads;
+  o.compare = p.compare;
+  o.compare_strategy = p.compare_strategy;
+  o.grow = p.grow;
+  o.from_empty = p.from_empty;
+  o.max_controllers = p.max_controllers;
+  o.add_latency = p.add_latency;
+  o.save_grown = p.save_grown;
+  o.anticipate = p.anticipate;
+  o.anticipate_substeps = p.anticipate_substeps;
+  o.perturb = p.perturb;
+  o.perturb_sigma = p.perturb_sigma;
   o.figures = false;  // no output folder: the runs only
   ReportResult r;
-  std::string summary, markov, misses;
-  std::vector<std::string> per;
+  struct RunJson {
+    std::string summary, markov, misses;
+    std::vector<std::string> per;
+  };
+  std::vector<RunJson> runs;
   {
     py::gil_scoped_release release;
     r = report_artifact(o);
-    if (r.exit_code == 0) {
-      const ReportRun& run = r.runs.front();
-      summary = to_json(run.total, 0);
-      markov = markov_json(*run.db, run.logs, 0);
-      misses = misses_json(MissAnalysis(*run.db), run.logs, 0);
-      for (const TrajectoryLog& log : run.logs) per.push_back(to_json(figures_of(log), 0));
-    }
+    if (r.exit_code == 0)
+      for (const ReportRun& run : r.runs) {
+        RunJson j;
+        j.summary = to_json(run.total, 0);
+        j.markov = markov_json(*run.db, run.logs, 0);
+        // A grown run's tick logs name the controllers of each moment's snapshot, so it has
+        // no miss explanations (as in report.json).
+        if (run.growth_json.empty()) j.misses = misses_json(MissAnalysis(*run.db), run.logs, 0);
+        for (const TrajectoryLog& log : run.logs) j.per.push_back(to_json(figures_of(log), 0));
+        runs.push_back(std::move(j));
+      }
   }
   if (r.exit_code != 0) {
     if (r.usage) throw py::value_error(r.error);
     throw Error(r.error);
   }
-  const ReportRun& run = r.runs.front();
-  const DatabaseData& subject = run.db->data();
-  py::dict d;
+  auto run_dict = [&](std::size_t k) {
+    const ReportRun& run = r.runs[k];
+    const RunJson& j = runs[k];
+    const DatabaseData& subject = run.db->data();
+    py::dict d;
+    d["label"] = run.label;
+    d["artifact"] = run.artifact;
+    d["evaluation"] = r.evaluation;
+    d["plant"] = r.plant;
+    d["strategy"] = run.strategy;
+    d["database"] = subject.name;
+    d["model"] = subject.model;
+    d["inner_database"] = run.inner ? py::object(py::str(run.inner->data().name)) : py::none();
+    d["controllers"] = run.controllers;
+    d["summary"] = json_value(j.summary);
+    d["markov"] = json_value(j.markov);
+    d["misses"] = j.misses.empty() ? py::object(py::none()) : json_value(j.misses);
+    d["growth"] = run.growth_json.empty() ? py::object(py::none()) : json_value(run.growth_json);
+    py::list trajectories, tick_logs;
+    for (std::size_t i = 0; i < run.logs.size(); ++i) {
+      trajectories.append(json_value(j.per[i]));
+      tick_logs.append(tick_log(run.logs[i]));
+    }
+    d["trajectories"] = trajectories;
+    d["logs"] = tick_logs;
+    return d;
+  };
+  py::dict d = run_dict(0);
   d["artifact"] = artifact;
-  d["evaluation"] = r.evaluation;
-  d["plant"] = r.plant;
-  d["strategy"] = strategy;
-  d["database"] = subject.name;
-  d["model"] = subject.model;
-  d["inner_database"] = run.inner ? py::object(py::str(run.inner->data().name)) : py::none();
-  d["controllers"] = run.controllers;
-  d["summary"] = json_value(summary);
-  d["markov"] = json_value(markov);
-  d["misses"] = json_value(misses);
-  py::list trajectories, tick_logs;
-  for (std::size_t i = 0; i < run.logs.size(); ++i) {
-    trajectories.append(json_value(per[i]));
-    tick_logs.append(tick_log(run.logs[i]));
-  }
-  d["trajectories"] = trajectories;
-  d["logs"] = tick_logs;
+  d["strategy"] = p.strategy;
+  d["comparison"] = r.runs.size() > 1 ? py::object(run_dict(1)) : py::object(py::none());
   return d;
 }
 
@@ -1519,24 +1558,53 @@ PYBIND11_MODULE(_core, m) {
   m.def(
       "report",
       [](const py::object& artifact, const py::object& eval, const py::object& config,
-         const std::string& strategy, const std::string& name, int threads) {
-        return report(py::str(artifact).cast<std::string>(), py::str(eval).cast<std::string>(),
-                      config.is_none() ? std::string() : py::str(config).cast<std::string>(),
-                      strategy, name, threads);
+         const std::string& strategy, const std::string& name, int threads,
+         const py::object& compare, const py::object& compare_strategy, bool grow, bool from_empty,
+         long max_controllers, double add_latency, const py::object& save_grown, int anticipate,
+         int anticipate_substeps, int perturb, const std::vector<double>& perturb_sigma) {
+        auto text = [](const py::object& x) {
+          return x.is_none() ? std::string() : py::str(x).cast<std::string>();
+        };
+        PyReportOptions p;
+        p.config = text(config);
+        p.strategy = strategy;
+        p.name = name;
+        p.threads = threads;
+        p.compare = text(compare);
+        p.compare_strategy = text(compare_strategy);
+        p.grow = grow;
+        p.from_empty = from_empty;
+        p.max_controllers = max_controllers;
+        p.add_latency = add_latency;
+        p.save_grown = text(save_grown);
+        p.anticipate = anticipate;
+        p.anticipate_substeps = anticipate_substeps;
+        p.perturb = perturb;
+        p.perturb_sigma = perturb_sigma;
+        return report(py::str(artifact).cast<std::string>(), py::str(eval).cast<std::string>(), p);
       },
       py::arg("artifact"), py::arg("eval"), py::arg("config") = py::none(),
       py::arg("strategy") = "markov", py::arg("name") = "", py::arg("threads") = 1,
+      py::arg("compare") = py::none(), py::arg("compare_strategy") = py::none(),
+      py::arg("grow") = false, py::arg("from_empty") = false, py::arg("max_controllers") = 0,
+      py::arg("add_latency") = 0.0, py::arg("save_grown") = py::none(), py::arg("anticipate") = 0,
+      py::arg("anticipate_substeps") = 1, py::arg("perturb") = 0,
+      py::arg("perturb_sigma") = std::vector<double>{},
       "The replay of `epc report ARTIFACT --eval EVAL [--config CONFIG] [--strategy S] [--name\n"
-      "N] [--threads T]` without its files, through epc::compiler::report_artifact(), the call\n"
-      "the CLI makes: the evaluation set (a YAML evaluation config, one reference CSV or a\n"
-      "folder of CSVs) flown under the artifact's database (a cascaded artifact's outer\n"
-      "database over its inner one) through the config's plant or the one the artifact\n"
-      "records. Returns a dict with the\n"
-      "run's 'summary', 'markov', 'misses' and per-trajectory figures ('trajectories') as\n"
-      "report.json has them (schema/report_v1.md; the summary without 'controllers', a key of\n"
-      "its own here, and 'candidate_budget': see Table.candidate_budget), and 'logs', the tick\n"
-      "log of every\n"
-      "trajectory. Raises EpcError with the CLI's message for a file that cannot be used.");
+      "N] [--threads T] [--compare B.h5 | --compare-strategy S2] [--grow [--from-empty]\n"
+      "[--max-controllers K] [--add-latency S] [--save-grown OUT.h5] [--anticipate J\n"
+      "[--anticipate-substeps M]] [--perturb K --perturb-sigma S,...]]` without its report\n"
+      "folder, through epc::compiler::report_artifact(), the call the CLI makes: the evaluation\n"
+      "set (a YAML evaluation config, one reference CSV or a folder of CSVs) flown under the\n"
+      "artifact's database (a cascaded artifact's outer database over its inner one) through\n"
+      "the config's plant or the one the artifact records, frozen or growing in flight (Alg. 1,\n"
+      "docs/growth.md). Returns a dict with the run's 'summary', 'markov', 'misses' (None for a\n"
+      "grown run), 'growth' (None for a frozen one) and per-trajectory figures ('trajectories')\n"
+      "as report.json has them (schema/report_v1.md; the summary without 'controllers', a key\n"
+      "of its own here, and 'candidate_budget': see Table.candidate_budget), 'logs', the tick\n"
+      "log of every trajectory, and 'comparison', the same dict for the compared run or None.\n"
+      "Raises EpcError with the CLI's message for a file that cannot be used, ValueError for an\n"
+      "option value.");
 
   m.def(
       "validate",

@@ -86,3 +86,35 @@ def test_report_errors(artifact_path, tmp_path):
         epc.report(str(artifact_path), str(EVAL), strategy="fast")
     with pytest.raises(epc.EpcError, match="nope"):
         epc.report(str(artifact_path), str(EVAL), name="nope")
+
+
+GROWTH_TIMED = {"worker_us_per_miss", "worker_us_per_snapshot"}
+
+
+def test_report_grown_and_compared_equal_epc_report(artifact_path, tmp_path):
+    # Growth in flight from empty with anticipation, and a second strategy side by side: the
+    # runs of report.json, the growth figures (all but the worker's wall time) included.
+    grow = ["--grow", "--from-empty", "--anticipate", "4", "--perturb", "2", "--perturb-sigma",
+            "0.2"]
+    run_cli("report", artifact_path, "--eval", EVAL, "-o", tmp_path / "g", "--no-figures", *grow)
+    doc = json.loads((tmp_path / "g" / "report.json").read_text())["runs"][0]
+    r = epc.report(str(artifact_path), str(EVAL), grow=True, from_empty=True, anticipate=4,
+                   perturb=2, perturb_sigma=[0.2])
+    assert r["misses"] is None and r["comparison"] is None
+    mine = {k: v for k, v in r["growth"].items() if k not in GROWTH_TIMED}
+    theirs = {k: v for k, v in doc["growth"].items() if k not in GROWTH_TIMED}
+    assert mine == theirs and mine["anticipate"] == 4 and mine["anticipated_added"] > 0
+    assert r["summary"]["hits"] == doc["summary"]["hits"]
+    assert r["controllers"] == doc["summary"]["controllers"]
+
+    run_cli("report", artifact_path, "--eval", EVAL, "-o", tmp_path / "c", "--no-figures",
+            "--compare-strategy", "scan")
+    runs = json.loads((tmp_path / "c" / "report.json").read_text())["runs"]
+    r = epc.report(str(artifact_path), str(EVAL), compare_strategy="scan")
+    assert r["growth"] is None and r["comparison"]["strategy"] == "scan"
+    for mine, theirs in [(r, runs[0]), (r["comparison"], runs[1])]:
+        assert mine["label"] == theirs["label"]
+        assert mine["summary"]["hits"] == theirs["summary"]["hits"]
+        assert mine["markov"] == theirs["markov"]
+    with pytest.raises(ValueError, match="need --grow"):
+        epc.report(str(artifact_path), str(EVAL), anticipate=3)
