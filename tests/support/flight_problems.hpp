@@ -55,22 +55,28 @@ inline void step_double_integrator(Vec& x, const Vec& u, double dt) {
 
 /// Seeded flights of the exact MPC from rest to random holds (the trajectory manager's
 /// connectors and steps); every tick's optimal active set goes into the database.
+/// Flight f of a seeded set, from the origin at rest: a step (even f) or a hold (odd f) to a
+/// target drawn uniformly in [-3, 3]^3 from rng.
+inline void start_seeded_flight(flight::TrajectoryManager& ref, std::mt19937& rng, int f) {
+  std::uniform_real_distribution<double> U(-3, 3);
+  ref.reset(0.0, Vec3::Zero(), 0.0);
+  const Vec3 target(U(rng), U(rng), U(rng));
+  if (f % 2 == 0)
+    ref.push_step(0.0, target, 0.0, 0.0);
+  else
+    ref.push_hold(0.0, target, 0.0, 0.0);
+}
+
 inline std::unique_ptr<Database> grown_database(int flights, unsigned seed, double seconds = 4.0) {
   const DatabaseData base = outer_loop_data();
   DatabaseBuilder builder(base);
   flight::MpcController mpc(base, FeedforwardSwitch{});
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> U(-3, 3);
   flight::TrajectoryManager ref(8, flight::ConnectorLimits{});
   Vec x(6), u(3);
   for (int f = 0; f < flights; ++f) {
     x.setZero();
-    ref.reset(0.0, Vec3::Zero(), 0.0);
-    const Vec3 target(U(rng), U(rng), U(rng));
-    if (f % 2 == 0)
-      ref.push_step(0.0, target, 0.0, 0.0);
-    else
-      ref.push_hold(0.0, target, 0.0, 0.0);
+    start_seeded_flight(ref, rng, f);
     mpc.reset();
     builder.break_chain();
     for (int k = 0; k * kFlightDt < seconds; ++k) {

@@ -122,18 +122,12 @@ TEST(FlightControllers, EpcEqualsTheExactMpcOnTheFlightsItsDatabaseWasGrownFrom)
   MpcController mpc(db->data(), FeedforwardSwitch{});
   // The same seeded flights, flown by the EPC; the exact MPC evaluated at every state.
   std::mt19937 rng(11);
-  std::uniform_real_distribution<double> U(-3, 3);
   TrajectoryManager ref(8, ConnectorLimits{});
   Vec x(6), u(3), u_exact(3);
   long ticks = 0;
   for (int f = 0; f < 12; ++f) {
     x.setZero();
-    ref.reset(0.0, Vec3::Zero(), 0.0);
-    const Vec3 target(U(rng), U(rng), U(rng));
-    if (f % 2 == 0)
-      ref.push_step(0.0, target, 0.0, 0.0);
-    else
-      ref.push_hold(0.0, target, 0.0, 0.0);
+    test::start_seeded_flight(ref, rng, f);
     epc.reset();
     mpc.reset();
     for (int k = 0; k * kFlightDt < 4.0; ++k, ++ticks) {
