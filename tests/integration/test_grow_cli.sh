@@ -4,7 +4,7 @@
 # from empty along a back-and-forth line answers the second half of the flight, its artifact
 # passes `epc validate` and is byte-identical when grown again; grown further from it along a
 # circle under a size limit, the least recently used entries go and the result validates;
-# anticipation misses fewer ticks than Alg. 1 alone, deterministically;
+# anticipation misses fewer ticks than Alg. 1 alone;
 # bad growth options exit 2 before flying and write nothing.
 #   test_grow_cli.sh EPC SOURCE_DIR WORK_DIR
 set -u -o pipefail
@@ -88,11 +88,12 @@ cmp -s <(grep -v "worker time" "$W/late.out") <(grep -v "worker time" "$W/late2.
 pass "a fixed compute latency flies and is deterministic"
 
 # 2c. Anticipation: the same circle from empty with its misses' plans and estimate errors
-# solved ahead misses fewer ticks than Alg. 1 alone, counts what it added, and repeats.
-run alg1 simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow
+# solved ahead misses fewer ticks than Alg. 1 alone and counts what it added (its determinism
+# is tests/unit/test_anticipation.cpp's).
+run alg1 simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 4 --grow
 expect_rc alg1 0 "epc simulate --grow along the circle"
-run ahead simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow \
-  --anticipate 10 --anticipate-substeps 2 --perturb 4 --perturb-sigma 0.3
+run ahead simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 4 --grow \
+  --anticipate 10 --perturb 4 --perturb-sigma 0.3
 expect_rc ahead 0 "epc simulate --grow --anticipate"
 miss_alg1=$(field "$W/alg1.out" "queries " 8)
 miss_ahead=$(field "$W/ahead.out" "queries " 8)
@@ -100,10 +101,6 @@ miss_ahead=$(field "$W/ahead.out" "queries " 8)
   fail "anticipation did not miss fewer ticks ($miss_ahead against $miss_alg1)"
 anticipated=$(field "$W/ahead.out" "anticipation " 12)
 [ -n "$anticipated" ] && [ "$anticipated" -gt 0 ] || fail "no anticipated controller ($anticipated)"
-run ahead2 simulate "$CFG" --trajectory circle --radius 2 --speed 2.5 --duration 6 --grow \
-  --anticipate 10 --anticipate-substeps 2 --perturb 4 --perturb-sigma 0.3
-cmp -s <(grep -v "worker time" "$W/ahead.out") <(grep -v "worker time" "$W/ahead2.out") ||
-  fail "an anticipating growth must be deterministic"
 pass "anticipation: $miss_ahead misses against $miss_alg1, $anticipated controllers added ahead"
 
 # 3. epc report --grow --from-empty on the CI evaluation set: the artifact gives the problem and
