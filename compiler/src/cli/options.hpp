@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "../yaml_reader.hpp"
 
@@ -72,6 +73,26 @@ inline CLI::Validator IntegerIn(long lo, long hi) {
         return {};
       },
       "INT in " + range);
+}
+
+/// The growth anticipation options of epc simulate and epc report (docs/growth.md; checked
+/// further by compiler::set_anticipation).
+inline void add_anticipation_options(CLI::App* sub, int& anticipate, int& substeps, int& perturb,
+                                     std::vector<double>& sigma) {
+  sub->add_option("--anticipate", anticipate,
+                  "--grow: after each miss also solve this many prediction steps ahead along its "
+                  "plan and store their sets (0: Alg. 1 alone)")
+      ->check(IntegerIn(0, 100));
+  sub->add_option("--anticipate-substeps", substeps,
+                  "--anticipate: solves per prediction step (the step divided evenly)")
+      ->check(IntegerIn(1, 100));
+  sub->add_option("--perturb", perturb,
+                  "--grow: after each miss also solve this many seeded estimate errors about it")
+      ->check(IntegerIn(0, 1000));
+  sub->add_option("--perturb-sigma", sigma,
+                  "--perturb: standard deviations of the estimate errors, one for every state "
+                  "or one per state")
+      ->delimiter(',');
 }
 
 }  // namespace epc::cli

@@ -101,20 +101,8 @@ void register_report(CLI::App& app) {
                   "next tick)")
       ->check(FiniteNumber(0, 3600, false));
   sub->add_option("--save-grown", g_report.save_grown, "--grow: write the grown database here");
-  sub->add_option("--anticipate", g_report.anticipate,
-                  "--grow: after each miss also solve this many prediction steps ahead along its "
-                  "plan and store their sets (0: Alg. 1 alone)")
-      ->check(IntegerIn(0, 100));
-  sub->add_option("--anticipate-substeps", g_report.anticipate_substeps,
-                  "--anticipate: solves per prediction step (the step divided evenly)")
-      ->check(IntegerIn(1, 100));
-  sub->add_option("--perturb", g_report.perturb,
-                  "--grow: after each miss also solve this many seeded estimate errors about it")
-      ->check(IntegerIn(0, 1000));
-  sub->add_option("--perturb-sigma", g_report.perturb_sigma,
-                  "--perturb: standard deviations of the estimate errors, one for every state "
-                  "or one per state")
-      ->delimiter(',');
+  add_anticipation_options(sub, g_report.anticipate, g_report.anticipate_substeps, g_report.perturb,
+                           g_report.perturb_sigma);
   sub->add_option("--latency", g_report.latency,
                   "Compute latency [s]: each command reaches the plant this long after its tick "
                   "(rounded to the control period)")

@@ -156,20 +156,8 @@ void register_simulate(CLI::App& app) {
   sub->add_option("--order", g_sim.order, "--grow: query order, last-use (Alg. 1), markov or scan")
       ->capture_default_str();
   sub->add_option("--save-grown", g_sim.save_grown, "--grow: write the grown database here");
-  sub->add_option("--anticipate", g_sim.anticipate,
-                  "--grow: after each miss also solve this many prediction steps ahead along its "
-                  "plan and store their sets (0: Alg. 1 alone)")
-      ->check(IntegerIn(0, 100));
-  sub->add_option("--anticipate-substeps", g_sim.anticipate_substeps,
-                  "--anticipate: solves per prediction step (the step divided evenly)")
-      ->check(IntegerIn(1, 100));
-  sub->add_option("--perturb", g_sim.perturb,
-                  "--grow: after each miss also solve this many seeded estimate errors about it")
-      ->check(IntegerIn(0, 1000));
-  sub->add_option("--perturb-sigma", g_sim.perturb_sigma,
-                  "--perturb: standard deviations of the estimate errors, one for every state "
-                  "or one per state")
-      ->delimiter(',');
+  add_anticipation_options(sub, g_sim.anticipate, g_sim.anticipate_substeps, g_sim.perturb,
+                           g_sim.perturb_sigma);
   sub->add_option("--latency", g_sim.latency,
                   "Compute latency [s]: each command reaches the plant this long after its tick "
                   "(rounded to the control period)")
